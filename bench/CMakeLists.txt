@@ -1,0 +1,6 @@
+# Benchmarks: executables that report figures; never timed assertions (see docs/performance.md).
+foreach(component solid fluid)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
+    add_subdirectory(${component})
+  endif()
+endforeach()

@@ -1,0 +1,1 @@
+# lbmlsm::analysis (Appendix B, frequency estimation) and the coupler process.

@@ -1,0 +1,21 @@
+# lbmlsm::coupling — the only code that fluid_solver, solid_solver and coupler share:
+# the protocol (coupling.proto), the scene schema (scenario.proto), scene loading,
+# the ZeroMQ transport, error handling and the HDF5/JSON output helpers.
+add_library(lbmlsm_coupling
+  coupling.proto
+  scenario.proto
+  src/check.cpp
+)
+add_library(lbmlsm::coupling ALIAS lbmlsm_coupling)
+
+set(LBMLSM_PROTO_OUT ${CMAKE_BINARY_DIR}/generated)
+file(MAKE_DIRECTORY ${LBMLSM_PROTO_OUT}/lbmlsm/proto)
+protobuf_generate(TARGET lbmlsm_coupling LANGUAGE cpp
+  IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+  PROTOC_OUT_DIR ${LBMLSM_PROTO_OUT}/lbmlsm/proto)
+
+target_include_directories(lbmlsm_coupling PUBLIC
+  ${CMAKE_CURRENT_SOURCE_DIR}/include
+  ${LBMLSM_PROTO_OUT})
+target_link_libraries(lbmlsm_coupling PUBLIC protobuf::libprotobuf cppzmq Eigen3::Eigen
+  PRIVATE HDF5::HDF5)

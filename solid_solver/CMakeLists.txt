@@ -1,0 +1,1 @@
+# lbmlsm::solid (lattice spring model) and the solid_solver process.
