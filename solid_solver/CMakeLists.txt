@@ -1,1 +1,19 @@
-# lbmlsm::solid (lattice spring model) and the solid_solver process.
+# lbmlsm::solid (lattice spring model, paper Sec. II B) and the solid_solver process.
+
+# ---- lbmlsm::solid: the lattice spring library (no process code, no networking) ----
+add_library(lbmlsm_solid
+  src/node_arrays.cpp
+  src/shell_lattice.cpp
+  src/spring_network.cpp
+  src/lattice_spring_solver.cpp
+  src/time_step_stability.cpp
+)
+add_library(lbmlsm::solid ALIAS lbmlsm_solid)
+target_include_directories(lbmlsm_solid PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# lbmlsm::coupling provides lbmlsm/common/check.hpp (LBMLSM_CHECK / LBMLSM_ASSERT).
+target_link_libraries(lbmlsm_solid PUBLIC lbmlsm::coupling Eigen3::Eigen OpenMP::OpenMP_CXX)
+
+# ---- solid_solver executable (process code: src/main.cpp) ----
+# Reserved for the solid_solver process (owned by another engineer): add here, e.g.
+#   add_executable(solid_solver src/main.cpp)
+#   target_link_libraries(solid_solver PRIVATE lbmlsm::solid ...)

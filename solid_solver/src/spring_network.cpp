@@ -1,0 +1,365 @@
+#include "lbmlsm/solid/spring_network.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numbers>
+#include <utility>
+
+#include <Eigen/Eigenvalues>
+
+#include "deterministic_sum.hpp"
+#include "lbmlsm/common/check.hpp"
+
+namespace lbmlsm::solid {
+
+namespace {
+
+using Index = std::int64_t;  // signed loop index for OpenMP
+
+constexpr int kSlots = SpringNetwork::kSlots;
+
+// Opposite pairs (2m, 2m+1), even member lexicographically positive (see slot_offsets()).
+const std::array<Eigen::Vector3i, kSlots> kSlotOffsets = {
+    Eigen::Vector3i(1, 0, 0),  Eigen::Vector3i(-1, 0, 0),  Eigen::Vector3i(0, 1, 0),
+    Eigen::Vector3i(0, -1, 0), Eigen::Vector3i(0, 0, 1),   Eigen::Vector3i(0, 0, -1),
+    Eigen::Vector3i(1, 1, 0),  Eigen::Vector3i(-1, -1, 0), Eigen::Vector3i(1, -1, 0),
+    Eigen::Vector3i(-1, 1, 0), Eigen::Vector3i(1, 0, 1),   Eigen::Vector3i(-1, 0, -1),
+    Eigen::Vector3i(1, 0, -1), Eigen::Vector3i(-1, 0, 1),  Eigen::Vector3i(0, 1, 1),
+    Eigen::Vector3i(0, -1, -1), Eigen::Vector3i(0, 1, -1), Eigen::Vector3i(0, -1, 1)};
+
+// Rest lengths |r_ij⁰| per slot: Δx for {100}, √2 Δx for {110}.
+constexpr std::array<double, kSlots> kRestLength = {
+    1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
+    std::numbers::sqrt2, std::numbers::sqrt2, std::numbers::sqrt2, std::numbers::sqrt2,
+    std::numbers::sqrt2, std::numbers::sqrt2, std::numbers::sqrt2, std::numbers::sqrt2,
+    std::numbers::sqrt2, std::numbers::sqrt2, std::numbers::sqrt2, std::numbers::sqrt2};
+
+// Added to |r|² before the square root so that an absent bond (j = i, r = 0 exactly) gives a
+// finite factor (1 − r0/√tiny) that multiplies an exactly zero bond vector: its force is exactly
+// zero without a branch. For any real bond |r|² ≫ 1e-284, so |r|² + tiny == |r|² exactly.
+constexpr double kTinySquaredLength = 1.0e-300;
+
+// SplitMix64: a tiny, well-mixed, platform-independent hash for the deterministic start vector.
+std::uint64_t splitmix64(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+double unit_interval_hash(std::uint64_t key) {  // uniform in [-1, 1)
+  return static_cast<double>(splitmix64(key) >> 11) * 0x1.0p-52 - 1.0;
+}
+
+double dot(const NodeArrays& a, const NodeArrays& b) {
+  return detail::deterministic_sum(
+      a.size(), [&](std::size_t i) { return a.x[i] * b.x[i] + a.y[i] * b.y[i] + a.z[i] * b.z[i]; });
+}
+
+// Lookup of a lattice site's node index: a dense grid over the bounding box when that is not
+// much larger than the node count (the shell fills ~1/6 of its box), else sorted keys.
+class SiteIndex {
+ public:
+  explicit SiteIndex(const std::vector<Eigen::Vector3i>& sites) {
+    lo_ = sites.front();
+    hi_ = sites.front();
+    for (const auto& s : sites) {
+      lo_ = lo_.cwiseMin(s);
+      hi_ = hi_.cwiseMax(s);
+    }
+    const Eigen::Vector3i extent = hi_ - lo_ + Eigen::Vector3i::Ones();
+    ext_ = extent.cast<std::int64_t>();
+    const double cells = static_cast<double>(ext_.x()) * ext_.y() * ext_.z();
+    dense_ = cells <= 32.0 * static_cast<double>(sites.size()) + 4.0e6;
+    if (dense_) {
+      grid_.assign(static_cast<std::size_t>(cells), -1);
+      for (std::size_t n = 0; n < sites.size(); ++n) {
+        std::int32_t& slot = grid_[static_cast<std::size_t>(cell(sites[n]))];
+        LBMLSM_CHECK(slot < 0, "spring network: duplicate lattice site ("
+                                   << sites[n].x() << ", " << sites[n].y() << ", "
+                                   << sites[n].z() << ") at positions " << slot << " and " << n
+                                   << " of the site list");
+        slot = static_cast<std::int32_t>(n);
+      }
+    } else {
+      sorted_.reserve(sites.size());
+      for (std::size_t n = 0; n < sites.size(); ++n) {
+        sorted_.emplace_back(cell(sites[n]), static_cast<std::int32_t>(n));
+      }
+      std::sort(sorted_.begin(), sorted_.end());
+      for (std::size_t n = 1; n < sorted_.size(); ++n) {
+        LBMLSM_CHECK(sorted_[n].first != sorted_[n - 1].first,
+                     "spring network: duplicate lattice site at positions "
+                         << sorted_[n - 1].second << " and " << sorted_[n].second
+                         << " of the site list");
+      }
+    }
+  }
+
+  /// Node index of site s, or -1 if s is not in the network.
+  std::int32_t find(const Eigen::Vector3i& s) const {
+    if ((s.array() < lo_.array()).any() || (s.array() > hi_.array()).any()) return -1;
+    const std::int64_t key = cell(s);
+    if (dense_) return grid_[static_cast<std::size_t>(key)];
+    const auto it = std::lower_bound(sorted_.begin(), sorted_.end(),
+                                     std::make_pair(key, std::numeric_limits<std::int32_t>::min()));
+    return (it != sorted_.end() && it->first == key) ? it->second : -1;
+  }
+
+ private:
+  std::int64_t cell(const Eigen::Vector3i& s) const {
+    const Eigen::Matrix<std::int64_t, 3, 1> d = (s - lo_).cast<std::int64_t>();
+    return (d.x() * ext_.y() + d.y()) * ext_.z() + d.z();
+  }
+
+  Eigen::Vector3i lo_, hi_;
+  Eigen::Matrix<std::int64_t, 3, 1> ext_;
+  bool dense_ = true;
+  std::vector<std::int32_t> grid_;
+  std::vector<std::pair<std::int64_t, std::int32_t>> sorted_;
+};
+
+}  // namespace
+
+const std::array<Eigen::Vector3i, SpringNetwork::kSlots>& SpringNetwork::slot_offsets() {
+  return kSlotOffsets;
+}
+
+SpringNetwork::SpringNetwork(const std::vector<Eigen::Vector3i>& sites,
+                             const Eigen::Vector3d& origin, double young_modulus, double density)
+    : node_count_(sites.size()),
+      young_modulus_(young_modulus),
+      density_(density),
+      // Sec. II B: E = 5k/(2Δx) and ρ_s = M/Δx³ with Δx = 1.
+      spring_constant_(0.4 * young_modulus),
+      node_mass_(density),
+      origin_(origin),
+      sites_(sites) {
+  LBMLSM_CHECK(std::isfinite(young_modulus) && young_modulus > 0.0,
+               "spring network: Young's modulus E = " << young_modulus
+                                                      << " must be positive and finite");
+  LBMLSM_CHECK(std::isfinite(density) && density > 0.0,
+               "spring network: density rho_s = " << density << " must be positive and finite");
+  LBMLSM_CHECK(origin.allFinite(), "spring network: origin (" << origin.transpose()
+                                                              << ") must be finite");
+  LBMLSM_CHECK(!sites.empty(), "spring network: no lattice sites");
+  LBMLSM_CHECK(sites.size() < static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()),
+               "spring network: " << sites.size() << " sites exceed the int32 node index");
+
+  reference_.resize(node_count_);
+  for (std::size_t n = 0; n < node_count_; ++n) {
+    reference_.x[n] = origin.x() + sites[n].x();
+    reference_.y[n] = origin.y() + sites[n].y();
+    reference_.z[n] = origin.z() + sites[n].z();
+  }
+
+  // Neighbour table, built once: the force kernel then only streams int32 indices.
+  const SiteIndex index(sites);
+  neighbours_.resize(static_cast<std::size_t>(kSlots) * node_count_);
+  std::size_t bonds = 0;
+  for (std::size_t n = 0; n < node_count_; ++n) {
+    for (int s = 0; s < kSlots; ++s) {
+      const std::int32_t j = index.find(sites[n] + kSlotOffsets[s]);
+      neighbours_[kSlots * n + s] = j >= 0 ? j : static_cast<std::int32_t>(n);
+      if (j >= 0 && s % 2 == 0) ++bonds;  // even slots: each bond once
+    }
+  }
+  bond_count_ = bonds;
+}
+
+int SpringNetwork::coordination(std::size_t node) const {
+  int c = 0;
+  for (int s = 0; s < kSlots; ++s) c += neighbour(node, s) != static_cast<std::int32_t>(node);
+  return c;
+}
+
+void SpringNetwork::compute_spring_forces(const NodeArrays& positions, NodeArrays& forces) const {
+  LBMLSM_CHECK(positions.size() == node_count_, "spring forces: positions hold "
+                                                    << positions.size() << " nodes, network has "
+                                                    << node_count_);
+  forces.resize(node_count_);  // no-op (no allocation) once sized
+  const double* px = positions.x.data();
+  const double* py = positions.y.data();
+  const double* pz = positions.z.data();
+  double* fx = forces.x.data();
+  double* fy = forces.y.data();
+  double* fz = forces.z.data();
+  const std::int32_t* nb = neighbours_.data();
+  const double k = spring_constant_;
+  const Index n = static_cast<Index>(node_count_);
+
+  // Per-node gather: node i sums its own 18 bond forces, so no two threads write the same entry
+  // and the summation order (slot order) is fixed: thread-count independent, no atomics. Each
+  // spring is evaluated from both ends; the two evaluations see exactly negated bond vectors,
+  // so they give exactly opposite forces (momentum is conserved up to the per-node summation).
+#pragma omp parallel for schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    const std::int32_t* nbi = nb + kSlots * i;
+    const double xi = px[i], yi = py[i], zi = pz[i];
+    double sx = 0.0, sy = 0.0, sz = 0.0;
+    for (int s = 0; s < kSlots; ++s) {
+      const std::int32_t j = nbi[s];
+      const double dx = px[j] - xi;
+      const double dy = py[j] - yi;
+      const double dz = pz[j] - zi;
+      const double r2 = dx * dx + dy * dy + dz * dz + kTinySquaredLength;
+      // Eq. (9): k (|r| − r0)/|r| times the bond vector, pulling i towards j when stretched.
+      const double c = k * (1.0 - kRestLength[s] / std::sqrt(r2));
+      sx += c * dx;
+      sy += c * dy;
+      sz += c * dz;
+    }
+    fx[i] = sx;
+    fy[i] = sy;
+    fz[i] = sz;
+  }
+}
+
+double SpringNetwork::elastic_energy(const NodeArrays& positions) const {
+  LBMLSM_CHECK(positions.size() == node_count_, "elastic energy: positions hold "
+                                                    << positions.size() << " nodes, network has "
+                                                    << node_count_);
+  const double half_k = 0.5 * spring_constant_;
+  // Eq. (8), each spring once (even slots); blocked sum for thread-count independence.
+  return detail::deterministic_sum(node_count_, [&](std::size_t i) {
+    double e = 0.0;
+    for (int s = 0; s < kSlots; s += 2) {
+      const std::int32_t j = neighbours_[kSlots * i + s];
+      if (j == static_cast<std::int32_t>(i)) continue;
+      const double dx = positions.x[j] - positions.x[i];
+      const double dy = positions.y[j] - positions.y[i];
+      const double dz = positions.z[j] - positions.z[i];
+      const double stretch = std::sqrt(dx * dx + dy * dy + dz * dz) - kRestLength[s];
+      e += half_k * stretch * stretch;
+    }
+    return e;
+  });
+}
+
+Eigen::Matrix3d SpringNetwork::node_stress(const NodeArrays& positions, std::size_t node) const {
+  LBMLSM_CHECK(positions.size() == node_count_ && node < node_count_,
+               "node stress: node " << node << " of " << positions.size()
+                                    << " positions, network has " << node_count_);
+  Eigen::Matrix3d sigma = Eigen::Matrix3d::Zero();
+  const Eigen::Vector3d xi(positions.x[node], positions.y[node], positions.z[node]);
+  for (int s = 0; s < kSlots; ++s) {
+    const std::int32_t j = neighbour(node, s);
+    if (j == static_cast<std::int32_t>(node)) continue;
+    const Eigen::Vector3d d = Eigen::Vector3d(positions.x[j], positions.y[j], positions.z[j]) - xi;
+    const double r = d.norm();
+    // Tension k(|r| − r0) along the bond; half of each bond's virial belongs to each end.
+    sigma += 0.5 * spring_constant_ * (r - kRestLength[s]) / r * (d * d.transpose());
+  }
+  return sigma;  // node volume Δx³ = 1
+}
+
+void SpringNetwork::apply_dynamical_matrix(const NodeArrays& u, NodeArrays& out) const {
+  LBMLSM_CHECK(u.size() == node_count_, "dynamical matrix: vector holds "
+                                            << u.size() << " nodes, network has " << node_count_);
+  out.resize(node_count_);
+  // Unit reference bond directions n_s; linearising Eq. (9) about |r| = r0 leaves only the
+  // longitudinal part k n nᵀ of each spring (no pre-stress at the reference state).
+  std::array<Eigen::Vector3d, kSlots> unit;
+  for (int s = 0; s < kSlots; ++s) unit[s] = kSlotOffsets[s].cast<double>().normalized();
+  const double k_over_m = spring_constant_ / node_mass_;
+  const Index n = static_cast<Index>(node_count_);
+#pragma omp parallel for schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    double sx = 0.0, sy = 0.0, sz = 0.0;
+    for (int s = 0; s < kSlots; ++s) {
+      const std::int32_t j = neighbours_[kSlots * i + s];  // j == i: zero difference, no term
+      const double ex = u.x[i] - u.x[j];
+      const double ey = u.y[i] - u.y[j];
+      const double ez = u.z[i] - u.z[j];
+      const double proj = unit[s].x() * ex + unit[s].y() * ey + unit[s].z() * ez;
+      sx += proj * unit[s].x();
+      sy += proj * unit[s].y();
+      sz += proj * unit[s].z();
+    }
+    out.x[i] = k_over_m * sx;
+    out.y[i] = k_over_m * sy;
+    out.z[i] = k_over_m * sz;
+  }
+}
+
+double SpringNetwork::gershgorin_max_eigenvalue() const {
+  std::array<Eigen::Vector3d, kSlots> unit;
+  for (int s = 0; s < kSlots; ++s) unit[s] = kSlotOffsets[s].cast<double>().normalized();
+  double bound = 0.0;
+  for (std::size_t i = 0; i < node_count_; ++i) {
+    // Row (i, α) of K: diagonal block K_ii = k Σ_j n nᵀ, off-diagonal blocks K_ij = −k n nᵀ.
+    Eigen::Matrix3d diagonal_block = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d off_block_abs = Eigen::Vector3d::Zero();
+    for (int s = 0; s < kSlots; ++s) {
+      if (neighbour(i, s) == static_cast<std::int32_t>(i)) continue;
+      const Eigen::Vector3d& e = unit[s];
+      diagonal_block += e * e.transpose();
+      off_block_abs += e.cwiseAbs() * e.cwiseAbs().sum();  // Σ_β |n_α n_β|
+    }
+    for (int a = 0; a < 3; ++a) {
+      const double row = diagonal_block.row(a).cwiseAbs().sum() + off_block_abs(a);
+      bound = std::max(bound, row);
+    }
+  }
+  return spring_constant_ * bound / node_mass_;
+}
+
+double SpringNetwork::estimate_max_eigenvalue(int iterations) const {
+  LBMLSM_CHECK(iterations >= 1,
+               "max eigenvalue estimate: iterations = " << iterations << " must be at least 1");
+  // Lanczos on D = K/M. Deterministic start vector (hash of the component index), so the
+  // estimate, like everything else here, is reproducible and thread-count independent.
+  NodeArrays q, q_prev, w;
+  q.resize(node_count_);
+  q_prev.resize(node_count_);
+  for (std::size_t i = 0; i < node_count_; ++i) {
+    q.x[i] = unit_interval_hash(3 * i);
+    q.y[i] = unit_interval_hash(3 * i + 1);
+    q.z[i] = unit_interval_hash(3 * i + 2);
+  }
+  const double norm0 = std::sqrt(dot(q, q));
+  for (std::size_t i = 0; i < node_count_; ++i) {
+    q.x[i] /= norm0;
+    q.y[i] /= norm0;
+    q.z[i] /= norm0;
+  }
+  std::vector<double> alpha, beta;
+  double beta_prev = 0.0;
+  const Index n = static_cast<Index>(node_count_);
+  for (int m = 0; m < iterations; ++m) {
+    apply_dynamical_matrix(q, w);
+    const double a = dot(q, w);
+    alpha.push_back(a);
+#pragma omp parallel for schedule(static)
+    for (Index i = 0; i < n; ++i) {
+      w.x[i] -= a * q.x[i] + beta_prev * q_prev.x[i];
+      w.y[i] -= a * q.y[i] + beta_prev * q_prev.y[i];
+      w.z[i] -= a * q.z[i] + beta_prev * q_prev.z[i];
+    }
+    const double b = std::sqrt(dot(w, w));
+    // Invariant subspace found (tiny network or exhausted Krylov space): T is exact.
+    if (m + 1 == iterations || !(b > 1e-12 * std::abs(a))) break;
+    beta.push_back(b);
+    std::swap(q_prev, q);  // q_prev ← q
+#pragma omp parallel for schedule(static)
+    for (Index i = 0; i < n; ++i) {
+      q.x[i] = w.x[i] / b;
+      q.y[i] = w.y[i] / b;
+      q.z[i] = w.z[i] / b;
+    }
+    beta_prev = b;
+  }
+  // Largest eigenvalue of the Lanczos tridiagonal matrix T (its Ritz values).
+  const Eigen::Index size = static_cast<Eigen::Index>(alpha.size());
+  Eigen::VectorXd diagonal = Eigen::Map<const Eigen::VectorXd>(alpha.data(), size);
+  Eigen::VectorXd sub(std::max<Eigen::Index>(size - 1, 0));
+  for (Eigen::Index m = 0; m + 1 < size; ++m) sub(m) = beta[static_cast<std::size_t>(m)];
+  if (size == 1) return diagonal(0);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver;
+  solver.computeFromTridiagonal(diagonal, sub, Eigen::EigenvaluesOnly);
+  LBMLSM_ASSERT(solver.info() == Eigen::Success);
+  return solver.eigenvalues()(size - 1);  // sorted in increasing order
+}
+
+}  // namespace lbmlsm::solid
