@@ -4,7 +4,13 @@
 add_library(lbmlsm_coupling
   coupling.proto
   scenario.proto
+  src/channel.cpp
   src/check.cpp
+  src/command_line.cpp
+  src/json_object.cpp
+  src/participant.cpp
+  src/scene.cpp
+  src/time_series_file.cpp
 )
 add_library(lbmlsm::coupling ALIAS lbmlsm_coupling)
 
@@ -19,3 +25,4 @@ target_include_directories(lbmlsm_coupling PUBLIC
   ${LBMLSM_PROTO_OUT})
 target_link_libraries(lbmlsm_coupling PUBLIC protobuf::libprotobuf cppzmq Eigen3::Eigen
   PRIVATE HDF5::HDF5)
+target_compile_definitions(lbmlsm_coupling PUBLIC LBMLSM_VERSION="${PROJECT_VERSION}")

@@ -1,0 +1,72 @@
+#include "breathing_report.hpp"
+
+#include <cmath>
+
+#include "lbmlsm/analysis/breathing_modes.hpp"
+#include "lbmlsm/analysis/frequency_estimator.hpp"
+
+namespace lbmlsm::coupler {
+
+bool is_breathing_scene(const proto::Scenario& scenario) {
+  return scenario.has_shell() && scenario.shell().initial_radial_strain() != 0.0 &&
+         !scenario.has_wall();
+}
+
+void add_breathing_report(const proto::Scenario& scenario, const std::vector<double>& time,
+                          const std::vector<double>& mean_radial_displacement, JsonObject& summary) {
+  const proto::Shell& shell = scenario.shell();
+  analysis::ShellParameters p;
+  p.middle_radius = shell.middle_radius();
+  p.thickness = shell.thickness();
+  p.young_modulus = shell.young_modulus();
+  p.density = shell.density();
+  p.poisson_ratio = 0.25;  // the {100}+{110} spring network's only Poisson ratio (Sec. II B)
+  const double fluid_sound_speed = 1.0 / std::sqrt(3.0);
+  std::vector<double> analytic;
+  std::string equation;
+  if (scenario.has_fluid()) {
+    analytic = analysis::filled_breathing_frequencies(p, scenario.fluid().density(),
+                                                      fluid_sound_speed, 2);
+    equation = "B27";
+  } else {
+    analytic = analysis::vacuo_breathing_frequencies(p, 2);
+    equation = "B23";
+  }
+  summary.set("frequency_analytic_equation", equation);
+  summary.set("frequency_analytic", analytic.empty() ? NAN : analytic.front());
+  summary.set("frequency_analytic_branches", analytic);
+  summary.set("lamb_frequency", analysis::lamb_frequency(p));
+  summary.set("solid_sound_speed", analysis::longitudinal_sound_speed(p.young_modulus, p.density));
+  summary.set("fluid_sound_speed", fluid_sound_speed);
+  try {
+    const analysis::FrequencyEstimate estimate =
+        analysis::estimate_modes(time, mean_radial_displacement, 4);
+    const double measured = analysis::dominant_angular_frequency(estimate);
+    summary.set("frequency_measured", measured);
+    const double reference = analytic.empty() ? NAN : analytic.front();
+    summary.set("relative_error", (measured - reference) / reference);
+    std::vector<JsonObject> modes;
+    for (const auto& m : estimate.modes) {
+      JsonObject mode;
+      mode.set("angular_frequency", m.angular_frequency)
+          .set("damping_rate", m.damping_rate)
+          .set("amplitude", m.amplitude)
+          .set("phase", m.phase);
+      modes.push_back(mode);
+    }
+    JsonObject fit;
+    fit.set("modes", modes)
+        .set("offset", estimate.offset)
+        .set("residual_rms", estimate.residual_rms)
+        .set("signal_rms", estimate.signal_rms)
+        .set("samples", estimate.samples)
+        .set("duration", estimate.duration);
+    summary.set("frequency_fit", fit);
+  } catch (const std::exception& e) {
+    summary.set_null("frequency_measured");
+    summary.set_null("relative_error");
+    summary.set("frequency_error", std::string(e.what()));
+  }
+}
+
+}  // namespace lbmlsm::coupler

@@ -1,0 +1,20 @@
+#pragma once
+/// @file breathing_report.hpp
+/// The breathing-mode check of a run (paper Sec. III A, Appendix B): the measured frequency of
+/// the mean radial displacement against Eq. (B23) in vacuo or Eq. (B27) fluid-filled.
+#include <vector>
+
+#include "lbmlsm/common/json_object.hpp"
+#include "lbmlsm/proto/scenario.pb.h"
+
+namespace lbmlsm::coupler {
+
+/// True for scenes that excite the breathing mode: an initial radial strain and no wall.
+bool is_breathing_scene(const proto::Scenario& scenario);
+
+/// Adds frequency_measured, frequency_analytic, relative_error and the details to `summary`.
+/// Where the series is too short to measure a frequency, says so in "frequency_error".
+void add_breathing_report(const proto::Scenario& scenario, const std::vector<double>& time,
+                          const std::vector<double>& mean_radial_displacement, JsonObject& summary);
+
+}  // namespace lbmlsm::coupler

@@ -1,0 +1,63 @@
+// coupler: the control process of an lbmlsm co-simulation. It includes neither solver: it speaks
+// only the protocol of proto/coupling.proto (docs/protocol.md).
+#include <cstdio>
+
+#include "co_simulation.hpp"
+#include "lbmlsm/common/command_line.hpp"
+#include "lbmlsm/common/json_object.hpp"
+#include "lbmlsm/common/participant.hpp"
+#include "lbmlsm/common/scene.hpp"
+
+int main(int argc, char** argv) {
+  using namespace lbmlsm;
+  CommandLine cli("coupler",
+                  "Coordinates an lbmlsm co-simulation: binds one endpoint per solver process,\n"
+                  "checks their protocol version, sends them the scene, and enforces the paper's\n"
+                  "lockstep order every step (solid update -> fluid update -> forces back).\n"
+                  "Writes OUT/observables.h5 and OUT/summary.json. Normally started by\n"
+                  "`scripts/lbmlsm run`, which also starts the solvers.");
+  cli.add_option("scene", "FILE", "scene in protobuf text format (proto/scenario.proto)");
+  cli.add_option("set", "FRAGMENT", "textproto fragment merged over the scene", std::nullopt, true);
+  cli.add_option("out", "DIR", "output directory", "");
+  cli.add_option("solid-endpoint", "ENDPOINT", "endpoint to bind for the solid (ipc:// or tcp://)", "");
+  cli.add_option("fluid-endpoint", "ENDPOINT", "endpoint to bind for the fluid", "");
+  cli.add_option("connect-timeout", "SECONDS", "participants must connect within this", "60");
+  cli.add_option("step-timeout", "SECONDS", "fail if a step reply takes longer (0 = no limit)", "0");
+  cli.add_option("heartbeat-timeout", "SECONDS", "declare a silent peer dead after this", "5");
+  cli.add_flag("plan", "validate the scene, print the processes it needs as JSON, and exit");
+  cli.add_flag("quiet", "no progress line");
+  try {
+    if (!cli.parse(argc, argv)) return kExitSuccess;
+    LoadedScene scene = load_scene(cli.get("scene"), cli.get_all("set"));
+    validate_scene(scene);
+    if (cli.flag("plan")) {
+      JsonObject plan;
+      plan.set("scene", scene.scenario().name())
+          .set("processes", coupler::required_processes(scene.scenario()))
+          .set("steps", static_cast<long long>(scene.scenario().steps()))
+          .set_bool("fluid", scene.scenario().has_fluid())
+          .set_bool("wall", scene.scenario().has_wall())
+          .set("scene_text", scene_to_text(scene.scenario()));
+      std::printf("%s\n", plan.dump().c_str());
+      return kExitSuccess;
+    }
+    coupler::CouplerOptions options;
+    options.scene_path = cli.get("scene");
+    options.output_directory = cli.get("out");
+    LBMLSM_CHECK(!options.output_directory.empty(), "coupler: --out DIR is required");
+    options.solid_endpoint = cli.get("solid-endpoint");
+    options.fluid_endpoint = cli.get("fluid-endpoint");
+    options.connect_timeout_seconds = cli.get_double("connect-timeout");
+    options.step_timeout_seconds = cli.get_double("step-timeout");
+    options.heartbeat_timeout_seconds = cli.get_double("heartbeat-timeout");
+    options.quiet = cli.flag("quiet");
+    coupler::CoSimulation co_simulation(std::move(scene), options);
+    return co_simulation.run();
+  } catch (const SceneFieldError& e) {
+    std::fprintf(stderr, "coupler: %s\n", e.what());
+    return kExitError;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "coupler: %s\n", e.what());
+    return kExitError;
+  }
+}

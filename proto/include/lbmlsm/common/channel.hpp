@@ -1,0 +1,88 @@
+#pragma once
+/// @file channel.hpp
+/// One end of a coupler <-> participant connection over ZeroMQ (docs/protocol.md).
+///
+/// The coupler end binds a ROUTER socket on its endpoint and talks to exactly one participant;
+/// the participant end connects a DEALER socket. Each ZeroMQ message is one serialized
+/// proto::Envelope. ZMTP heartbeats (1 s interval, `heartbeat_timeout` to declare a peer dead)
+/// run in ZeroMQ's I/O thread, so a peer that is busy computing still answers them, while a
+/// peer that was killed or stopped is noticed within seconds: a socket monitor reports the
+/// disconnection and receive() throws PeerGone.
+#include <chrono>
+#include <memory>
+#include <string>
+
+#include <zmq.hpp>
+
+#include "lbmlsm/common/check.hpp"
+#include "lbmlsm/proto/coupling.pb.h"
+
+namespace lbmlsm {
+
+/// The peer process disconnected (crashed, was killed, or stopped answering heartbeats).
+class PeerGone : public Error {
+ public:
+  using Error::Error;
+};
+
+/// No message arrived within the allowed time.
+class PeerTimeout : public Error {
+ public:
+  using Error::Error;
+};
+
+/// Traffic and waiting totals of one channel, in seconds and bytes.
+struct ChannelStatistics {
+  double wait_seconds = 0;      // blocked in receive()
+  double exchange_seconds = 0;  // serialising, sending, parsing
+  std::int64_t bytes_sent = 0;
+  std::int64_t bytes_received = 0;
+  std::int64_t messages_sent = 0;
+  std::int64_t messages_received = 0;
+};
+
+class Channel {
+ public:
+  enum class Side { kCoupler, kParticipant };
+
+  /// Binds (coupler) or connects (participant) to `endpoint` (ipc://... or tcp://...).
+  /// `peer_name` names the other side in error messages ("solid_solver", "coupler").
+  Channel(Side side, const std::string& endpoint, std::string peer_name,
+          std::chrono::milliseconds heartbeat_timeout = std::chrono::milliseconds(5000));
+  ~Channel();
+  Channel(const Channel&) = delete;
+  Channel& operator=(const Channel&) = delete;
+
+  /// Sends one envelope. On the coupler side a peer must have sent a message first.
+  void send(const proto::Envelope& message);
+
+  /// Waits for the next envelope. Throws PeerGone when the peer disconnects, PeerTimeout when
+  /// `timeout` passes (a zero or negative timeout waits forever, still noticing disconnects).
+  proto::Envelope receive(std::chrono::milliseconds timeout);
+
+  const ChannelStatistics& statistics() const { return statistics_; }
+  const std::string& endpoint() const { return endpoint_; }
+  const std::string& peer_name() const { return peer_name_; }
+
+  /// Receives an envelope and checks its body case, turning a peer's Error into lbmlsm::Error.
+  proto::Envelope expect(proto::Envelope::BodyCase body, std::chrono::milliseconds timeout);
+
+ private:
+  void poll_monitor();
+
+  Side side_;
+  std::string endpoint_;
+  std::string peer_name_;
+  zmq::context_t context_;
+  zmq::socket_t socket_;
+  zmq::socket_t monitor_;
+  std::string peer_identity_;  // coupler side: the ROUTER identity of the participant
+  bool peer_connected_ = false;
+  bool peer_gone_ = false;
+  ChannelStatistics statistics_;
+};
+
+/// The name of an envelope's body case ("solid_state", ...), for messages.
+std::string body_name(proto::Envelope::BodyCase body);
+
+}  // namespace lbmlsm

@@ -1,0 +1,80 @@
+#pragma once
+/// @file participant.hpp
+/// The participant side of the protocol (docs/protocol.md), shared by solid_solver and
+/// fluid_solver: handshake, set-up, the request loop, error reporting and shutdown.
+/// A solver implements only what a step computes.
+#include <chrono>
+#include <string>
+#include <vector>
+
+#include "lbmlsm/common/channel.hpp"
+#include "lbmlsm/common/stopwatch.hpp"
+
+namespace lbmlsm {
+
+class Participant {
+ public:
+  /// Connects to the coupler at `endpoint` as `role`.
+  Participant(proto::Role role, const std::string& endpoint, std::string implementation,
+              std::vector<std::string> capabilities);
+
+  /// Hello -> Welcome. A refusal (e.g. protocol version mismatch) throws lbmlsm::Error.
+  void handshake(std::chrono::milliseconds timeout);
+
+  /// Waits for Setup.
+  proto::Setup receive_setup(std::chrono::milliseconds timeout);
+
+  /// Sends Ready (after a successful set-up).
+  void send_ready(const proto::Ready& ready);
+
+  /// Waits for the next request (a step message or Shutdown). The time spent waiting is
+  /// accounted as this step's wait time.
+  proto::Envelope next_request();
+
+  /// Sends a step reply. `timing` gets this step's wait and exchange seconds filled in, and
+  /// the totals are accumulated.
+  void send_reply(proto::Envelope& reply, proto::StepTiming* timing, double compute_seconds);
+
+  /// Reports a fatal error to the coupler (best effort; never throws).
+  void send_error(const std::string& message, std::int64_t step) noexcept;
+
+  /// Answers Shutdown with Goodbye carrying the totals.
+  void send_goodbye(std::int64_t steps) noexcept;
+
+  const proto::StepTiming& totals() const { return totals_; }
+  Channel& channel() { return channel_; }
+
+ private:
+  proto::Role role_;
+  std::string implementation_;
+  std::vector<std::string> capabilities_;
+  Channel channel_;
+  proto::StepTiming totals_;
+  double last_wait_ = 0;
+  double last_exchange_ = 0;
+};
+
+/// Copies a structure-of-arrays field into a packed node-major float64 array [x0,y0,z0,...].
+template <class Field>
+void pack_xyz(const Field& x, const Field& y, const Field& z,
+              google::protobuf::RepeatedField<double>* out) {
+  const std::size_t n = x.size();
+  out->Resize(static_cast<int>(3 * n), 0.0);
+  double* d = out->mutable_data();
+  for (std::size_t i = 0; i < n; ++i) {
+    d[3 * i] = x[i];
+    d[3 * i + 1] = y[i];
+    d[3 * i + 2] = z[i];
+  }
+}
+
+/// Exit codes shared by the lbmlsm executables.
+enum ExitCode : int {
+  kExitSuccess = 0,
+  kExitError = 1,        // the run failed (bad input, refused physics, solver error)
+  kExitUsage = 2,        // bad command line
+  kExitPeerGone = 3,     // the other side went away
+  kExitInterrupted = 130 // SIGINT/SIGTERM
+};
+
+}  // namespace lbmlsm

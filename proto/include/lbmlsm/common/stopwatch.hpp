@@ -1,0 +1,21 @@
+#pragma once
+/// @file stopwatch.hpp
+/// Wall-clock timing (steady clock) for per-step compute/exchange/wait accounting.
+#include <chrono>
+
+namespace lbmlsm {
+
+class Stopwatch {
+ public:
+  Stopwatch() : start_(std::chrono::steady_clock::now()) {}
+  /// Seconds since construction or the last restart().
+  double seconds() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+  void restart() { start_ = std::chrono::steady_clock::now(); }
+
+ private:
+  std::chrono::steady_clock::time_point start_;
+};
+
+}  // namespace lbmlsm

@@ -1,0 +1,166 @@
+#include "lbmlsm/common/channel.hpp"
+
+#include <atomic>
+#include <cstring>
+#include <sstream>
+
+#include "lbmlsm/common/stopwatch.hpp"
+
+namespace lbmlsm {
+
+namespace {
+std::atomic<int> monitor_counter{0};
+}
+
+std::string body_name(proto::Envelope::BodyCase body) {
+  if (body == proto::Envelope::BODY_NOT_SET) return "(empty envelope)";
+  const auto* field = proto::Envelope::descriptor()->FindFieldByNumber(static_cast<int>(body));
+  return field != nullptr ? field->name() : "(unknown message " + std::to_string(body) + ")";
+}
+
+Channel::Channel(Side side, const std::string& endpoint, std::string peer_name,
+                 std::chrono::milliseconds heartbeat_timeout)
+    : side_(side), endpoint_(endpoint), peer_name_(std::move(peer_name)), context_(1) {
+  socket_ = zmq::socket_t(context_, side == Side::kCoupler ? zmq::socket_type::router
+                                                           : zmq::socket_type::dealer);
+  socket_.set(zmq::sockopt::linger, 2000);  // deliver a last Goodbye/Error, bounded
+  // ZMTP heartbeats: answered by the I/O thread even while the peer computes.
+  socket_.set(zmq::sockopt::heartbeat_ivl, 1000);
+  socket_.set(zmq::sockopt::heartbeat_timeout, static_cast<int>(heartbeat_timeout.count()));
+  socket_.set(zmq::sockopt::heartbeat_ttl, static_cast<int>(heartbeat_timeout.count()));
+  if (side == Side::kCoupler) socket_.set(zmq::sockopt::router_mandatory, 1);
+
+  const std::string monitor_address =
+      "inproc://lbmlsm-monitor-" + std::to_string(monitor_counter.fetch_add(1));
+  LBMLSM_CHECK(zmq_socket_monitor(socket_.handle(), monitor_address.c_str(),
+                                  ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_CONNECTED |
+                                      ZMQ_EVENT_DISCONNECTED) == 0,
+               "cannot monitor ZeroMQ socket: " << zmq_strerror(zmq_errno()));
+  monitor_ = zmq::socket_t(context_, zmq::socket_type::pair);
+  monitor_.connect(monitor_address);
+  try {
+    if (side == Side::kCoupler) {
+      socket_.bind(endpoint);
+    } else {
+      socket_.connect(endpoint);
+    }
+  } catch (const zmq::error_t& e) {
+    LBMLSM_CHECK(false, "cannot " << (side == Side::kCoupler ? "bind" : "connect to")
+                                  << " endpoint '" << endpoint << "': " << e.what());
+  }
+}
+
+Channel::~Channel() {
+  zmq_socket_monitor(socket_.handle(), nullptr, 0);
+}
+
+void Channel::poll_monitor() {
+  while (true) {
+    zmq::message_t event;
+    if (!monitor_.recv(event, zmq::recv_flags::dontwait)) return;
+    zmq::message_t address;
+    (void)monitor_.recv(address, zmq::recv_flags::dontwait);
+    if (event.size() < 6) continue;
+    std::uint16_t id = 0;
+    std::memcpy(&id, event.data(), sizeof id);
+    if (id == ZMQ_EVENT_ACCEPTED || id == ZMQ_EVENT_CONNECTED) {
+      peer_connected_ = true;
+    } else if (id == ZMQ_EVENT_DISCONNECTED && peer_connected_) {
+      peer_gone_ = true;
+    }
+  }
+}
+
+void Channel::send(const proto::Envelope& message) {
+  Stopwatch clock;
+  poll_monitor();
+  LBMLSM_CHECK(!peer_gone_, "cannot send " << body_name(message.body_case()) << " to "
+                                            << peer_name_ << ": it has disconnected");
+  std::string bytes;
+  LBMLSM_CHECK(message.SerializeToString(&bytes), "cannot serialise " << body_name(message.body_case()));
+  try {
+    if (side_ == Side::kCoupler) {
+      LBMLSM_ASSERT(!peer_identity_.empty());
+      socket_.send(zmq::buffer(peer_identity_), zmq::send_flags::sndmore);
+    }
+    zmq::message_t frame(bytes.data(), bytes.size());
+    socket_.send(frame, zmq::send_flags::none);
+  } catch (const zmq::error_t& e) {
+    throw PeerGone("cannot send " + body_name(message.body_case()) + " to " + peer_name_ + ": " +
+                   e.what());
+  }
+  statistics_.bytes_sent += static_cast<std::int64_t>(bytes.size());
+  statistics_.messages_sent += 1;
+  statistics_.exchange_seconds += clock.seconds();
+}
+
+proto::Envelope Channel::receive(std::chrono::milliseconds timeout) {
+  Stopwatch waiting;
+  const bool forever = timeout.count() <= 0;
+  while (true) {
+    poll_monitor();
+    if (peer_gone_) {
+      statistics_.wait_seconds += waiting.seconds();
+      throw PeerGone(peer_name_ + " disconnected (process ended, was killed, or stopped answering "
+                                  "heartbeats)");
+    }
+    zmq::pollitem_t items[] = {{socket_.handle(), 0, ZMQ_POLLIN, 0},
+                               {monitor_.handle(), 0, ZMQ_POLLIN, 0}};
+    long slice = 200;  // ms; also bounds how late a disconnect is noticed
+    if (!forever) {
+      const double left_ms = static_cast<double>(timeout.count()) - 1000.0 * waiting.seconds();
+      if (left_ms <= 0) {
+        statistics_.wait_seconds += waiting.seconds();
+        std::ostringstream s;
+        s << "no message from " << peer_name_ << " within " << timeout.count() / 1000.0 << " s";
+        throw PeerTimeout(s.str());
+      }
+      slice = std::min<long>(slice, static_cast<long>(left_ms) + 1);
+    }
+    zmq::poll(items, 2, std::chrono::milliseconds(slice));
+    if (items[0].revents & ZMQ_POLLIN) break;
+  }
+  statistics_.wait_seconds += waiting.seconds();
+
+  Stopwatch clock;
+  zmq::message_t frame;
+  if (side_ == Side::kCoupler) {
+    zmq::message_t identity;
+    (void)socket_.recv(identity);
+    std::string id(static_cast<const char*>(identity.data()), identity.size());
+    if (peer_identity_.empty()) peer_identity_ = id;
+    LBMLSM_CHECK(id == peer_identity_, "a second process connected to the " << peer_name_
+                                                                            << " endpoint " << endpoint_);
+  }
+  (void)socket_.recv(frame);
+  while (socket_.get(zmq::sockopt::rcvmore)) {
+    zmq::message_t extra;
+    (void)socket_.recv(extra);
+  }
+  proto::Envelope message;
+  LBMLSM_CHECK(message.ParseFromArray(frame.data(), static_cast<int>(frame.size())),
+               "malformed message from " << peer_name_ << " (" << frame.size()
+                                         << " bytes): not a lbmlsm.proto.Envelope");
+  statistics_.bytes_received += static_cast<std::int64_t>(frame.size());
+  statistics_.messages_received += 1;
+  statistics_.exchange_seconds += clock.seconds();
+  return message;
+}
+
+proto::Envelope Channel::expect(proto::Envelope::BodyCase body, std::chrono::milliseconds timeout) {
+  proto::Envelope message = receive(timeout);
+  if (message.body_case() == proto::Envelope::kError) {
+    std::ostringstream s;
+    s << peer_name_ << " reported an error";
+    if (message.error().step() > 0) s << " at step " << message.error().step();
+    s << ": " << message.error().message();
+    throw Error(s.str());
+  }
+  LBMLSM_CHECK(message.body_case() == body, "protocol error: expected " << body_name(body)
+                                                                         << " from " << peer_name_
+                                                                         << ", got "
+                                                                         << body_name(message.body_case()));
+  return message;
+}
+
+}  // namespace lbmlsm

@@ -1,0 +1,87 @@
+#include "lbmlsm/common/participant.hpp"
+
+#include <unistd.h>
+
+namespace lbmlsm {
+
+Participant::Participant(proto::Role role, const std::string& endpoint, std::string implementation,
+                         std::vector<std::string> capabilities)
+    : role_(role),
+      implementation_(std::move(implementation)),
+      capabilities_(std::move(capabilities)),
+      channel_(Channel::Side::kParticipant, endpoint, "coupler") {}
+
+void Participant::handshake(std::chrono::milliseconds timeout) {
+  proto::Envelope hello;
+  auto* h = hello.mutable_hello();
+  h->set_role(role_);
+  h->set_protocol_version(proto::PROTOCOL_VERSION_CURRENT);
+  h->set_implementation(implementation_);
+  for (const auto& c : capabilities_) h->add_capabilities(c);
+  h->set_pid(static_cast<std::int64_t>(::getpid()));
+  channel_.send(hello);
+  try {
+    channel_.expect(proto::Envelope::kWelcome, timeout);
+  } catch (const PeerTimeout&) {
+    throw PeerTimeout("no answer from the coupler at " + channel_.endpoint() + " within " +
+                      std::to_string(timeout.count() / 1000) + " s (is it running?)");
+  }
+}
+
+proto::Setup Participant::receive_setup(std::chrono::milliseconds timeout) {
+  return channel_.expect(proto::Envelope::kSetup, timeout).setup();
+}
+
+void Participant::send_ready(const proto::Ready& ready) {
+  proto::Envelope message;
+  *message.mutable_ready() = ready;
+  channel_.send(message);
+}
+
+proto::Envelope Participant::next_request() {
+  const double wait_before = channel_.statistics().wait_seconds;
+  const double exchange_before = channel_.statistics().exchange_seconds;
+  proto::Envelope request = channel_.receive(std::chrono::milliseconds(0));
+  last_wait_ = channel_.statistics().wait_seconds - wait_before;
+  last_exchange_ = channel_.statistics().exchange_seconds - exchange_before;
+  if (request.body_case() == proto::Envelope::kError) {
+    throw Error("coupler reported an error: " + request.error().message());
+  }
+  return request;
+}
+
+void Participant::send_reply(proto::Envelope& reply, proto::StepTiming* timing,
+                             double compute_seconds) {
+  // The reply carries this step's own timings; its send time is counted in the next step.
+  timing->set_compute_seconds(compute_seconds);
+  timing->set_wait_seconds(last_wait_);
+  timing->set_exchange_seconds(last_exchange_);
+  const double exchange_before = channel_.statistics().exchange_seconds;
+  channel_.send(reply);
+  const double send_seconds = channel_.statistics().exchange_seconds - exchange_before;
+  totals_.set_compute_seconds(totals_.compute_seconds() + compute_seconds);
+  totals_.set_wait_seconds(totals_.wait_seconds() + last_wait_);
+  totals_.set_exchange_seconds(totals_.exchange_seconds() + last_exchange_ + send_seconds);
+}
+
+void Participant::send_error(const std::string& message, std::int64_t step) noexcept {
+  try {
+    proto::Envelope e;
+    e.mutable_error()->set_message(message);
+    e.mutable_error()->set_step(step);
+    channel_.send(e);
+  } catch (...) {
+  }
+}
+
+void Participant::send_goodbye(std::int64_t steps) noexcept {
+  try {
+    proto::Envelope g;
+    *g.mutable_goodbye()->mutable_totals() = totals_;
+    g.mutable_goodbye()->set_steps(steps);
+    channel_.send(g);
+  } catch (...) {
+  }
+}
+
+}  // namespace lbmlsm

@@ -1,0 +1,209 @@
+#include "solid_process.hpp"
+
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <sstream>
+
+#include "lbmlsm/common/participant.hpp"
+#include "lbmlsm/common/scene.hpp"
+#include "lbmlsm/common/stopwatch.hpp"
+#include "lbmlsm/solid/shell_lattice.hpp"
+#include "lbmlsm/solid/spring_network.hpp"
+
+namespace lbmlsm::solid {
+
+namespace {
+
+Eigen::Vector3d to_eigen(const proto::Vec3& v) { return {v.x(), v.y(), v.z()}; }
+
+void set_vec3(proto::Vec3* out, const Eigen::Vector3d& v) {
+  out->set_x(v.x());
+  out->set_y(v.y());
+  out->set_z(v.z());
+}
+
+}  // namespace
+
+SolidModelSetup build_solid_model(const proto::Scenario& scenario, bool fluid_present) {
+  Stopwatch clock;
+  const proto::Shell& shell = scenario.shell();
+  LBMLSM_CHECK(shell.model() == proto::LATTICE_SPRING,
+               "shell.model = " << proto::SolidModel_Name(shell.model())
+                                << " is not implemented by solid_solver (only LATTICE_SPRING)");
+  SolidModelSetup model;
+  model.reference_center = to_eigen(shell.center());
+  const auto sites = spherical_shell_sites(shell.middle_radius(), shell.thickness());
+  LBMLSM_CHECK(!sites.empty(), "shell with R = " << shell.middle_radius() << ", h = "
+                                                 << shell.thickness() << " contains no lattice node");
+  SpringNetwork network(sites, model.reference_center, shell.young_modulus(), shell.density());
+  try {
+    model.stability = check_stability(network, shell.substeps(), 1.0);
+  } catch (const Error& e) {
+    throw SceneFieldError({"shell", "substeps"},
+                          "shell.substeps = " + std::to_string(shell.substeps()) + ": " + e.what());
+  }
+  model.solver =
+      std::make_unique<LatticeSpringSolver>(std::move(network), model.stability.substeps, 1.0);
+  if (shell.initial_radial_strain() != 0.0)
+    model.solver->apply_radial_strain(model.reference_center, shell.initial_radial_strain());
+  model.solver->set_uniform_velocity(to_eigen(shell.initial_velocity()));
+
+  if (fluid_present) {
+    const double b = shell.middle_radius() - 0.5 * shell.thickness();
+    const double reach = b + scenario.coupling().cutoff() + 2.0;
+    const NodeArrays& X = model.solver->network().reference_positions();
+    for (std::size_t i = 0; i < X.size(); ++i) {
+      const Eigen::Vector3d d = Eigen::Vector3d(X.x[i], X.y[i], X.z[i]) - model.reference_center;
+      if (d.norm() <= reach) model.interface_nodes.push_back(static_cast<std::int64_t>(i));
+    }
+  }
+  model.build_seconds = clock.seconds();
+  return model;
+}
+
+proto::SolverPlan solid_plan(const SolidModelSetup& model) {
+  const SpringNetwork& network = model.solver->network();
+  proto::SolverPlan plan;
+  plan.set_node_count(static_cast<std::int64_t>(network.node_count()));
+  plan.set_active_node_count(static_cast<std::int64_t>(network.node_count()));
+  plan.set_bond_count(static_cast<std::int64_t>(network.bond_count()));
+  plan.set_substeps(model.stability.substeps);
+  plan.set_time_step(model.stability.lsm_time_step);
+  plan.set_max_angular_frequency(model.stability.omega_max);
+  plan.set_stability_limit_time_step(model.stability.stability_limit_dt);
+  // 4 NodeArrays of state + reference + external force (3 doubles each) + 18 int32 neighbours.
+  const std::int64_t n = plan.node_count();
+  plan.set_memory_bytes(n * (6 * 3 * 8 + 18 * 4));
+  std::ostringstream s;
+  s << "lattice spring shell: " << n << " nodes, " << plan.bond_count() << " springs (k = "
+    << network.spring_constant() << ", M = " << network.node_mass() << "), omega_max = "
+    << model.stability.omega_max << ", " << plan.substeps() << " LSM substeps of dt = "
+    << plan.time_step() << " (stability limit " << plan.stability_limit_time_step() << ")";
+  if (!model.interface_nodes.empty()) s << ", " << model.interface_nodes.size() << " interface nodes";
+  plan.set_description(s.str());
+  return plan;
+}
+
+proto::SolidObservables solid_observables(const SolidModelSetup& model) {
+  const SolidObservables o = model.solver->observables(model.reference_center);
+  proto::SolidObservables out;
+  out.set_mean_radial_displacement(o.mean_radial_displacement);
+  set_vec3(out.mutable_mean_velocity(), o.mean_velocity);
+  set_vec3(out.mutable_center_of_mass(), o.center_of_mass);
+  out.set_kinetic_energy(o.kinetic_energy);
+  out.set_elastic_energy(o.elastic_energy);
+  return out;
+}
+
+namespace {
+
+volatile std::sig_atomic_t g_stop_signal = 0;
+void on_signal(int signal) { g_stop_signal = signal; }
+
+/// Copies the interface nodes' positions and velocities into the reply.
+void fill_interface_state(const SolidModelSetup& model, proto::SolidState* state) {
+  const auto& ids = model.interface_nodes;
+  const NodeArrays& x = model.solver->positions();
+  const NodeArrays& v = model.solver->velocities();
+  state->mutable_positions()->Resize(static_cast<int>(3 * ids.size()), 0.0);
+  state->mutable_velocities()->Resize(static_cast<int>(3 * ids.size()), 0.0);
+  double* p = state->mutable_positions()->mutable_data();
+  double* u = state->mutable_velocities()->mutable_data();
+  for (std::size_t k = 0; k < ids.size(); ++k) {
+    const auto i = static_cast<std::size_t>(ids[k]);
+    p[3 * k] = x.x[i], p[3 * k + 1] = x.y[i], p[3 * k + 2] = x.z[i];
+    u[3 * k] = v.x[i], u[3 * k + 1] = v.y[i], u[3 * k + 2] = v.z[i];
+  }
+}
+
+}  // namespace
+
+int run_solid_participant(const std::string& endpoint, double connect_timeout_seconds) {
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  std::int64_t step = 0;
+  std::unique_ptr<Participant> link;
+  try {
+    link = std::make_unique<Participant>(proto::ROLE_SOLID, endpoint, "solid_solver " LBMLSM_VERSION,
+                                         std::vector<std::string>{"lattice_spring"});
+    const auto connect_timeout =
+        std::chrono::milliseconds(static_cast<long>(1000 * connect_timeout_seconds));
+    link->handshake(connect_timeout);
+    const proto::Setup setup = link->receive_setup(connect_timeout);
+    SolidModelSetup model;
+    try {
+      model = build_solid_model(setup.scenario(), setup.fluid_present());
+    } catch (const Error& e) {
+      link->send_error(e.what(), 0);
+      std::fprintf(stderr, "solid_solver: %s\n", e.what());
+      return kExitError;
+    }
+    proto::Ready ready;
+    *ready.mutable_plan() = solid_plan(model);
+    *ready.mutable_solid_observables() = solid_observables(model);
+    auto* interface = ready.mutable_interface();
+    interface->set_node_mass(model.solver->network().node_mass());
+    const NodeArrays& X = model.solver->network().reference_positions();
+    for (auto id : model.interface_nodes) {
+      interface->add_node_ids(id);
+      const auto i = static_cast<std::size_t>(id);
+      interface->add_reference_positions(X.x[i]);
+      interface->add_reference_positions(X.y[i]);
+      interface->add_reference_positions(X.z[i]);
+    }
+    link->send_ready(ready);
+
+    NodeArrays& external = model.solver->external_forces();
+    const auto& ids = model.interface_nodes;
+    while (true) {
+      if (g_stop_signal != 0) {
+        link->send_error("solid_solver interrupted by signal " + std::to_string(g_stop_signal), step);
+        return kExitInterrupted;
+      }
+      proto::Envelope request = link->next_request();
+      if (request.body_case() == proto::Envelope::kShutdown) {
+        link->send_goodbye(step);
+        return kExitSuccess;
+      }
+      LBMLSM_CHECK(request.body_case() == proto::Envelope::kSolidStep,
+                   "protocol error: expected solid_step or shutdown, got " << body_name(request.body_case()));
+      const proto::SolidStep& request_step = request.solid_step();
+      LBMLSM_CHECK(request_step.step() == step + 1, "protocol error: expected step "
+                                                        << step + 1 << ", coupler sent step "
+                                                        << request_step.step());
+      Stopwatch compute;
+      const auto& forces = request_step.fluid_forces();
+      if (forces.size() > 0) {
+        LBMLSM_CHECK(forces.size() == static_cast<int>(3 * ids.size()),
+                     "protocol error: " << forces.size() << " fluid force values for "
+                                        << ids.size() << " interface nodes (expected "
+                                        << 3 * ids.size() << ")");
+        for (std::size_t k = 0; k < ids.size(); ++k) {
+          const auto i = static_cast<std::size_t>(ids[k]);
+          external.x[i] = forces[3 * k];
+          external.y[i] = forces[3 * k + 1];
+          external.z[i] = forces[3 * k + 2];
+        }
+      }
+      model.solver->advance();  // Eq. (11), `substeps` times
+      step = request_step.step();
+      proto::Envelope reply;
+      proto::SolidState* state = reply.mutable_solid_state();
+      state->set_step(step);
+      if (!ids.empty()) fill_interface_state(model, state);
+      if (request_step.want_observables()) *state->mutable_observables() = solid_observables(model);
+      link->send_reply(reply, state->mutable_timing(), compute.seconds());
+    }
+  } catch (const PeerGone& e) {
+    std::fprintf(stderr, "solid_solver: the coupler went away at step %lld: %s\n",
+                 static_cast<long long>(step), e.what());
+    return kExitPeerGone;
+  } catch (const std::exception& e) {
+    if (link) link->send_error(e.what(), step);
+    std::fprintf(stderr, "solid_solver: error at step %lld: %s\n", static_cast<long long>(step), e.what());
+    return kExitError;
+  }
+}
+
+}  // namespace lbmlsm::solid
