@@ -1,0 +1,12 @@
+# lbmlsm::solid tests (lattice spring model, paper Sec. II B / III A). Run: ctest -L solid
+lbmlsm_add_gtest(solid_tests
+  SOURCES
+    test_elastic_constants.cpp
+    test_wave_speed.cpp
+    test_verlet_energy.cpp
+    test_forces.cpp
+    test_shell_lattice.cpp
+    test_stability.cpp
+    test_breathing.cpp
+  LIBS lbmlsm::solid
+  LABELS solid)

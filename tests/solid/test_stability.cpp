@@ -1,0 +1,127 @@
+// Test 7: the highest normal-mode frequency and the velocity-Verlet stability check.
+//
+// Infinite-lattice dynamical matrix of the {100}+{110} network:
+//   D(q)_αβ = (k/M) Σ_j n_α n_β (1 − cos q·e_j)   (18 neighbours e_j, n = e/|e|).
+// Its maximum is the longitudinal mode at q = (π,0,0): D_xx = (k/M)[2·2 + 8·½·2] = 12k/M.
+// A finite network's spectrum lies below it (removing springs only lowers the Rayleigh
+// quotient); near the maximum D ≈ 12 − 3δx² − δy² − δz² (k/M) with δ ~ π/L, so a 24³ cube is
+// within ~5π²/(12·24²) ≈ 0.7 % of 12k/M.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "lbmlsm/common/check.hpp"
+#include "lbmlsm/solid/shell_lattice.hpp"
+#include "lbmlsm/solid/time_step_stability.hpp"
+#include "solid_test_support.hpp"
+
+namespace lbmlsm::solid {
+namespace {
+
+constexpr double kE = 67.5, kRho = 11.25;  // k = 27, M = 11.25: 12k/M = 28.8, ω = 5.3666
+
+TEST(SolidStability, MaxEigenvalueOfLargeCubeIsTwelveKOverM) {
+  const SpringNetwork net(test::box_sites(24, 24, 24), Eigen::Vector3d::Zero(), kE, kRho);
+  const double k_over_m = net.spring_constant() / net.node_mass();
+  const double estimate = net.estimate_max_eigenvalue();
+  const double bound = net.gershgorin_max_eigenvalue();
+  LBMLSM_REPORT("24^3 cube: Lanczos lambda_max = %.6f = %.5f x 12k/M; Gershgorin %.4f = %.4f k/M",
+                estimate, estimate / (12.0 * k_over_m), bound, bound / k_over_m);
+  EXPECT_NEAR(estimate / (12.0 * k_over_m), 1.0, 0.02);
+  EXPECT_LE(estimate, 12.0 * k_over_m * (1.0 + 1e-12));  // finite network ≤ infinite lattice
+  EXPECT_GE(bound, estimate);
+  // Full node: |D_αα| = 6k/M, Σ|off-diagonal| = 10k/M.
+  EXPECT_NEAR(bound / k_over_m, 16.0, 1e-12);
+
+  // The zone-boundary mode itself: u_x = (−1)^i has Rayleigh quotient close to 12k/M
+  // (less only through the missing springs at the free faces), and the Lanczos value beats it.
+  NodeArrays u, du;
+  u.resize(net.node_count());
+  for (std::size_t i = 0; i < u.size(); ++i) u.x[i] = (net.sites()[i].x() % 2 == 0) ? 1.0 : -1.0;
+  net.apply_dynamical_matrix(u, du);
+  double num = 0.0, den = 0.0;
+  for (std::size_t i = 0; i < u.size(); ++i) {
+    num += u.x[i] * du.x[i];
+    den += u.x[i] * u.x[i];
+  }
+  EXPECT_LE(num / den, estimate);
+  EXPECT_GT(num / den, 0.85 * 12.0 * k_over_m);
+}
+
+TEST(SolidStability, GershgorinBoundsEstimateOnShell) {
+  const SpringNetwork net(spherical_shell_sites(12.0, 4.0), Eigen::Vector3d::Zero(), kE, kRho);
+  const double estimate = net.estimate_max_eigenvalue();
+  EXPECT_GE(net.gershgorin_max_eigenvalue(), estimate);
+  EXPECT_LE(estimate, 12.0 * net.spring_constant() / net.node_mass() * (1.0 + 1e-12));
+  // More iterations can only raise the extreme Ritz value towards the maximum.
+  EXPECT_LE(net.estimate_max_eigenvalue(30), estimate * (1.0 + 1e-12));
+}
+
+std::string failure(const SpringNetwork& net, int substeps, double dt = 1.0) {
+  try {
+    check_stability(net, substeps, dt);
+  } catch (const lbmlsm::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// The paper's material, E = 67.5 and ρ_s = 11.25, with one LSM step per LBM step is unstable:
+// ω_max ≈ √(12k/M) = 5.37 > 2. Smallest stable count: ⌈ω_max/2⌉ = 3 (3 → ω_maxΔt ≈ 1.82 with
+// the 1.02 safety factor); the automatic choice, ω_maxΔt ≤ 1.5, gives 4.
+TEST(SolidStability, PaperMaterialRefusedAtOneAndTwoSubsteps) {
+  const SpringNetwork net(spherical_shell_sites(12.0, 4.0), Eigen::Vector3d::Zero(), kE, kRho);
+  for (int n : {1, 2}) {
+    const std::string msg = failure(net, n);
+    ASSERT_FALSE(msg.empty()) << "substeps " << n << " accepted";
+    for (const char* part : {"E = 67.5", "rho_s = 11.25", "k = 2E/5 = 27", "M = 11.25",
+                             "omega_max = ", "substeps = ", "2/omega_max", "substeps >= 3"}) {
+      EXPECT_NE(msg.find(part), std::string::npos) << "missing '" << part << "' in: " << msg;
+    }
+    if (n == 1) LBMLSM_REPORT("substeps 1 refused: %s", msg.c_str());
+  }
+  for (int n : {3, 4, 8}) {
+    const StabilityReport r = check_stability(net, n);
+    EXPECT_EQ(r.substeps, n);
+    EXPECT_DOUBLE_EQ(r.lsm_time_step, 1.0 / n);
+    EXPECT_LT(r.omega_max * r.lsm_time_step, 2.0);
+  }
+  const StabilityReport chosen = check_stability(net, 0);
+  LBMLSM_REPORT(
+      "R=12 h=4 shell: omega_max = %.5f (estimate %.5f, bound %.5f, sqrt(12k/M) = %.5f), limit dt "
+      "= %.5f, chosen substeps %d",
+      chosen.omega_max, chosen.omega_max_estimate, chosen.omega_max_bound,
+      std::sqrt(12.0 * net.spring_constant() / net.node_mass()), chosen.stability_limit_dt,
+      chosen.substeps);
+  EXPECT_EQ(chosen.substeps, 4);
+  EXPECT_LE(chosen.omega_max * chosen.lsm_time_step, 1.5);
+  EXPECT_NEAR(chosen.omega_max, 1.02 * chosen.omega_max_estimate, 1e-12);
+  EXPECT_LE(chosen.omega_max, chosen.omega_max_bound);
+  EXPECT_DOUBLE_EQ(chosen.stability_limit_dt, 2.0 / chosen.omega_max);
+  EXPECT_THROW(check_stability(net, -1), lbmlsm::Error);
+}
+
+// Exact boundary: with the coupling step tuned so that ω_max Δt/n straddles 2 by 1e-9.
+TEST(SolidStability, ExactBoundary) {
+  const SpringNetwork net(spherical_shell_sites(12.0, 4.0), Eigen::Vector3d::Zero(), kE, kRho);
+  const double omega = check_stability(net, 0).omega_max;
+  for (int n : {1, 3, 4}) {
+    const double limit_coupling_dt = 2.0 * n / omega;  // ω (Δt_c/n) = 2
+    EXPECT_NO_THROW(check_stability(net, n, limit_coupling_dt * (1.0 - 1e-9))) << n;
+    EXPECT_FALSE(failure(net, n, limit_coupling_dt * (1.0 + 1e-9)).empty()) << n;
+  }
+  // choose_substeps: smallest n with ω Δt / n ≤ target, including exact ties.
+  EXPECT_EQ(choose_substeps(5.3666, 1.0), 4);   // 5.3666/4 = 1.34
+  EXPECT_EQ(choose_substeps(6.0, 1.0), 4);      // 6/4 = 1.5 exactly: allowed
+  EXPECT_EQ(choose_substeps(6.0000001, 1.0), 5);
+  EXPECT_EQ(choose_substeps(1.0, 1.0), 1);
+  EXPECT_EQ(choose_substeps(0.0, 1.0), 1);
+  EXPECT_EQ(choose_substeps(5.3666, 1.0, 1.0), 6);
+  EXPECT_THROW(choose_substeps(1.0, 1.0, 2.0), lbmlsm::Error);
+  EXPECT_THROW(choose_substeps(-1.0, 1.0), lbmlsm::Error);
+  EXPECT_THROW(choose_substeps(1.0, 0.0), lbmlsm::Error);
+}
+
+}  // namespace
+}  // namespace lbmlsm::solid
