@@ -1,0 +1,180 @@
+// bench_fluid: lattice updates per second of lbmlsm::fluid's kernels, and the fraction of the
+// memory-bandwidth roofline the fast kernel reaches.
+//
+// Roofline: a D3Q19 update in float64 must read and write 19 doubles, 19 × 8 × 2 = 304 bytes,
+// so bandwidth / 304 B is the most lattice updates per second any scheme can reach. The
+// bandwidth is measured in the same run by an in-place read-modify-write stream
+// a[i] = s·a[i] + t over a 1 GiB array (2 × 8 bytes per element, no write-allocate), like the
+// in-place AA pattern of the kernel. Figures are medians over repetitions; the machine is shared,
+// so rerun when it is quiet.
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "lbmlsm/common/check.hpp"
+#include "lbmlsm/fluid/fast_fluid_lattice.hpp"
+#include "lbmlsm/fluid/reference_fluid_lattice.hpp"
+
+namespace {
+
+using lbmlsm::fluid::FastFluidLattice;
+using lbmlsm::fluid::FluidLattice;
+using lbmlsm::fluid::Grid;
+using lbmlsm::fluid::ReferenceFluidLattice;
+using lbmlsm::fluid::RelaxationParameters;
+using Clock = std::chrono::steady_clock;
+
+constexpr double kBytesPerUpdate = 19 * 8 * 2;
+
+struct Options {
+  std::vector<int> sizes{128, 256};
+  int repetitions = 5;
+  int reference_size = 32;
+  double stream_gib = 1.0;
+};
+
+void print_help() {
+  std::printf(
+      "Usage: bench_fluid [--sizes N,N,...] [--repetitions R] [--reference-size N]\n"
+      "                   [--stream-gib G] [--help]\n\n"
+      "Measures the fast D3Q19 kernel (lbmlsm::fluid::FastFluidLattice) on a fully fluid\n"
+      "periodic N^3 box (default N = 128 and 256), lambda = lambda_B = -1, after a warm-up, as\n"
+      "the median of R timed repetitions (default 5). Before each size it measures the memory\n"
+      "bandwidth with an in-place stream a[i] = s*a[i] + t over a G GiB array (default 1; 16\n"
+      "bytes per element, median of 7) and prints\n"
+      "  fluid N^3: <MLUPS> MLUPS, bandwidth <GB/s> GB/s, roofline fraction <MLUPS/(BW/304 B)>\n"
+      "Then the reference kernel at --reference-size (default 32) for comparison.\n"
+      "Threads: OpenMP (OMP_NUM_THREADS; set OMP_PROC_BIND=close OMP_PLACES=cores to pin).\n");
+}
+
+std::vector<int> parse_sizes(const std::string& text) {
+  std::vector<int> sizes;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    const int n = std::atoi(item.c_str());
+    LBMLSM_CHECK(n >= 4, "--sizes: '" << item << "' is not a lattice size >= 4");
+    sizes.push_back(n);
+  }
+  LBMLSM_CHECK(!sizes.empty(), "--sizes: no size given");
+  return sizes;
+}
+
+Options parse(int argc, char** argv) {
+  Options o;
+  for (int a = 1; a < argc; ++a) {
+    const std::string arg = argv[a];
+    const auto value = [&]() -> std::string {
+      LBMLSM_CHECK(a + 1 < argc, arg << " needs a value (see --help)");
+      return argv[++a];
+    };
+    if (arg == "--help" || arg == "-h") {
+      print_help();
+      std::exit(0);
+    } else if (arg == "--sizes") {
+      o.sizes = parse_sizes(value());
+    } else if (arg == "--repetitions") {
+      o.repetitions = std::atoi(value().c_str());
+      LBMLSM_CHECK(o.repetitions >= 1, "--repetitions must be >= 1");
+    } else if (arg == "--reference-size") {
+      o.reference_size = std::atoi(value().c_str());
+      LBMLSM_CHECK(o.reference_size >= 0, "--reference-size must be >= 0 (0 = skip)");
+    } else if (arg == "--stream-gib") {
+      o.stream_gib = std::atof(value().c_str());
+      LBMLSM_CHECK(o.stream_gib > 0.0, "--stream-gib must be positive");
+    } else {
+      LBMLSM_CHECK(false, "unknown argument '" << arg << "' (see --help)");
+    }
+  }
+  return o;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+/// In-place read-modify-write stream bandwidth in GB/s (1e9 bytes/s), median of `reps`.
+double stream_bandwidth(double gib, int reps) {
+  const auto n = static_cast<std::int64_t>(gib * (1 << 30) / sizeof(double));
+  std::unique_ptr<double[]> a(new double[static_cast<std::size_t>(n)]);  // not touched yet
+  double* p = a.get();
+#pragma omp parallel for schedule(static)
+  for (std::int64_t i = 0; i < n; ++i) p[i] = 1.0;  // first touch by the streaming threads
+  const double s = 0.999999, t = 1e-6;
+  std::vector<double> times;
+  for (int r = 0; r < reps + 1; ++r) {  // the first pass is a warm-up
+    const auto start = Clock::now();
+#pragma omp parallel for schedule(static)
+    for (std::int64_t i = 0; i < n; ++i) p[i] = s * p[i] + t;
+    const double dt = seconds_since(start);
+    if (r > 0) times.push_back(dt);
+  }
+  volatile double sink = p[n / 3];  // keep the stream observable
+  (void)sink;
+  return 2.0 * 8.0 * static_cast<double>(n) / median(times) / 1e9;
+}
+
+/// Median MLUPS of `lattice` over `reps` repetitions of `steps` steps each, after `warmup` steps.
+double mlups(FluidLattice& lattice, int warmup, int steps, int reps) {
+  for (int s = 0; s < warmup; ++s) lattice.step();
+  std::vector<double> times;
+  for (int r = 0; r < reps; ++r) {
+    const auto start = Clock::now();
+    for (int s = 0; s < steps; ++s) lattice.step();
+    times.push_back(seconds_since(start));
+  }
+  return static_cast<double>(lattice.fluid_node_count()) * steps / median(times) / 1e6;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    const Options options = parse(argc, argv);
+    const char* bind = std::getenv("OMP_PROC_BIND");
+    std::printf("bench_fluid: %d OpenMP threads, OMP_PROC_BIND=%s, float64, D3Q19 AA pattern\n",
+                omp_get_max_threads(), bind != nullptr ? bind : "(unset)");
+    const RelaxationParameters relaxation{-1.0, -1.0};
+    for (const int n : options.sizes) {
+      const double bandwidth = stream_bandwidth(options.stream_gib, 7);
+      FastFluidLattice lattice(Grid(n, n, n), 1.0, relaxation);
+      // Steps per repetition: ~0.2 s of work at ~100 MLUPS, and even (one AA pair).
+      const double nodes = static_cast<double>(n) * n * n;
+      int steps = std::max(2, static_cast<int>(2e7 / nodes) / 2 * 2);
+      const double rate = mlups(lattice, 2, steps, options.repetitions);
+      const double roofline = bandwidth * 1e9 / kBytesPerUpdate / 1e6;
+      std::printf(
+          "fluid %d^3: %.1f MLUPS, bandwidth %.1f GB/s, roofline fraction %.2f"
+          "  (roofline %.1f MLUPS; %d steps x %d repetitions)\n",
+          n, rate, bandwidth, rate / roofline, roofline, steps, options.repetitions);
+      std::fflush(stdout);
+    }
+    if (options.reference_size > 0) {
+      const int n = options.reference_size;
+      ReferenceFluidLattice reference(Grid(n, n, n), 1.0, relaxation);
+      const double rate = mlups(reference, 1, 2, 3);
+      FastFluidLattice fast(Grid(n, n, n), 1.0, relaxation);
+      const double fast_rate = mlups(fast, 2, 20, options.repetitions);
+      std::printf("reference %d^3: %.2f MLUPS (serial, two arrays); fast %d^3: %.1f MLUPS\n", n,
+                  rate, n, fast_rate);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_fluid: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

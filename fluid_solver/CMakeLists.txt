@@ -1,0 +1,19 @@
+# lbmlsm::fluid — D3Q19 lattice Boltzmann with Ladd's collision, node states and moving-wall
+# link bounce-back (paper Sec. II A, II C, Appendix A) — and the fluid_solver process.
+add_library(lbmlsm_fluid
+  src/collision.cpp
+  src/fast_fluid_lattice.cpp
+  src/fluid_lattice.cpp
+  src/grid.cpp
+  src/node_type.cpp
+  src/reference_fluid_lattice.cpp
+  src/relaxation.cpp
+)
+add_library(lbmlsm::fluid ALIAS lbmlsm_fluid)
+target_include_directories(lbmlsm_fluid PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(lbmlsm_fluid PUBLIC lbmlsm::coupling Eigen3::Eigen OpenMP::OpenMP_CXX)
+
+# ---- fluid_solver executable ---------------------------------------------------------------
+# Reserved for the process/networking engineer: add here
+#   add_executable(fluid_solver src/main.cpp)
+#   target_link_libraries(fluid_solver PRIVATE lbmlsm::fluid)

@@ -1,0 +1,92 @@
+#pragma once
+/// @file fast_fluid_lattice.hpp
+/// The production D3Q19 kernel: structure of arrays, fused stream–collide with the in-place
+/// AA pattern, OpenMP.
+#include <array>
+#include <cstddef>
+#include <memory>
+#include <vector>
+
+#include "lbmlsm/fluid/fluid_lattice.hpp"
+
+namespace lbmlsm::fluid {
+
+/// Fast kernel. Same physics as ReferenceFluidLattice (Eqs. 1–7, 12–15) to round-off.
+///
+/// Memory: one distribution array f[i][node] (structure of arrays, float64, one row of the
+/// box per i, rows padded so that the 19 streams do not alias in the caches), allocated and
+/// first touched by the threads that later update it. No second array, no allocation per step.
+///
+/// AA pattern (Bailey et al. 2009): steps alternate between two layouts, so that every step
+/// reads and writes the same 19 slots per node and no write-allocate traffic arises.
+///  - "natural" layout (after an even number of steps): f_i(r) is in slot i of node r.
+///    An even step reads the 19 local slots, collides (Eq. 6) and writes f_i*(r) into slot
+///    opposite(i) of node r — no streaming yet.
+///  - "swapped" layout (after an odd number of steps): f_i(r) is in slot opposite(i) of node
+///    r − e_i. An odd step gathers these from the neighbours, collides and scatters f_i*(r) to
+///    slot i of node r + e_i, which is the natural layout again.
+/// Bounce-back (Eq. 12) uses the slots of the wall node r + e_i as a buffer: after an even step
+/// a link pass writes f_i*(r) − 2ρ_0 a_i e_i·v_b/c_f² into slot i of the wall node, where the odd
+/// step gathers it from; after an odd step a link pass moves the value the odd step scattered
+/// there back into slot opposite(i) of r, with the same correction. Each (wall node, i) slot
+/// belongs to exactly one link, so both passes are free of conflicts. The link passes also
+/// compute F̄_b (Eqs. 14, 15). Node conversions work in either layout (get/set_distributions
+/// address the right slots).
+///
+/// Only fluid nodes cost work: update_geometry() builds maximal x-runs of FLUID nodes, split at
+/// the periodic x faces into segments of constant neighbour offsets, and balances them over the
+/// OpenMP threads (static partition by node count). The inner loop is branch-free.
+class FastFluidLattice final : public FluidLattice {
+ public:
+  FastFluidLattice(const Grid& grid, double reference_density,
+                   const RelaxationParameters& relaxation);
+  ~FastFluidLattice() override;
+
+  const char* kernel_name() const override { return "fast"; }
+  void get_distributions(Index node, double* f) const override;
+  void set_distributions(Index node, const double* f) override;
+
+  /// True after an odd number of steps (the AA "swapped" layout); for tests and diagnostics.
+  bool swapped_layout() const { return swapped_; }
+
+ protected:
+  void do_step() override;
+  void on_geometry_changed() override;
+
+ private:
+  /// Consecutive FLUID nodes [begin, end) of one x-row, all with the same periodic neighbour
+  /// offsets: offset[i] = index(r + e_i) − index(r).
+  struct Segment {
+    Index begin;
+    Index end;
+    std::array<Index, D3Q19::Q> offset;
+  };
+
+  /// Address of slot i of `node` in the single distribution array.
+  double& slot(int i, Index node) { return data_[static_cast<std::size_t>(i) * stride_ + node]; }
+  double slot(int i, Index node) const {
+    return data_[static_cast<std::size_t>(i) * stride_ + node];
+  }
+  /// Where f_i(node) lives in the current layout.
+  std::size_t slot_of(Index node, int i) const;
+
+  void collide_even();
+  void collide_odd();
+  void links_after_even();
+  void links_after_odd();
+  void partition_threads(int threads);
+
+  std::size_t stride_ = 0;  ///< distance between the rows of f[i] (≥ number of nodes)
+  struct FreeDeleter {
+    void operator()(double* p) const;
+  };
+  std::unique_ptr<double[], FreeDeleter> data_;
+  bool swapped_ = false;
+  std::vector<Segment> segments_;
+  std::vector<std::size_t>
+      thread_begin_;  ///< thread t owns segments [thread_begin_[t], thread_begin_[t+1])
+  int partition_threads_ = 0;
+  std::array<double, D3Q19::Q> rest_;  ///< ρ_0 a_i, for the force subtraction of Eq. (15)
+};
+
+}  // namespace lbmlsm::fluid

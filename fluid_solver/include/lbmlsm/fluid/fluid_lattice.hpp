@@ -1,0 +1,151 @@
+#pragma once
+/// @file fluid_lattice.hpp
+/// The state and the interface shared by the two D3Q19 kernels (ReferenceFluidLattice,
+/// FastFluidLattice): node types, the boundary-link list, node creation and destruction
+/// (paper Sec. II A, II C, Eqs. 1–7, 12–15).
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "lbmlsm/fluid/boundary_link.hpp"
+#include "lbmlsm/fluid/d3q19.hpp"
+#include "lbmlsm/fluid/grid.hpp"
+#include "lbmlsm/fluid/node_type.hpp"
+#include "lbmlsm/fluid/relaxation.hpp"
+
+namespace lbmlsm::fluid {
+
+/// Mass and momentum carried by one node (returned by the node conversions so that the caller
+/// can account for what enters or leaves the fluid).
+struct MassMomentum {
+  double mass = 0.0;
+  Eigen::Vector3d momentum = Eigen::Vector3d::Zero();
+};
+
+/// A D3Q19 lattice Boltzmann fluid on a periodic Grid, with Ladd's collision (Eqs. 5–6) and
+/// moving-wall link bounce-back (Eq. 12) with momentum-exchange forces (Eqs. 14–15).
+///
+/// Time stepping follows Eq. (1): the state at time t is the pre-collision distribution
+/// f_i(r, t) on every FLUID node; step() collides, streams to fluid neighbours and bounces back
+/// at every BoundaryLink, giving f_i(r, t+1), and leaves the link forces F̄_b(t + 1/2).
+///
+/// Usage:
+///   1. construct (every node FLUID at rest at ρ_0), set_node_type() for walls / vacuum,
+///      set_equilibrium() or set_distributions() for the initial state;
+///   2. update_geometry() — builds boundary_links() (and the kernel's own lists);
+///   3. per step: write BoundaryLink::wall_velocity (or set_wall_velocities()), step(), read
+///      BoundaryLink::force;
+///   4. when the solid moves: convert_to_fluid() / convert_to_solid(), then update_geometry()
+///      again (which rebuilds the list: wall velocities must be written anew).
+///
+/// The bounce-back term uses the reference density ρ_0, not the local one:
+/// f_k(r, t+1) = f_i*(r, t) − 2 ρ_0 a_i e_i·v_b / c_f² (Eq. 12 in Ladd's standard form; the
+/// local-density variant differs at O(δρ·v_b)). Eq. (15) subtracts 2 ρ_0 a_i e_i (a vector along
+/// e_i: the momentum exchanged by fluid at rest at ρ_0), so a fluid at rest at ρ_0 exerts no force.
+///
+/// Not thread-safe; the kernels use OpenMP inside step().
+class FluidLattice {
+ public:
+  /// All nodes start FLUID with f = f_eq(ρ_0, 0).
+  /// @throws lbmlsm::Error if reference_density ≤ 0 or the relaxation eigenvalues lie outside
+  ///         (−2, 0).
+  FluidLattice(const Grid& grid, double reference_density, const RelaxationParameters& relaxation);
+  virtual ~FluidLattice();
+  FluidLattice(const FluidLattice&) = delete;
+  FluidLattice& operator=(const FluidLattice&) = delete;
+
+  /// Name of the kernel, for reports ("reference", "fast").
+  virtual const char* kernel_name() const = 0;
+
+  const Grid& grid() const { return grid_; }
+  /// ρ_0, the scene's fluid density: used in Eq. (12) and subtracted in Eq. (15).
+  double reference_density() const { return reference_density_; }
+  const RelaxationParameters& relaxation() const { return relaxation_; }
+  /// Number of completed steps.
+  std::int64_t time() const { return time_; }
+
+  // ---- node states ---------------------------------------------------------------------------
+  NodeType node_type(Index node) const { return node_types_[static_cast<std::size_t>(node)]; }
+  const std::vector<NodeType>& node_types() const { return node_types_; }
+  /// Number of FLUID nodes.
+  Index fluid_node_count() const { return fluid_count_; }
+  /// Scene set-up: a node that becomes FLUID gets f_eq(ρ_0, 0); a FLUID node that becomes
+  /// SOLID or INACTIVE loses its fluid (use convert_to_solid() to account for it).
+  /// Invalidates the geometry until update_geometry().
+  void set_node_type(Index node, NodeType type);
+  /// Node creation (Sec. II C): a non-fluid node becomes FLUID with f = f_eq(density, velocity)
+  /// (Eq. 3). The paper takes the density as the mean of the neighbouring fluid nodes
+  /// (mean_neighbour_density()) and the velocity as the local wall velocity. Returns the mass and
+  /// momentum created. Invalidates the geometry until update_geometry().
+  /// @throws lbmlsm::Error if the node is already FLUID or density ≤ 0.
+  MassMomentum convert_to_fluid(Index node, double density, const Eigen::Vector3d& velocity);
+  /// Node destruction (Sec. II C): a FLUID node becomes SOLID; returns the mass and momentum
+  /// that left the fluid with it. Invalidates the geometry until update_geometry().
+  /// @throws lbmlsm::Error if the node is not FLUID.
+  MassMomentum convert_to_solid(Index node);
+  /// Mean density of the FLUID nodes among the 18 neighbours of `node`, or ρ_0 if there are none.
+  double mean_neighbour_density(Index node) const;
+
+  /// Rebuilds boundary_links() and the kernel's node lists after node types changed. All link
+  /// wall velocities are reset to zero and forces to zero.
+  void update_geometry();
+  /// False between a node-type change and the next update_geometry().
+  bool geometry_up_to_date() const { return geometry_up_to_date_; }
+
+  // ---- boundary links ------------------------------------------------------------------------
+  /// Every (fluid node, direction) pair whose neighbour is SOLID or INACTIVE, ordered by node
+  /// index then direction. Write wall_velocity, read force.
+  /// @throws lbmlsm::Error if the geometry is not up to date.
+  std::vector<BoundaryLink>& boundary_links();
+  const std::vector<BoundaryLink>& boundary_links() const;
+  /// Sets every link's wall_velocity to velocity(midpoint), for prescribed motions.
+  void set_wall_velocities(const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& velocity);
+  /// Σ over links of F̄_b (Eq. 15) of the last step.
+  Eigen::Vector3d total_boundary_force() const;
+
+  // ---- distributions and moments ---------------------------------------------------------------
+  /// The pre-collision f_0..f_18 of a FLUID node at the current time.
+  virtual void get_distributions(Index node, double* f) const = 0;
+  /// Overwrites the pre-collision f_0..f_18 of a FLUID node.
+  virtual void set_distributions(Index node, const double* f) = 0;
+  /// Sets a FLUID node to f_eq(density, velocity) (Eq. 3).
+  void set_equilibrium(Index node, double density, const Eigen::Vector3d& velocity);
+  /// ρ of Eq. (2) at a FLUID node.
+  double density(Index node) const;
+  /// j = ρ v of Eq. (2) at a FLUID node.
+  Eigen::Vector3d momentum(Index node) const;
+  /// v = j / ρ at a FLUID node.
+  Eigen::Vector3d velocity(Index node) const;
+  /// Σ ρ over FLUID nodes.
+  double total_mass() const;
+  /// Σ j over FLUID nodes.
+  Eigen::Vector3d total_momentum() const;
+
+  /// Advances one time step (Eq. 1 with Eq. 12 at the links), then time() += 1.
+  /// @throws lbmlsm::Error if the geometry is not up to date.
+  void step();
+
+ protected:
+  /// The kernel's step: collide, stream, bounce back with links_[·].wall_velocity, write
+  /// links_[·].force.
+  virtual void do_step() = 0;
+  /// Called by update_geometry() after links_ was rebuilt.
+  virtual void on_geometry_changed() = 0;
+
+  /// Throws unless the node exists and is FLUID.
+  void check_fluid(Index node, const char* what) const;
+
+  Grid grid_;
+  double reference_density_;
+  RelaxationParameters relaxation_;
+  std::vector<NodeType> node_types_;
+  std::vector<BoundaryLink> links_;
+
+ private:
+  Index fluid_count_;
+  std::int64_t time_ = 0;
+  bool geometry_up_to_date_ = false;
+};
+
+}  // namespace lbmlsm::fluid

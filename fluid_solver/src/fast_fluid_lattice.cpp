@@ -1,0 +1,356 @@
+#include "lbmlsm/fluid/fast_fluid_lattice.hpp"
+
+#include <omp.h>
+#include <sys/mman.h>
+
+#include <cstdlib>
+#include <new>
+
+#include "lbmlsm/common/check.hpp"
+
+namespace lbmlsm::fluid {
+
+namespace {
+
+constexpr int Q = D3Q19::Q;
+constexpr auto opp(int i) {
+  return D3Q19::opposite[static_cast<std::size_t>(i)];
+}
+
+// Below this many fluid nodes a step runs on one thread: the small lattices of the tests would
+// otherwise spend their time in OpenMP barriers (and stall badly on a shared, busy machine).
+constexpr Index kParallelThreshold = 32768;
+constexpr std::size_t kParallelLinkThreshold = 4096;
+
+// Ladd's collision, Eqs. (5)–(6), in moment space on `count` consecutive nodes. rd[k][n] is the
+// incoming f_k of node n, wr[i][n] receives f_i*(n). Exactly the formulas of collide() in
+// collision.cpp, expanded for D3Q19 with c_f² = 1/3:
+//   f_i* = a_i [A + 3 j·e_i + (9/2) S:e_i e_i],  A = ρ − (3/2) tr S,  S = ρvv + Π^neq*.
+// The AA pattern guarantees that different n touch disjoint memory, which `omp simd` asserts.
+void collide_nodes(const double* const* rd, double* const* wr, Index begin, Index end, double omega,
+                   double omega_bulk) {
+  const double* r0 = rd[0];
+  const double* r1 = rd[1];
+  const double* r2 = rd[2];
+  const double* r3 = rd[3];
+  const double* r4 = rd[4];
+  const double* r5 = rd[5];
+  const double* r6 = rd[6];
+  const double* r7 = rd[7];
+  const double* r8 = rd[8];
+  const double* r9 = rd[9];
+  const double* r10 = rd[10];
+  const double* r11 = rd[11];
+  const double* r12 = rd[12];
+  const double* r13 = rd[13];
+  const double* r14 = rd[14];
+  const double* r15 = rd[15];
+  const double* r16 = rd[16];
+  const double* r17 = rd[17];
+  const double* r18 = rd[18];
+  double* w0 = wr[0];
+  double* w1 = wr[1];
+  double* w2 = wr[2];
+  double* w3 = wr[3];
+  double* w4 = wr[4];
+  double* w5 = wr[5];
+  double* w6 = wr[6];
+  double* w7 = wr[7];
+  double* w8 = wr[8];
+  double* w9 = wr[9];
+  double* w10 = wr[10];
+  double* w11 = wr[11];
+  double* w12 = wr[12];
+  double* w13 = wr[13];
+  double* w14 = wr[14];
+  double* w15 = wr[15];
+  double* w16 = wr[16];
+  double* w17 = wr[17];
+  double* w18 = wr[18];
+  const double third = 1.0 / 3.0;
+  const double w_rest = 1.0 / 3.0, w_axis = 1.0 / 18.0, w_diag = 1.0 / 36.0;
+#pragma omp simd
+  for (Index n = begin; n < end; ++n) {
+    const double f0 = r0[n], f1 = r1[n], f2 = r2[n], f3 = r3[n], f4 = r4[n], f5 = r5[n];
+    const double f6 = r6[n], f7 = r7[n], f8 = r8[n], f9 = r9[n], f10 = r10[n], f11 = r11[n];
+    const double f12 = r12[n], f13 = r13[n], f14 = r14[n], f15 = r15[n], f16 = r16[n];
+    const double f17 = r17[n], f18 = r18[n];
+    // Eq. (2): ρ, j and Π. Direction table in d3q19.hpp.
+    const double s78 = f7 + f8, s910 = f9 + f10, s1112 = f11 + f12, s1314 = f13 + f14;
+    const double s1516 = f15 + f16, s1718 = f17 + f18;
+    const double pxx = f1 + f2 + s78 + s910 + s1112 + s1314;
+    const double pyy = f3 + f4 + s78 + s910 + s1516 + s1718;
+    const double pzz = f5 + f6 + s1112 + s1314 + s1516 + s1718;
+    const double pxy = s78 - s910, pxz = s1112 - s1314, pyz = s1516 - s1718;
+    const double rho = f0 + (pxx + pyy + pzz) - (s78 + s910 + s1112 + s1314 + s1516 + s1718);
+    const double d78 = f7 - f8, d910 = f9 - f10, d1112 = f11 - f12, d1314 = f13 - f14;
+    const double d1516 = f15 - f16, d1718 = f17 - f18;
+    const double jx = f1 - f2 + d78 + d910 + d1112 + d1314;
+    const double jy = f3 - f4 + d78 - d910 + d1516 + d1718;
+    const double jz = f5 - f6 + d1112 - d1314 + d1516 - d1718;
+    const double inv_rho = 1.0 / rho;
+    // ρvv = jj/ρ; Π^neq = Π − (ρ c_f² I + ρvv), Eq. (4).
+    const double uxx = jx * jx * inv_rho, uyy = jy * jy * inv_rho, uzz = jz * jz * inv_rho;
+    const double uxy = jx * jy * inv_rho, uxz = jx * jz * inv_rho, uyz = jy * jz * inv_rho;
+    const double nxx = pxx - rho * third - uxx;
+    const double nyy = pyy - rho * third - uyy;
+    const double nzz = pzz - rho * third - uzz;
+    const double tr3 = (nxx + nyy + nzz) * third;
+    // Eq. (5): deviatoric part relaxed with 1+λ, trace with 1+λ_B; S = ρvv + Π^neq*.
+    const double iso = omega_bulk * tr3;
+    const double sxx = uxx + omega * (nxx - tr3) + iso;
+    const double syy = uyy + omega * (nyy - tr3) + iso;
+    const double szz = uzz + omega * (nzz - tr3) + iso;
+    const double sxy = uxy + omega * (pxy - uxy);
+    const double sxz = uxz + omega * (pxz - uxz);
+    const double syz = uyz + omega * (pyz - uyz);
+    // Eq. (6).
+    const double A = rho - 1.5 * (sxx + syy + szz);
+    const double jx3 = 3.0 * jx, jy3 = 3.0 * jy, jz3 = 3.0 * jz;
+    const double cx = A + 4.5 * sxx, cy = A + 4.5 * syy, cz = A + 4.5 * szz;
+    const double qxy = A + 4.5 * (sxx + syy), qxz = A + 4.5 * (sxx + szz);
+    const double qyz = A + 4.5 * (syy + szz);
+    const double txy = 9.0 * sxy, txz = 9.0 * sxz, tyz = 9.0 * syz;
+    w0[n] = w_rest * A;
+    w1[n] = w_axis * (cx + jx3);
+    w2[n] = w_axis * (cx - jx3);
+    w3[n] = w_axis * (cy + jy3);
+    w4[n] = w_axis * (cy - jy3);
+    w5[n] = w_axis * (cz + jz3);
+    w6[n] = w_axis * (cz - jz3);
+    w7[n] = w_diag * (qxy + txy + jx3 + jy3);
+    w8[n] = w_diag * (qxy + txy - jx3 - jy3);
+    w9[n] = w_diag * (qxy - txy + jx3 - jy3);
+    w10[n] = w_diag * (qxy - txy - jx3 + jy3);
+    w11[n] = w_diag * (qxz + txz + jx3 + jz3);
+    w12[n] = w_diag * (qxz + txz - jx3 - jz3);
+    w13[n] = w_diag * (qxz - txz + jx3 - jz3);
+    w14[n] = w_diag * (qxz - txz - jx3 + jz3);
+    w15[n] = w_diag * (qyz + tyz + jy3 + jz3);
+    w16[n] = w_diag * (qyz + tyz - jy3 - jz3);
+    w17[n] = w_diag * (qyz - tyz + jy3 - jz3);
+    w18[n] = w_diag * (qyz - tyz - jy3 + jz3);
+  }
+}
+
+}  // namespace
+
+void FastFluidLattice::FreeDeleter::operator()(double* p) const {
+  std::free(p);
+}
+
+FastFluidLattice::FastFluidLattice(const Grid& grid, double reference_density,
+                                   const RelaxationParameters& relaxation)
+    : FluidLattice(grid, reference_density, relaxation) {
+  const Index n = grid.size();
+  // Rows of f[i] are padded to a multiple of 8 doubles (64-byte aligned) plus 17 cache lines, so
+  // that for power-of-two lattices the 19 streams start at different offsets within a page.
+  stride_ = (static_cast<std::size_t>(n) + 7) / 8 * 8 + 17 * 8;
+  constexpr std::size_t kHugePage = std::size_t{2} << 20;
+  const std::size_t bytes = (Q * stride_ * sizeof(double) + kHugePage - 1) / kHugePage * kHugePage;
+  auto* p = static_cast<double*>(std::aligned_alloc(kHugePage, bytes));
+  if (p == nullptr) throw std::bad_alloc();
+  data_.reset(p);
+  // 19 streams over a large array: transparent huge pages reduce TLB misses (advice only).
+  madvise(p, bytes, MADV_HUGEPAGE);
+
+  for (int i = 0; i < Q; ++i)
+    rest_[static_cast<std::size_t>(i)] = reference_density * D3Q19::a[static_cast<std::size_t>(i)];
+  // First touch: the static node partition matches the partition used by the steps on a fully
+  // fluid lattice, so each thread's pages are local to it on a multi-socket machine.
+  const double* rest = rest_.data();
+  double* data = data_.get();
+  const std::size_t stride = stride_;
+#pragma omp parallel for schedule(static) if (n > kParallelThreshold)
+  for (Index node = 0; node < n; ++node) {
+    for (int i = 0; i < Q; ++i) data[static_cast<std::size_t>(i) * stride + node] = rest[i];
+  }
+  for (int i = 0; i < Q; ++i) {
+    for (std::size_t k = static_cast<std::size_t>(n); k < stride_; ++k) {
+      data[static_cast<std::size_t>(i) * stride + k] = 0.0;
+    }
+  }
+  update_geometry();
+}
+
+FastFluidLattice::~FastFluidLattice() = default;
+
+std::size_t FastFluidLattice::slot_of(Index node, int i) const {
+  if (!swapped_) return static_cast<std::size_t>(i) * stride_ + static_cast<std::size_t>(node);
+  // Swapped layout: f_i(r) is in slot opposite(i) of r − e_i = r + e_opposite(i).
+  const int k = opp(i);
+  return static_cast<std::size_t>(k) * stride_ + static_cast<std::size_t>(grid_.neighbour(node, k));
+}
+
+void FastFluidLattice::get_distributions(Index node, double* f) const {
+  check_fluid(node, "get_distributions");
+  for (int i = 0; i < Q; ++i) f[i] = data_[slot_of(node, i)];
+}
+
+void FastFluidLattice::set_distributions(Index node, const double* f) {
+  check_fluid(node, "set_distributions");
+  for (int i = 0; i < Q; ++i) data_[slot_of(node, i)] = f[i];
+}
+
+void FastFluidLattice::on_geometry_changed() {
+  segments_.clear();
+  const int nx = grid_.nx(), ny = grid_.ny(), nz = grid_.nz();
+  const auto add = [&](int x0, int x1, int y, int z) {  // fluid nodes x0..x1-1 of row (y, z)
+    Segment s;
+    const Index first = grid_.index(x0, y, z);
+    s.begin = first;
+    s.end = first + (x1 - x0);
+    for (int i = 0; i < Q; ++i) {
+      const auto& e = D3Q19::e[static_cast<std::size_t>(i)];
+      s.offset[static_cast<std::size_t>(i)] =
+          grid_.wrapped_index(x0 + e[0], y + e[1], z + e[2]) - first;
+    }
+    segments_.push_back(s);
+  };
+  for (int z = 0; z < nz; ++z) {
+    for (int y = 0; y < ny; ++y) {
+      const Index row = grid_.index(0, y, z);
+      int x = 0;
+      while (x < nx) {
+        if (node_type(row + x) != NodeType::FLUID) {
+          ++x;
+          continue;
+        }
+        int end = x;
+        while (end < nx && node_type(row + end) == NodeType::FLUID) ++end;
+        // Offsets are constant only away from the periodic x faces: split off x = 0 and nx − 1.
+        int a = x, b = end;
+        if (a == 0) {
+          add(0, 1, y, z);
+          a = 1;
+        }
+        const bool last = (b == nx && a < b);
+        if (last) b = nx - 1;
+        if (a < b) add(a, b, y, z);
+        if (last) add(nx - 1, nx, y, z);
+        x = end;
+      }
+    }
+  }
+  partition_threads_ = 0;  // re-balance at the next step
+}
+
+void FastFluidLattice::partition_threads(int threads) {
+  // Contiguous blocks of segments with (nearly) equal fluid-node counts.
+  thread_begin_.assign(static_cast<std::size_t>(threads) + 1, segments_.size());
+  thread_begin_[0] = 0;
+  const Index total = fluid_node_count();
+  Index done = 0;
+  int t = 1;
+  for (std::size_t s = 0; s < segments_.size() && t < threads; ++s) {
+    while (t < threads && done >= total * t / threads)
+      thread_begin_[static_cast<std::size_t>(t++)] = s;
+    done += segments_[s].end - segments_[s].begin;
+  }
+  partition_threads_ = threads;
+}
+
+void FastFluidLattice::collide_even() {
+  // Natural layout in, swapped layout out: read slot i of r, write f_i*(r) to slot opposite(i) of
+  // r.
+  std::array<const double*, Q> rd{};
+  std::array<double*, Q> wr{};
+  for (int i = 0; i < Q; ++i) {
+    rd[static_cast<std::size_t>(i)] = &data_[static_cast<std::size_t>(i) * stride_];
+    wr[static_cast<std::size_t>(i)] = &data_[static_cast<std::size_t>(opp(i)) * stride_];
+  }
+  const double omega = 1.0 + relaxation_.lambda, omega_bulk = 1.0 + relaxation_.lambda_bulk;
+  const int threads = partition_threads_;
+#pragma omp parallel num_threads(threads) if (fluid_node_count() > kParallelThreshold)
+  {
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    const std::size_t first = omp_in_parallel() ? thread_begin_[t] : 0;
+    const std::size_t last = omp_in_parallel() ? thread_begin_[t + 1] : segments_.size();
+    for (std::size_t s = first; s < last; ++s) {
+      collide_nodes(rd.data(), wr.data(), segments_[s].begin, segments_[s].end, omega, omega_bulk);
+    }
+  }
+}
+
+void FastFluidLattice::collide_odd() {
+  // Swapped layout in, natural layout out: f_k(r) is gathered from slot opposite(k) of
+  // r − e_k = r + e_opposite(k); f_i*(r) is scattered to slot i of r + e_i (streaming, Eq. 1).
+  const double omega = 1.0 + relaxation_.lambda, omega_bulk = 1.0 + relaxation_.lambda_bulk;
+  const int threads = partition_threads_;
+#pragma omp parallel num_threads(threads) if (fluid_node_count() > kParallelThreshold)
+  {
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    const std::size_t first = omp_in_parallel() ? thread_begin_[t] : 0;
+    const std::size_t last = omp_in_parallel() ? thread_begin_[t + 1] : segments_.size();
+    std::array<const double*, Q> rd{};
+    std::array<double*, Q> wr{};
+    double* data = data_.get();
+    for (std::size_t s = first; s < last; ++s) {
+      const Segment& seg = segments_[s];
+      for (int i = 0; i < Q; ++i) {
+        const auto ui = static_cast<std::size_t>(i);
+        const auto k = static_cast<std::size_t>(opp(i));
+        rd[ui] = data + k * stride_ + seg.offset[k];
+        wr[ui] = data + ui * stride_ + seg.offset[ui];
+      }
+      collide_nodes(rd.data(), wr.data(), seg.begin, seg.end, omega, omega_bulk);
+    }
+  }
+}
+
+void FastFluidLattice::links_after_even() {
+  // f_i*(r) sits in slot opposite(i) of r. Bounce it back (Eq. 12) into slot i of the wall node,
+  // where the odd step gathers the incoming f_opposite(i)(r) from.
+  const double rho0 = reference_density_;
+  const auto count = static_cast<std::int64_t>(links_.size());
+#pragma omp parallel for schedule(static) if (links_.size() > kParallelLinkThreshold)
+  for (std::int64_t l = 0; l < count; ++l) {
+    BoundaryLink& link = links_[static_cast<std::size_t>(l)];
+    const auto i = static_cast<std::size_t>(link.direction);
+    const auto& e = D3Q19::e[i];
+    const double e_dot_v = e[0] * link.wall_velocity.x() + e[1] * link.wall_velocity.y() +
+                           e[2] * link.wall_velocity.z();
+    const double a = D3Q19::a[i];
+    const double f_star = slot(opp(link.direction), link.node);
+    slot(link.direction, link.wall_node) =
+        f_star - 6.0 * rho0 * a * e_dot_v;  // Eq. (12), 1/c_f² = 3
+    // Eqs. (14)–(15).
+    const double magnitude = 2.0 * (f_star - 3.0 * rho0 * a * e_dot_v) - 2.0 * rest_[i];
+    link.force = magnitude * Eigen::Vector3d(e[0], e[1], e[2]);
+  }
+}
+
+void FastFluidLattice::links_after_odd() {
+  // The odd step scattered f_i*(r) into slot i of the wall node; bounce it back (Eq. 12) into
+  // slot opposite(i) of r, the natural place of f_opposite(i)(r, t+1).
+  const double rho0 = reference_density_;
+  const auto count = static_cast<std::int64_t>(links_.size());
+#pragma omp parallel for schedule(static) if (links_.size() > kParallelLinkThreshold)
+  for (std::int64_t l = 0; l < count; ++l) {
+    BoundaryLink& link = links_[static_cast<std::size_t>(l)];
+    const auto i = static_cast<std::size_t>(link.direction);
+    const auto& e = D3Q19::e[i];
+    const double e_dot_v = e[0] * link.wall_velocity.x() + e[1] * link.wall_velocity.y() +
+                           e[2] * link.wall_velocity.z();
+    const double a = D3Q19::a[i];
+    const double f_star = slot(link.direction, link.wall_node);
+    slot(opp(link.direction), link.node) = f_star - 6.0 * rho0 * a * e_dot_v;  // Eq. (12)
+    const double magnitude = 2.0 * (f_star - 3.0 * rho0 * a * e_dot_v) - 2.0 * rest_[i];
+    link.force = magnitude * Eigen::Vector3d(e[0], e[1], e[2]);  // Eqs. (14)–(15)
+  }
+}
+
+void FastFluidLattice::do_step() {
+  const int threads = omp_get_max_threads();
+  if (partition_threads_ != threads) partition_threads(threads);
+  if (!swapped_) {
+    collide_even();
+    links_after_even();
+  } else {
+    collide_odd();
+    links_after_odd();
+  }
+  swapped_ = !swapped_;
+}
+
+}  // namespace lbmlsm::fluid

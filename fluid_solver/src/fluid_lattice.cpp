@@ -1,0 +1,191 @@
+#include "lbmlsm/fluid/fluid_lattice.hpp"
+
+#include <array>
+#include <cmath>
+
+#include "lbmlsm/common/check.hpp"
+#include "lbmlsm/fluid/collision.hpp"
+
+namespace lbmlsm::fluid {
+
+namespace {
+Eigen::Vector3d velocity_vector(int i) {
+  const auto& e = D3Q19::e[static_cast<std::size_t>(i)];
+  return Eigen::Vector3d(e[0], e[1], e[2]);
+}
+}  // namespace
+
+FluidLattice::FluidLattice(const Grid& grid, double reference_density,
+                           const RelaxationParameters& relaxation)
+    : grid_(grid),
+      reference_density_(reference_density),
+      relaxation_(relaxation),
+      node_types_(static_cast<std::size_t>(grid.size()), NodeType::FLUID),
+      fluid_count_(grid.size()) {
+  LBMLSM_CHECK(std::isfinite(reference_density) && reference_density > 0.0,
+               "fluid reference density rho_0 = " << reference_density << " must be positive");
+  LBMLSM_CHECK(relaxation.lambda > -2.0 && relaxation.lambda < 0.0 &&
+                   relaxation.lambda_bulk > -2.0 && relaxation.lambda_bulk < 0.0,
+               "relaxation eigenvalues lambda = " << relaxation.lambda
+                                                  << ", lambda_B = " << relaxation.lambda_bulk
+                                                  << " must both lie in (-2, 0) (Appendix A)");
+}
+
+FluidLattice::~FluidLattice() = default;
+
+void FluidLattice::check_fluid(Index node, const char* what) const {
+  LBMLSM_CHECK(node >= 0 && node < grid_.size(), what << ": node " << node
+                                                      << " is outside the lattice of "
+                                                      << grid_.size() << " nodes");
+  LBMLSM_CHECK(node_type(node) == NodeType::FLUID,
+               what << ": node " << node << " is " << to_string(node_type(node)) << ", not fluid");
+}
+
+void FluidLattice::set_node_type(Index node, NodeType type) {
+  LBMLSM_CHECK(node >= 0 && node < grid_.size(),
+               "set_node_type: node " << node << " is outside the lattice");
+  const NodeType old = node_type(node);
+  if (old == type) return;
+  geometry_up_to_date_ = false;
+  node_types_[static_cast<std::size_t>(node)] = type;
+  if (type == NodeType::FLUID) {
+    ++fluid_count_;
+    set_equilibrium(node, reference_density_, Eigen::Vector3d::Zero());
+  } else if (old == NodeType::FLUID) {
+    --fluid_count_;
+  }
+}
+
+MassMomentum FluidLattice::convert_to_fluid(Index node, double density,
+                                            const Eigen::Vector3d& velocity) {
+  LBMLSM_CHECK(node >= 0 && node < grid_.size(),
+               "convert_to_fluid: node " << node << " is outside the lattice");
+  LBMLSM_CHECK(node_type(node) != NodeType::FLUID,
+               "convert_to_fluid: node " << node << " is already fluid");
+  LBMLSM_CHECK(std::isfinite(density) && density > 0.0,
+               "convert_to_fluid: density " << density << " must be positive");
+  geometry_up_to_date_ = false;
+  node_types_[static_cast<std::size_t>(node)] = NodeType::FLUID;
+  ++fluid_count_;
+  // Sec. II C: the new node gets the equilibrium distribution of Eq. (3).
+  set_equilibrium(node, density, velocity);
+  return {density, density * velocity};
+}
+
+MassMomentum FluidLattice::convert_to_solid(Index node) {
+  check_fluid(node, "convert_to_solid");
+  MassMomentum removed{density(node), momentum(node)};
+  geometry_up_to_date_ = false;
+  node_types_[static_cast<std::size_t>(node)] = NodeType::SOLID;
+  --fluid_count_;
+  return removed;
+}
+
+double FluidLattice::mean_neighbour_density(Index node) const {
+  double sum = 0.0;
+  int count = 0;
+  for (int i = 1; i < D3Q19::Q; ++i) {
+    const Index n = grid_.neighbour(node, i);
+    if (node_type(n) == NodeType::FLUID) {
+      sum += density(n);
+      ++count;
+    }
+  }
+  return count > 0 ? sum / count : reference_density_;
+}
+
+void FluidLattice::update_geometry() {
+  links_.clear();
+  const Index n = grid_.size();
+  for (Index node = 0; node < n; ++node) {
+    if (node_type(node) != NodeType::FLUID) continue;
+    const Eigen::Vector3d r = grid_.position(node);
+    for (int i = 1; i < D3Q19::Q; ++i) {
+      const Index wall = grid_.neighbour(node, i);
+      if (node_type(wall) == NodeType::FLUID) continue;
+      BoundaryLink link;
+      link.node = node;
+      link.direction = i;
+      link.wall_node = wall;
+      link.midpoint = r + 0.5 * velocity_vector(i);  // r_b = r + e_i/2 (Eq. 12)
+      links_.push_back(link);
+    }
+  }
+  on_geometry_changed();
+  geometry_up_to_date_ = true;
+}
+
+std::vector<BoundaryLink>& FluidLattice::boundary_links() {
+  LBMLSM_CHECK(geometry_up_to_date_,
+               "boundary_links(): node types changed; call update_geometry() first");
+  return links_;
+}
+
+const std::vector<BoundaryLink>& FluidLattice::boundary_links() const {
+  LBMLSM_CHECK(geometry_up_to_date_,
+               "boundary_links(): node types changed; call update_geometry() first");
+  return links_;
+}
+
+void FluidLattice::set_wall_velocities(
+    const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& velocity) {
+  for (BoundaryLink& link : boundary_links()) link.wall_velocity = velocity(link.midpoint);
+}
+
+Eigen::Vector3d FluidLattice::total_boundary_force() const {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const BoundaryLink& link : boundary_links()) sum += link.force;
+  return sum;
+}
+
+void FluidLattice::set_equilibrium(Index node, double density, const Eigen::Vector3d& velocity) {
+  std::array<double, D3Q19::Q> f{};
+  equilibrium(density, velocity, f.data());
+  set_distributions(node, f.data());
+}
+
+double FluidLattice::density(Index node) const {
+  std::array<double, D3Q19::Q> f{};
+  get_distributions(node, f.data());
+  double rho = 0.0;
+  for (double v : f) rho += v;
+  return rho;
+}
+
+Eigen::Vector3d FluidLattice::momentum(Index node) const {
+  std::array<double, D3Q19::Q> f{};
+  get_distributions(node, f.data());
+  return moments(f.data()).momentum;
+}
+
+Eigen::Vector3d FluidLattice::velocity(Index node) const {
+  std::array<double, D3Q19::Q> f{};
+  get_distributions(node, f.data());
+  const Moments m = moments(f.data());
+  return m.momentum / m.density;
+}
+
+double FluidLattice::total_mass() const {
+  double sum = 0.0;
+  for (Index node = 0; node < grid_.size(); ++node) {
+    if (node_type(node) == NodeType::FLUID) sum += density(node);
+  }
+  return sum;
+}
+
+Eigen::Vector3d FluidLattice::total_momentum() const {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (Index node = 0; node < grid_.size(); ++node) {
+    if (node_type(node) == NodeType::FLUID) sum += momentum(node);
+  }
+  return sum;
+}
+
+void FluidLattice::step() {
+  LBMLSM_CHECK(geometry_up_to_date_,
+               "step(): node types changed since the last update_geometry(); call it first");
+  do_step();
+  ++time_;
+}
+
+}  // namespace lbmlsm::fluid

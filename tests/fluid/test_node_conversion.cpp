@@ -1,0 +1,126 @@
+// Node creation and destruction (Sec. II C): the new node's moments, mass/momentum accounting,
+// and the fast kernel's AA layouts under conversion.
+#include <gtest/gtest.h>
+
+#include "fluid_test_support.hpp"
+#include "lbmlsm/fluid/collision.hpp"
+
+namespace lbmlsm::fluid {
+namespace {
+
+using test::Kernel;
+using test::make_lattice;
+
+class NodeConversionTest : public ::testing::TestWithParam<std::tuple<Kernel, int>> {};
+
+TEST_P(NodeConversionTest, CreatedNodeHasStatedMomentsAndAccountsMass) {
+  const auto [kernel, steps_before] = GetParam();  // odd steps: the fast kernel's swapped layout
+  const Grid grid(8, 6, 5);
+  auto lattice = make_lattice(kernel, grid, 1.0, RelaxationParameters{-0.8, -1.2});
+  const Index hole = grid.index(4, 3, 2);
+  lattice->set_node_type(hole, NodeType::SOLID);
+  lattice->update_geometry();
+  test::randomise(*lattice, 9);
+  for (int s = 0; s < steps_before; ++s) lattice->step();
+
+  const double m0 = lattice->total_mass();
+  const Eigen::Vector3d p0 = lattice->total_momentum();
+  const double rho = lattice->mean_neighbour_density(hole);
+  EXPECT_NEAR(rho, 1.0, 0.1);
+  const Eigen::Vector3d v(0.02, -0.03, 0.01);
+  const MassMomentum created = lattice->convert_to_fluid(hole, rho, v);
+  EXPECT_EQ(lattice->node_type(hole), NodeType::FLUID);
+  EXPECT_FALSE(lattice->geometry_up_to_date());
+  EXPECT_THROW(lattice->convert_to_fluid(hole, rho, v), Error);
+  // Moments of the new node (Eqs. 2–4): ρ, ρv, ρ c_f² I + ρvv.
+  std::array<double, D3Q19::Q> f{};
+  lattice->get_distributions(hole, f.data());
+  const Moments m = moments(f.data());
+  EXPECT_NEAR(m.density, rho, 1e-15);
+  EXPECT_LT((lattice->velocity(hole) - v).norm(), 1e-15);
+  EXPECT_LT(
+      (m.momentum_flux - (rho * D3Q19::cs2 * Eigen::Matrix3d::Identity() + rho * v * v.transpose()))
+          .cwiseAbs()
+          .maxCoeff(),
+      1e-15);
+  EXPECT_NEAR(created.mass, rho, 1e-15);
+  EXPECT_LT((created.momentum - rho * v).norm(), 1e-15);
+  EXPECT_NEAR(lattice->total_mass(), m0 + created.mass, 1e-12);
+  EXPECT_LT((lattice->total_momentum() - (p0 + created.momentum)).norm(), 1e-12);
+
+  // Destruction returns exactly what the node held.
+  const Index gone = grid.index(1, 1, 1);
+  const double rho_gone = lattice->density(gone);
+  const Eigen::Vector3d j_gone = lattice->momentum(gone);
+  const double m1 = lattice->total_mass();
+  const Eigen::Vector3d p1 = lattice->total_momentum();
+  const MassMomentum removed = lattice->convert_to_solid(gone);
+  EXPECT_EQ(lattice->node_type(gone), NodeType::SOLID);
+  EXPECT_EQ(removed.mass, rho_gone);
+  EXPECT_EQ(removed.momentum, j_gone);
+  EXPECT_NEAR(lattice->total_mass(), m1 - removed.mass, 1e-12);
+  EXPECT_LT((lattice->total_momentum() - (p1 - removed.momentum)).norm(), 1e-12);
+  EXPECT_THROW(lattice->convert_to_solid(gone), Error);
+  lattice->update_geometry();
+  EXPECT_NO_THROW(lattice->step());
+}
+
+INSTANTIATE_TEST_SUITE_P(Kernels, NodeConversionTest,
+                         ::testing::Combine(::testing::Values(Kernel::Reference, Kernel::Fast),
+                                            ::testing::Values(2, 3)),
+                         [](const auto& info) {
+                           return test::kernel_label(std::get<0>(info.param)) + "_after" +
+                                  std::to_string(std::get<1>(info.param)) + "steps";
+                         });
+
+TEST(NodeConversion, FastKernelMatchesReferenceThroughConversionsInBothLayouts) {
+  // Conversions after even and odd step counts (natural and swapped AA layouts), with moving
+  // walls, then further steps: the fast kernel must still follow the reference.
+  const Grid grid(10, 8, 6);
+  const RelaxationParameters r{-0.9, -1.1};
+  ReferenceFluidLattice ref(grid, 1.0, r);
+  FastFluidLattice fast(grid, 1.0, r);
+  std::vector<Index> solid;
+  for (int z = 0; z < grid.nz(); ++z) {
+    for (int y = 0; y < grid.ny(); ++y) {
+      solid.push_back(grid.index(0, y, z));
+      solid.push_back(grid.index(5, y, z));
+    }
+  }
+  for (FluidLattice* l : {static_cast<FluidLattice*>(&ref), static_cast<FluidLattice*>(&fast)}) {
+    for (Index n : solid) l->set_node_type(n, NodeType::SOLID);
+    l->update_geometry();
+    test::randomise(*l, 31);
+  }
+  const auto wall = [](const Eigen::Vector3d& p) {
+    return Eigen::Vector3d(0.01 * p.y(), -0.02, 0.003 * p.z());
+  };
+  for (int s = 0; s < 9; ++s) {
+    // Move the wall plane x = 5 to x = 6 before steps 0 and 6 and back before step 3: the
+    // conversions happen in the natural, swapped and natural layouts.
+    if (s == 3) {
+      EXPECT_TRUE(fast.swapped_layout());
+    }
+    for (FluidLattice* l : {static_cast<FluidLattice*>(&ref), static_cast<FluidLattice*>(&fast)}) {
+      for (int z = 0; z < grid.nz(); ++z) {
+        for (int y = 0; y < grid.ny(); ++y) {
+          const Index a = grid.index(5, y, z), b = grid.index(6, y, z);
+          const bool forward = (s / 3) % 2 == 0;
+          const Index to_solid = forward ? b : a, to_fluid = forward ? a : b;
+          if (l->node_type(to_fluid) != NodeType::FLUID) {
+            l->convert_to_solid(to_solid);
+            l->convert_to_fluid(to_fluid, l->mean_neighbour_density(to_fluid),
+                                wall(grid.position(to_fluid)));
+          }
+        }
+      }
+      l->update_geometry();
+      l->set_wall_velocities(wall);
+      l->step();
+    }
+    EXPECT_LT(test::relative_difference(fast, ref), 1e-13) << "step " << s;
+  }
+}
+
+}  // namespace
+}  // namespace lbmlsm::fluid
