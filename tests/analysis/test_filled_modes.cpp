@@ -1,0 +1,173 @@
+// Breathing modes of the fluid-filled shell: Eqs. (B26)-(B30).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "lbmlsm/analysis/breathing_mode_equations.hpp"
+#include "lbmlsm/analysis/breathing_modes.hpp"
+#include "lbmlsm/common/check.hpp"
+
+namespace la = lbmlsm::analysis;
+
+namespace {
+constexpr double kNu = 0.25;
+const double kCf = 1.0 / std::sqrt(3.0);
+
+la::ShellParameters paper_filled_shell() {
+  // Sec. III A, Fig. 5: R = 50, h = 10, E = 25/16, rho_s = 11.25 (c_s/c_f = 1/sqrt 2), rho_f = 1.
+  return {50.0, 10.0, 25.0 / 16.0, 11.25, 0.25};
+}
+
+double relative(double a, double b) { return std::abs(a - b) / std::abs(b); }
+}  // namespace
+
+TEST(FilledModes, PaperShellBothFormulationsAgree) {
+  const la::ShellParameters shell = paper_filled_shell();
+  const double cs = la::longitudinal_sound_speed(shell.young_modulus, shell.density);
+  EXPECT_NEAR(cs / kCf, 1.0 / std::sqrt(2.0), 1e-15);
+  const auto b27 = la::filled_breathing_frequencies(shell, 1.0, kCf, 2);
+  const auto bvp = la::filled_breathing_frequencies(shell, 1.0, kCf, 2,
+                                                    la::FilledFormulation::boundary_value_determinant);
+  const double lamb = la::lamb_frequency(shell);
+  const auto vacuo = la::vacuo_breathing_frequencies(shell, 1);
+  std::printf("paper filled shell: omega(B27) = %.14f, %.14f\n", b27[0], b27[1]);
+  std::printf("                    omega(3x3)  = %.14f, %.14f\n", bvp[0], bvp[1]);
+  std::printf("  omega R/c_f = %.10f, %.10f; in vacuo B23 %.10f, Lamb %.10f, thin B29 %.10f\n",
+              b27[0] * 50 / kCf, b27[1] * 50 / kCf, vacuo[0], lamb,
+              la::thin_shell_filled_frequency(shell, 1.0, kCf));
+  for (int k = 0; k < 2; ++k) EXPECT_LT(relative(bvp[k], b27[k]), 1e-10) << k;
+  // The printed (tan) form of B27 changes sign across each root too (no spurious roots).
+  const double h = 0.2;
+  const double gamma = cs / kCf;
+  for (double w : b27) {
+    const double W = w * 50.0 / cs;
+    const double lo = la::filled_b27_tan_form(W * (1 - 1e-9), h, kNu, gamma, 11.25);
+    const double hi = la::filled_b27_tan_form(W * (1 + 1e-9), h, kNu, gamma, 11.25);
+    EXPECT_LT(lo * hi, 0.0) << W;
+  }
+}
+
+TEST(FilledModes, FormulationsAgreeOverASweep) {
+  // Pole-free B27 and the 3x3 determinant of (B17 at a, B17 at b, B19): lowest four roots to
+  // 1e-10 relative over soft/stiff shells, light/heavy fluids, thin/thick shells.
+  double worst = 0.0;
+  for (double h : {1.0, 10.0, 40.0}) {
+    for (double ratio : {0.3, 1.0 / std::sqrt(2.0), 2.45, 3.87, 12.0}) {
+      for (double rho_f : {0.01, 1.0, 30.0}) {
+        la::ShellParameters shell{50.0, h, la::young_modulus_for_sound_speed(ratio * kCf, 11.25),
+                                  11.25, kNu};
+        const auto a = la::filled_breathing_frequencies(shell, rho_f, kCf, 4);
+        const auto b = la::filled_breathing_frequencies(
+            shell, rho_f, kCf, 4, la::FilledFormulation::boundary_value_determinant);
+        for (int k = 0; k < 4; ++k) {
+          worst = std::max(worst, relative(b[k], a[k]));
+          EXPECT_LT(relative(b[k], a[k]), 1e-10)
+              << "h = " << h << " c_s/c_f = " << ratio << " rho_f = " << rho_f << " k = " << k;
+        }
+      }
+    }
+  }
+  std::printf("B27 vs 3x3 determinant, worst relative difference over the sweep: %.3e\n", worst);
+}
+
+TEST(FilledModes, B27TendsToThinShellB29) {
+  // The thin-shell limit of B29 keeps the mass ratio q = rho_f R / (rho_s h) (the shell's mass
+  // per area) and the membrane stiffness (c_s) fixed while h -> 0: rho_s h and E h constant,
+  // here at the values of the paper's filled shell (h = 10: rho_s = 11.25, E = 25/16, q = 4/9).
+  // Then the B29 root is independent of h and the lowest root of B27 converges to it at first
+  // order in h/R: measured orders between successive halvings 0.49, 0.84, 0.93, 0.97, 0.99,
+  // i.e. rel. diff ~ 0.083 h/R asymptotically.
+  double previous = 0.0;
+  double order = 0.0;
+  double w29_first = 0.0;
+  for (double h : {10.0, 5.0, 2.5, 1.25, 0.625, 0.3125}) {
+    la::ShellParameters shell = paper_filled_shell();
+    shell.thickness = h;
+    shell.density = 11.25 * 10.0 / h;
+    shell.young_modulus = 25.0 / 16.0 * 10.0 / h;
+    const double w27 = la::filled_breathing_frequencies(shell, 1.0, kCf, 1)[0];
+    const double w29 = la::thin_shell_filled_frequency(shell, 1.0, kCf);
+    if (w29_first == 0.0) w29_first = w29;
+    EXPECT_NEAR(w29, w29_first, 1e-15);
+    const double d = relative(w27, w29);
+    if (previous > 0.0) order = std::log(previous / d) / std::log(2.0);
+    std::printf("h/R = %.5f (q = 4/9): omega B27 = %.12f, B29 = %.12f, rel. diff = %.4e, "
+                "order = %.3f\n",
+                h / 50.0, w27, w29, d, order);
+    if (previous > 0.0) {
+      EXPECT_LT(d, previous);
+      if (h < 1.0) {  // asymptotic regime, h/R <= 0.0125
+        EXPECT_NEAR(order, 1.0, 0.05);
+      }
+    }
+    previous = d;
+  }
+  EXPECT_NEAR(previous / (0.3125 / 50.0), 0.0835, 0.002);
+  EXPECT_LT(previous, 1e-3);
+  // At fixed E and rho_s instead (q grows like 1/h), the difference also vanishes but not as
+  // a clean power: the limit itself moves (towards the pressure-release sphere j0(omega R/c_f)
+  // = 0 as q -> infinity). Recorded, with a loose check only.
+  double d_first = 0.0;
+  double d_last = 0.0;
+  for (double h : {10.0, 5.0, 2.5, 1.25, 0.625, 0.3125, 0.15625}) {
+    la::ShellParameters shell = paper_filled_shell();
+    shell.thickness = h;
+    const double w27 = la::filled_breathing_frequencies(shell, 1.0, kCf, 1)[0];
+    const double w29 = la::thin_shell_filled_frequency(shell, 1.0, kCf);
+    const double d = relative(w27, w29);
+    std::printf("h/R = %.5f (fixed E, rho_s): omega B27 = %.12f, B29 = %.12f, rel. diff = %.4e\n",
+                h / 50.0, w27, w29, d);
+    if (d_first == 0.0) d_first = d;
+    d_last = d;
+  }
+  EXPECT_LT(d_last, 0.5 * d_first);
+}
+
+TEST(FilledModes, LightFluidTendsToVacuoPlusRigidCavity) {
+  // rho_f -> 0 (f = rho_s/rho_f -> infinity): the filled spectrum tends to the union of the
+  // in-vacuo roots (B23) and the rigid-cavity roots j1(omega b / c_f) = 0 (B30, radius b):
+  // a massless fluid cannot move the shell, and the shell looks rigid to the light fluid.
+  const double h = 0.2;
+  const double gamma = 1.0 / std::sqrt(2.0);
+  const double b_hat = 1.0 - h / 2.0;
+  std::vector<double> expected = la::vacuo_dimensionless_frequencies(h, kNu, 2);
+  for (double x : la::spherical_j1_zeros(3)) expected.push_back(x / (gamma * b_hat));
+  std::sort(expected.begin(), expected.end());
+  expected.resize(4);
+  double previous = 0.0;
+  for (double f : {1e2, 1e4, 1e6}) {
+    const auto roots = la::filled_dimensionless_frequencies(h, kNu, gamma, f, 4);
+    double worst = 0.0;
+    for (int k = 0; k < 4; ++k) worst = std::max(worst, relative(roots[k], expected[k]));
+    std::printf("f = %.0e: Omega = %.10f %.10f %.10f %.10f, worst rel. diff = %.3e\n", f,
+                roots[0], roots[1], roots[2], roots[3], worst);
+    EXPECT_LT(worst, 10.0 / f);  // O(rho_f / rho_s)
+    if (previous > 0.0) {
+      EXPECT_NEAR(previous / worst, 100.0, 10.0);  // x 100 smaller per x 100 in f
+    }
+    previous = worst;
+  }
+}
+
+TEST(FilledModes, StiffShellTendsToRigidCavity) {
+  // gamma = c_s/c_f -> infinity with c_f fixed: omega b / c_f of the lowest two roots tends to
+  // the zeros of j1 (Eq. B30); the shell modes go to infinity.
+  const auto x = la::spherical_j1_zeros(2);
+  double previous = 1.0;
+  for (double gamma : {10.0, 100.0, 1000.0}) {
+    la::ShellParameters shell{50.0, 10.0, la::young_modulus_for_sound_speed(gamma * kCf, 11.25),
+                              11.25, kNu};
+    const auto w = la::filled_breathing_frequencies(shell, 1.0, kCf, 2);
+    const double b = 45.0;
+    const double d1 = relative(w[0] * b / kCf, x[0]);
+    const double d2 = relative(w[1] * b / kCf, x[1]);
+    std::printf("c_s/c_f = %g: omega b/c_f = %.12f, %.12f; rel. diff = %.3e, %.3e\n", gamma,
+                w[0] * b / kCf, w[1] * b / kCf, d1, d2);
+    EXPECT_LT(d1, 0.02 * previous);  // ~ 1/gamma^2
+    EXPECT_LT(w[0] * b / kCf, x[0]);  // approached from below (the wall yields)
+    previous = d1;
+  }
+  EXPECT_LT(previous, 1e-6);
+}
