@@ -151,6 +151,43 @@ TEST(FilledModes, LightFluidTendsToVacuoPlusRigidCavity) {
   }
 }
 
+TEST(FilledModes, AvoidedCrossingWithLightFluidIsResolved) {
+  // At gamma = x_1 / (b^ Omega_1) the first cavity root and the in-vacuo Lamb branch coincide;
+  // the light fluid couples them weakly and the two roots repel by a gap ~ (rho_f/rho_s)^(1/2),
+  // far below the scan grid (step ~ 0.016 here) for large f. Both roots must still be found,
+  // by both formulations, and the third root must be the next one (a brute-force count of
+  // sign changes on 2e5 points agrees for f <= 1e6).
+  const double h = 0.2;
+  const double W1 = la::vacuo_dimensionless_frequencies(h, kNu, 1)[0];
+  const double gamma = la::spherical_j1_zeros(1)[0] / ((1.0 - h / 2.0) * W1);
+  for (double f : {1e2, 1e4, 1e6, 1e8, 1e10}) {
+    const auto W = la::filled_dimensionless_frequencies(h, kNu, gamma, f, 3);
+    const double gap = W[1] - W[0];
+    std::printf("crossing, f = %.0e: Omega = %.12f %.12f %.12f, gap sqrt(f) = %.5f\n", f, W[0],
+                W[1], W[2], gap * std::sqrt(f));
+    EXPECT_NEAR(gap * std::sqrt(f), 0.962, 0.01) << f;
+    EXPECT_GT(W[2], 2.5);
+    // The 3x3 determinant, in physical units (R = 50, c_f = 1/sqrt 3, rho_f = 1).
+    la::ShellParameters shell{50.0, 50.0 * h, la::young_modulus_for_sound_speed(gamma * kCf, f),
+                              f, kNu};
+    const auto w = la::filled_breathing_frequencies(
+        shell, 1.0, kCf, 3, la::FilledFormulation::boundary_value_determinant);
+    const double cs = gamma * kCf;
+    for (int k = 0; k < 3; ++k) EXPECT_LT(relative(w[k] * 50.0 / cs, W[k]), 1e-10) << f;
+    if (f <= 1e6) {
+      int changes = 0;
+      const double top = W[2] * 1.0001;
+      double prev = la::filled_b27_residual(top * 1e-5, h, kNu, gamma, f);
+      for (int i = 2; i <= 200000; ++i) {
+        const double v = la::filled_b27_residual(top * i / 200000.0, h, kNu, gamma, f);
+        if ((v > 0) != (prev > 0)) ++changes;
+        prev = v;
+      }
+      EXPECT_EQ(changes, 3) << f;
+    }
+  }
+}
+
 TEST(FilledModes, StiffShellTendsToRigidCavity) {
   // gamma = c_s/c_f -> infinity with c_f fixed: omega b / c_f of the lowest two roots tends to
   // the zeros of j1 (Eq. B30); the shell modes go to infinity.

@@ -53,10 +53,18 @@ void fft_in_place(std::vector<Complex>& a) {
   }
 }
 
-/// The lag stride D: the highest periodogram bin that is significant (power above
-/// max(1e-8 x peak, 30 x median), i.e. above the leakage/noise floor) must stay below pi/4 rad
-/// per stride, so that no mode visible in the data can alias in the pencil.
-int choose_lag_stride(const std::vector<double>& u, int max_stride) {
+struct SpectrumSummary {
+  int lag_stride = 1;         ///< D
+  double peak_theta = 0.0;    ///< frequency of the strongest bin, rad per sample (0: none)
+};
+
+/// Hann-windowed periodogram of u (zero-padded to a power of two). The lag stride D: the
+/// highest bin that is significant (power above max(1e-8 x peak, 30 x median), i.e. above the
+/// leakage and noise floors) must stay below pi/4 rad per stride, so that no mode visible in the
+/// data can alias in the pencil; if no bin is significant (white noise), D = 1. The strongest
+/// bin (parabolic interpolation in log power) is returned as a fallback candidate frequency.
+SpectrumSummary analyse_spectrum(const std::vector<double>& u, int max_stride) {
+  SpectrumSummary summary;
   const std::size_t N = u.size();
   std::size_t nfft = 1;
   while (nfft < N) nfft <<= 1;
@@ -67,27 +75,43 @@ int choose_lag_stride(const std::vector<double>& u, int max_stride) {
     a[n] = u[n] * w;
   }
   fft_in_place(a);
-  const std::size_t bins = nfft / 2;  // k = 1 .. nfft/2
+  const std::size_t bins = nfft / 2;  // power[k - 1] for k = 1 .. nfft/2
   std::vector<double> power(bins);
   for (std::size_t k = 1; k <= bins; ++k) power[k - 1] = std::norm(a[k]);
-  const double peak = *std::max_element(power.begin(), power.end());
-  if (!(peak > 0.0)) return 1;
+  const auto peak_it = std::max_element(power.begin(), power.end());
+  const double peak = *peak_it;
+  if (!(peak > 0.0)) return summary;
+  const double bin_theta = 2.0 * kPi / static_cast<double>(nfft);
+  {
+    const std::size_t i = static_cast<std::size_t>(peak_it - power.begin());
+    double shift = 0.0;
+    if (i > 0 && i + 1 < bins && power[i - 1] > 0.0 && power[i + 1] > 0.0) {
+      const double l = std::log(power[i - 1]);
+      const double c = std::log(power[i]);
+      const double r = std::log(power[i + 1]);
+      const double curvature = l - 2.0 * c + r;
+      if (curvature < 0.0) shift = std::clamp(0.5 * (l - r) / curvature, -0.5, 0.5);
+    }
+    summary.peak_theta = (static_cast<double>(i + 1) + shift) * bin_theta;
+  }
   std::vector<double> sorted = power;
   std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(bins / 2),
                    sorted.end());
   const double median = sorted[bins / 2];
   const double threshold = std::max(1e-8 * peak, 30.0 * median);
-  std::size_t kmax = 1;
+  std::size_t kmax = 0;
   for (std::size_t k = bins; k >= 1; --k) {
     if (power[k - 1] > threshold) {
       kmax = k;
       break;
     }
   }
+  if (kmax == 0) return summary;  // nothing above the noise floor: no band limit known, D = 1
   // One bin of margin; theta in rad per sample.
-  const double theta_max = 2.0 * kPi * static_cast<double>(kmax + 1) / static_cast<double>(nfft);
+  const double theta_max = static_cast<double>(kmax + 1) * bin_theta;
   const int stride = static_cast<int>(std::floor(0.25 * kPi / theta_max));
-  return std::clamp(stride, 1, std::max(1, max_stride));
+  summary.lag_stride = std::clamp(stride, 1, std::max(1, max_stride));
+  return summary;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -374,7 +398,7 @@ struct Attempt {
 
 /// Pencil with stride D, conversion of the poles to real modes, linear fit, pruning, polishing.
 Attempt run(const std::vector<double>& u, const Eigen::VectorXd& tau, const Eigen::VectorXd& uv,
-            double tau_per_sample, int D, const EstimatorOptions& options) {
+            double tau_per_sample, int D, double peak_theta, const EstimatorOptions& options) {
   const int N = static_cast<int>(u.size());
   const double record = static_cast<double>(N - 1);  // record length in samples
   // Model order cap: each mode takes up to 2 poles, one for the offset, 2 spare for noise.
@@ -403,6 +427,18 @@ Attempt run(const std::vector<double>& u, const Eigen::VectorXd& tau, const Eige
       mode.theta = 0.0;
     }
     attempt.model.modes.push_back(mode);
+  }
+  // The strongest periodogram bin as a fallback candidate, unless a pencil pole lies within two
+  // bins of it: the pencil (limited L) is a less sensitive detector than the periodogram for a
+  // mode near the noise level; the significance test below decides whether it stays.
+  if (peak_theta * record >= 0.5 * kPi) {
+    const double resolution = 2.0 * 2.0 * kPi / N;  // two Fourier cells, rad per sample
+    bool known = false;
+    for (const ModelMode& mode : attempt.model.modes) {
+      known = known || (mode.oscillating &&
+                        std::abs(mode.theta * tau_per_sample - peak_theta) < resolution);
+    }
+    if (!known) attempt.model.modes.push_back({true, 0.0, 0.0, 0.0, peak_theta / tau_per_sample});
   }
   fit_linear(attempt.model, tau, uv);
   prune(attempt.model, tau, uv, options.max_modes, options.significance);
@@ -485,12 +521,13 @@ FrequencyEstimate estimate_modes(const std::vector<double>& time, const std::vec
   Eigen::VectorXd tau(N);
   for (int n = 0; n < N; ++n) tau(n) = n * tau_per_sample;
 
-  const int D = options.allow_lag_stride ? choose_lag_stride(u, N / 64) : 1;
-  Attempt attempt = run(u, tau, uv, tau_per_sample, D, options);
+  const SpectrumSummary spectrum = analyse_spectrum(u, N / 64);
+  const int D = options.allow_lag_stride ? spectrum.lag_stride : 1;
+  Attempt attempt = run(u, tau, uv, tau_per_sample, D, spectrum.peak_theta, options);
   estimate.lag_stride = D;
   if (attempt.alias_suspected) {
     // A pole above pi/2 per stride: the periodogram underestimated the band; redo unstrided.
-    attempt = run(u, tau, uv, tau_per_sample, 1, options);
+    attempt = run(u, tau, uv, tau_per_sample, 1, spectrum.peak_theta, options);
     estimate.lag_stride = 1;
   }
   estimate.model_order = attempt.order;

@@ -9,15 +9,21 @@
 ///
 /// Method: (1) a Hann-windowed periodogram decides the highest frequency present and hence a
 /// lag stride D such that every significant spectral peak stays below pi/4 per stride (so no
-/// mode can alias); (2) the matrix pencil / shift-invariance method (Hua & Sarkar 1990) on the
-/// Hankel matrix H(n, j) = y[n + j D] with L + 1 <= 161 columns and all N - L D rows: its right
-/// singular vectors (from the (L+1)^2 Gram matrix) give the signal subspace, whose dimension
-/// (the model order) is the number of singular values above max(tol * s_1, 3 x the median of the
-/// noise tail); the poles z_k of the shift-invariance equation give omega_k = |arg z_k| / (D dt),
-/// gamma_k = -ln|z_k| / (D dt); conjugate pairs merge into one real mode, the z = 1 pole into the
-/// offset; (3) amplitudes and phases by linear least squares on all N samples; (4) modes that
-/// are not significant against the residual are dropped and the full nonlinear model is polished
-/// by Levenberg-Marquardt on all samples. Cost O(N L) + O(L^3), a few ms for N = 20000.
+/// mode visible in the data can alias; D = 1 when nothing rises above the noise floor);
+/// (2) the matrix pencil / shift-invariance method (Hua & Sarkar 1990) on the Hankel matrix
+/// H(n, j) = y[n + j D] with L + 1 <= 161 columns and all N - L D rows: its right singular
+/// vectors (from the (L+1)^2 Gram matrix) give the signal subspace, whose dimension (the model
+/// order, at most 2 max_modes + 3) is the number of singular values above max(1e-6 s_1, 3 x the
+/// median of the noise tail); the poles z_k of the shift-invariance equation give
+/// omega_k = |arg z_k| / (D dt), gamma_k = -ln|z_k| / (D dt); conjugate pairs merge into one
+/// real mode, the z = 1 pole into the offset; the strongest periodogram peak is added as a
+/// candidate if no pole is near it (the periodogram is the more sensitive detector near the
+/// noise level); (3) amplitudes and phases by linear least squares on all N samples; (4) modes
+/// whose energy sum_n mode(n)^2 is below 50 x the residual variance are dropped (white noise
+/// alone gives no mode), at most max_modes are kept (largest energy), and the full nonlinear
+/// model is polished by Levenberg-Marquardt on all samples. If a pole with D > 1 lies above
+/// pi/2 per stride (possible aliasing), the estimate is redone with D = 1.
+/// Cost O(N L) + O(L^3): ~40 ms for N = 20000 (measured, two modes plus noise).
 #include <vector>
 
 namespace lbmlsm::analysis {
@@ -53,7 +59,7 @@ struct EstimatorOptions {
   int max_pencil_columns = 160;     ///< cap on the pencil parameter L
   double singular_value_tolerance = 1e-6;  ///< relative floor on singular values (model order)
   double noise_factor = 3.0;        ///< singular values must exceed this x the noise-tail median
-  double significance = 25.0;       ///< keep a mode if sum_n mode(n)^2 > this x residual variance
+  double significance = 50.0;       ///< keep a mode if sum_n mode(n)^2 > this x residual variance
   int polish_iterations = 60;       ///< Levenberg-Marquardt iterations (0: no polishing)
   bool allow_lag_stride = true;     ///< allow D > 1 (decided from the periodogram)
 };
