@@ -16,6 +16,10 @@ option(LBMLSM_BUILD_TESTS "Build the GoogleTest suite" ON)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# GCC 12 reports false -Wmaybe-uninitialized inside Eigen's AVX-512 intrinsics with -march=native.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-Wno-maybe-uninitialized>)
+endif()
 if(LBMLSM_NATIVE AND CMAKE_BUILD_TYPE STREQUAL "Release")
   add_compile_options(-march=native)
 endif()
@@ -25,6 +29,11 @@ find_package(cppzmq REQUIRED)
 find_package(Protobuf REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
+# Python helpers use Debian's python3-numpy/-h5py/-matplotlib, which belong to /usr/bin/python3
+# (a pyenv or venv python earlier on PATH would not see them).
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 
 add_subdirectory(proto)        # lbmlsm::coupling — protocol, scene, transport, HDF5/JSON helpers

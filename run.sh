@@ -10,4 +10,4 @@ source scripts/setup.sh
 scene="${1:-scenarios/breathing_vacuo.textproto}"
 [ $# -gt 0 ] && shift
 name="$(basename "$scene" .textproto)"
-exec python3 scripts/lbmlsm run "$scene" --out "runs/$name" "$@"
+exec /usr/bin/python3 scripts/lbmlsm run "$scene" --out "runs/$name" "$@"

@@ -23,6 +23,6 @@ protobuf_generate(TARGET lbmlsm_coupling LANGUAGE cpp
 target_include_directories(lbmlsm_coupling PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR}/include
   ${LBMLSM_PROTO_OUT})
-target_link_libraries(lbmlsm_coupling PUBLIC protobuf::libprotobuf cppzmq Eigen3::Eigen
-  PRIVATE HDF5::HDF5)
+# HDF5 is public: time_series_file.hpp exposes hid_t.
+target_link_libraries(lbmlsm_coupling PUBLIC protobuf::libprotobuf cppzmq Eigen3::Eigen HDF5::HDF5)
 target_compile_definitions(lbmlsm_coupling PUBLIC LBMLSM_VERSION="${PROJECT_VERSION}")

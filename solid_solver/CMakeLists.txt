@@ -12,8 +12,13 @@ add_library(lbmlsm::solid ALIAS lbmlsm_solid)
 target_include_directories(lbmlsm_solid PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # lbmlsm::coupling provides lbmlsm/common/check.hpp (LBMLSM_CHECK / LBMLSM_ASSERT).
 target_link_libraries(lbmlsm_solid PUBLIC lbmlsm::coupling Eigen3::Eigen OpenMP::OpenMP_CXX)
+# std::sqrt may set errno, which GCC treats as a side effect that blocks vectorising the spring
+# force kernel; the library never reads errno. (Not -ffast-math: results stay IEEE-exact.)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(lbmlsm_solid PRIVATE -fno-math-errno)
+endif()
 
 # ---- solid_solver executable (process code: src/main.cpp) ----
-# Reserved for the solid_solver process (owned by another engineer): add here, e.g.
-#   add_executable(solid_solver src/main.cpp)
-#   target_link_libraries(solid_solver PRIVATE lbmlsm::solid ...)
+# The process (app/): the only code where lbmlsm::solid meets the protocol library.
+add_executable(solid_solver app/main.cpp app/solid_process.cpp)
+target_link_libraries(solid_solver PRIVATE lbmlsm::solid lbmlsm::coupling OpenMP::OpenMP_CXX)

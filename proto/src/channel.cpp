@@ -74,8 +74,10 @@ void Channel::poll_monitor() {
 void Channel::send(const proto::Envelope& message) {
   Stopwatch clock;
   poll_monitor();
-  LBMLSM_CHECK(!peer_gone_, "cannot send " << body_name(message.body_case()) << " to "
-                                            << peer_name_ << ": it has disconnected");
+  if (peer_gone_) {
+    throw PeerGone("cannot send " + body_name(message.body_case()) + " to " + peer_name_ +
+                   ": it has disconnected");
+  }
   std::string bytes;
   LBMLSM_CHECK(message.SerializeToString(&bytes), "cannot serialise " << body_name(message.body_case()));
   try {

@@ -1,0 +1,42 @@
+"""Helpers for the end-to-end tests: run scripts/lbmlsm, read its outputs."""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+LAUNCHER = os.path.join(REPO, "scripts", "lbmlsm")
+SCENARIOS = os.path.join(REPO, "scenarios")
+
+
+def lbmlsm(*args, timeout=600, **kwargs):
+    """Runs `scripts/lbmlsm ARGS`; returns the CompletedProcess (text output)."""
+    return subprocess.run([sys.executable, LAUNCHER] + list(args), capture_output=True, text=True,
+                          timeout=timeout, **kwargs)
+
+
+def scratch(name):
+    base = os.environ.get("LBMLSM_TEST_OUTPUT", tempfile.gettempdir())
+    path = os.path.join(base, f"lbmlsm-it-{os.getpid()}-{name}")
+    os.makedirs(path, exist_ok=True)
+    return path
+
+
+def write_scene(directory, name, text):
+    path = os.path.join(directory, name)
+    with open(path, "w") as f:
+        f.write(text)
+    return path
+
+
+def summary(out):
+    with open(os.path.join(out, "summary.json")) as f:
+        return json.load(f)
+
+
+def observables(out):
+    import h5py
+    import numpy as np
+    with h5py.File(os.path.join(out, "observables.h5"), "r") as f:
+        return {k: np.array(v) for k, v in f["observables"].items()}
