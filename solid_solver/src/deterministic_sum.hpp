@@ -12,17 +12,21 @@
 #include <cstddef>
 #include <vector>
 
+#include "lbmlsm/solid/spring_network.hpp"
+
 namespace lbmlsm::solid::detail {
 
 /// Nodes per reduction block (fixed, so the summation order is fixed).
 inline constexpr std::size_t kSumBlock = 2048;
+/// Below this many nodes, per-node loops run on one thread (see SpringNetwork::kMinParallelNodes).
+inline constexpr std::size_t kMinParallelNodes = SpringNetwork::kMinParallelNodes;
 
 /// Returns K sums over i in [0, n): term(i, acc) adds node i's contributions into acc[0..K).
 template <std::size_t K, class Term>
 std::array<double, K> deterministic_sums(std::size_t n, const Term& term) {
   const std::size_t blocks = (n + kSumBlock - 1) / kSumBlock;
   std::vector<std::array<double, K>> partial(blocks);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= kMinParallelNodes)
   for (std::size_t b = 0; b < blocks; ++b) {
     std::array<double, K> acc{};
     const std::size_t end = (b + 1) * kSumBlock < n ? (b + 1) * kSumBlock : n;

@@ -47,7 +47,8 @@ void LatticeSpringSolver::refresh_accelerations() {
   check_external_forces();
   const double inv_m = 1.0 / network_.node_mass();
   const Index n = static_cast<Index>(network_.node_count());
-#pragma omp parallel for schedule(static)
+  const bool parallel = static_cast<std::size_t>(n) >= SpringNetwork::kMinParallelNodes;
+#pragma omp parallel for schedule(static) if (parallel)
   for (Index i = 0; i < n; ++i) {
     accelerations_.x[i] = (spring_forces_.x[i] + external_forces_.x[i]) * inv_m;
     accelerations_.y[i] = (spring_forces_.y[i] + external_forces_.y[i]) * inv_m;
@@ -99,6 +100,7 @@ void LatticeSpringSolver::advance() {
   const double half_dt2 = 0.5 * dt * dt;
   const double inv_m = 1.0 / network_.node_mass();
   const Index n = static_cast<Index>(network_.node_count());
+  const bool parallel = static_cast<std::size_t>(n) >= SpringNetwork::kMinParallelNodes;
   double* x = positions_.x.data();
   double* y = positions_.y.data();
   double* z = positions_.z.data();
@@ -117,7 +119,7 @@ void LatticeSpringSolver::advance() {
 
   for (int step = 0; step < substeps_; ++step) {
     // Eq. (11), first two lines: r(t+Δt) = r + vΔt + ½aΔt², v(t+Δt/2) = v + ½aΔt.
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (parallel)
     for (Index i = 0; i < n; ++i) {
       x[i] += vx[i] * dt + ax[i] * half_dt2;
       y[i] += vy[i] * dt + ay[i] * half_dt2;
@@ -128,7 +130,7 @@ void LatticeSpringSolver::advance() {
     }
     // Eq. (11), last two lines: a(t+Δt) = F(r(t+Δt))/M, v(t+Δt) = v(t+Δt/2) + ½a(t+Δt)Δt.
     network_.compute_spring_forces(positions_, spring_forces_);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (parallel)
     for (Index i = 0; i < n; ++i) {
       ax[i] = (fx[i] + ex[i]) * inv_m;
       ay[i] = (fy[i] + ey[i]) * inv_m;

@@ -27,7 +27,7 @@ std::vector<Eigen::Vector3i> spherical_shell_sites(double middle_radius, double 
   const int n = static_cast<int>(std::ceil(a));
 
   std::vector<Eigen::Vector3i> sites;
-  // Shell volume 4πRh(1 + h²/12R²) = (4π/3)(a³ − b³), reserved with a little slack.
+  // Shell volume (4π/3)(a³ − b³) = 4πR²h(1 + h²/12R²) nodes, reserved with a little slack.
   sites.reserve(static_cast<std::size_t>(4.0 * std::numbers::pi / 3.0 * (a2 * a - b2 * b) * 1.1) + 64);
   for (int i = -n; i <= n; ++i) {
     for (int j = -n; j <= n; ++j) {

@@ -20,6 +20,10 @@ using Index = std::int64_t;  // signed loop index for OpenMP
 
 constexpr int kSlots = SpringNetwork::kSlots;
 
+// Nodes per block of the force kernel: fixed (thread-count independent), a multiple of the SIMD
+// width, and small enough that the block's force sums (3 × 128 doubles) stay in L1.
+constexpr std::size_t kForceBlock = 128;
+
 // Opposite pairs (2m, 2m+1), even member lexicographically positive (see slot_offsets()).
 const std::array<Eigen::Vector3i, kSlots> kSlotOffsets = {
     Eigen::Vector3i(1, 0, 0),  Eigen::Vector3i(-1, 0, 0),  Eigen::Vector3i(0, 1, 0),
@@ -161,7 +165,7 @@ SpringNetwork::SpringNetwork(const std::vector<Eigen::Vector3i>& sites,
   for (std::size_t n = 0; n < node_count_; ++n) {
     for (int s = 0; s < kSlots; ++s) {
       const std::int32_t j = index.find(sites[n] + kSlotOffsets[s]);
-      neighbours_[kSlots * n + s] = j >= 0 ? j : static_cast<std::int32_t>(n);
+      neighbours_[s * node_count_ + n] = j >= 0 ? j : static_cast<std::int32_t>(n);
       if (j >= 0 && s % 2 == 0) ++bonds;  // even slots: each bond once
     }
   }
@@ -185,34 +189,47 @@ void SpringNetwork::compute_spring_forces(const NodeArrays& positions, NodeArray
   double* fx = forces.x.data();
   double* fy = forces.y.data();
   double* fz = forces.z.data();
-  const std::int32_t* nb = neighbours_.data();
   const double k = spring_constant_;
-  const Index n = static_cast<Index>(node_count_);
+  const std::size_t n = node_count_;
+  const bool parallel = n >= SpringNetwork::kMinParallelNodes;
+  const Index blocks = static_cast<Index>((n + kForceBlock - 1) / kForceBlock);
 
-  // Per-node gather: node i sums its own 18 bond forces, so no two threads write the same entry
-  // and the summation order (slot order) is fixed: thread-count independent, no atomics. Each
-  // spring is evaluated from both ends; the two evaluations see exactly negated bond vectors,
-  // so they give exactly opposite forces (momentum is conserved up to the per-node summation).
-#pragma omp parallel for schedule(static)
-  for (Index i = 0; i < n; ++i) {
-    const std::int32_t* nbi = nb + kSlots * i;
-    const double xi = px[i], yi = py[i], zi = pz[i];
-    double sx = 0.0, sy = 0.0, sz = 0.0;
+  // Per-node gather: node i sums its own 18 bond forces in slot order, so no two threads write
+  // the same entry (no atomics) and each node's arithmetic is the same for any thread count;
+  // the blocks are fixed (absolute) index ranges, so even the SIMD-lane/remainder split of a node
+  // does not depend on the thread count. Each spring is evaluated from both ends; the two
+  // evaluations see exactly negated bond vectors and hence give exactly opposite forces.
+  // Layout: the inner loop runs over the nodes of a block for one slot (slot-major neighbour
+  // table, contiguous indices and own positions, gathered neighbour positions) so that it
+  // vectorises; the block's force sums stay in a small stack buffer (L1).
+#pragma omp parallel for schedule(static) if (parallel)
+  for (Index b = 0; b < blocks; ++b) {
+    const std::size_t i0 = static_cast<std::size_t>(b) * kForceBlock;
+    const std::size_t len = std::min(kForceBlock, n - i0);
+    double sx[kForceBlock], sy[kForceBlock], sz[kForceBlock];
+    for (std::size_t l = 0; l < len; ++l) sx[l] = sy[l] = sz[l] = 0.0;
     for (int s = 0; s < kSlots; ++s) {
-      const std::int32_t j = nbi[s];
-      const double dx = px[j] - xi;
-      const double dy = py[j] - yi;
-      const double dz = pz[j] - zi;
-      const double r2 = dx * dx + dy * dy + dz * dz + kTinySquaredLength;
-      // Eq. (9): k (|r| − r0)/|r| times the bond vector, pulling i towards j when stretched.
-      const double c = k * (1.0 - kRestLength[s] / std::sqrt(r2));
-      sx += c * dx;
-      sy += c * dy;
-      sz += c * dz;
+      const std::int32_t* nb = neighbours_.data() + s * n + i0;
+      const double r0 = kRestLength[s];
+#pragma omp simd
+      for (std::size_t l = 0; l < len; ++l) {
+        const std::int32_t j = nb[l];
+        const double dx = px[j] - px[i0 + l];
+        const double dy = py[j] - py[i0 + l];
+        const double dz = pz[j] - pz[i0 + l];
+        const double r2 = dx * dx + dy * dy + dz * dz + kTinySquaredLength;
+        // Eq. (9): k (|r| − r0)/|r| times the bond vector, pulling i towards j when stretched.
+        const double c = k * (1.0 - r0 / std::sqrt(r2));
+        sx[l] += c * dx;
+        sy[l] += c * dy;
+        sz[l] += c * dz;
+      }
     }
-    fx[i] = sx;
-    fy[i] = sy;
-    fz[i] = sz;
+    for (std::size_t l = 0; l < len; ++l) {
+      fx[i0 + l] = sx[l];
+      fy[i0 + l] = sy[l];
+      fz[i0 + l] = sz[l];
+    }
   }
 }
 
@@ -225,7 +242,7 @@ double SpringNetwork::elastic_energy(const NodeArrays& positions) const {
   return detail::deterministic_sum(node_count_, [&](std::size_t i) {
     double e = 0.0;
     for (int s = 0; s < kSlots; s += 2) {
-      const std::int32_t j = neighbours_[kSlots * i + s];
+      const std::int32_t j = neighbour(i, s);
       if (j == static_cast<std::int32_t>(i)) continue;
       const double dx = positions.x[j] - positions.x[i];
       const double dy = positions.y[j] - positions.y[i];
@@ -258,28 +275,49 @@ void SpringNetwork::apply_dynamical_matrix(const NodeArrays& u, NodeArrays& out)
   LBMLSM_CHECK(u.size() == node_count_, "dynamical matrix: vector holds "
                                             << u.size() << " nodes, network has " << node_count_);
   out.resize(node_count_);
+  dynamical_matrix_kernel(u, out, nullptr);
+}
+
+void SpringNetwork::dynamical_matrix_kernel(const NodeArrays& u, NodeArrays& out,
+                                            double* block_dots) const {
   // Unit reference bond directions n_s; linearising Eq. (9) about |r| = r0 leaves only the
   // longitudinal part k n nᵀ of each spring (no pre-stress at the reference state).
   std::array<Eigen::Vector3d, kSlots> unit;
   for (int s = 0; s < kSlots; ++s) unit[s] = kSlotOffsets[s].cast<double>().normalized();
   const double k_over_m = spring_constant_ / node_mass_;
-  const Index n = static_cast<Index>(node_count_);
-#pragma omp parallel for schedule(static)
-  for (Index i = 0; i < n; ++i) {
-    double sx = 0.0, sy = 0.0, sz = 0.0;
+  const std::size_t n = node_count_;
+  const bool parallel = n >= SpringNetwork::kMinParallelNodes;
+  const Index blocks = static_cast<Index>((n + kForceBlock - 1) / kForceBlock);
+  // Same blocked, slot-major gather as compute_spring_forces (deterministic, vectorised).
+  // Optionally also the per-block partial sums of u·out (fixed blocks: thread-count independent).
+#pragma omp parallel for schedule(static) if (parallel)
+  for (Index b = 0; b < blocks; ++b) {
+    const std::size_t i0 = static_cast<std::size_t>(b) * kForceBlock;
+    const std::size_t len = std::min(kForceBlock, n - i0);
+    double sx[kForceBlock], sy[kForceBlock], sz[kForceBlock];
+    for (std::size_t l = 0; l < len; ++l) sx[l] = sy[l] = sz[l] = 0.0;
     for (int s = 0; s < kSlots; ++s) {
-      const std::int32_t j = neighbours_[kSlots * i + s];  // j == i: zero difference, no term
-      const double ex = u.x[i] - u.x[j];
-      const double ey = u.y[i] - u.y[j];
-      const double ez = u.z[i] - u.z[j];
-      const double proj = unit[s].x() * ex + unit[s].y() * ey + unit[s].z() * ez;
-      sx += proj * unit[s].x();
-      sy += proj * unit[s].y();
-      sz += proj * unit[s].z();
+      const std::int32_t* nb = neighbours_.data() + s * n + i0;  // j == i: zero difference
+      const double nx = unit[s].x(), ny = unit[s].y(), nz = unit[s].z();
+#pragma omp simd
+      for (std::size_t l = 0; l < len; ++l) {
+        const std::int32_t j = nb[l];
+        const double proj = nx * (u.x[i0 + l] - u.x[j]) + ny * (u.y[i0 + l] - u.y[j]) +
+                            nz * (u.z[i0 + l] - u.z[j]);
+        sx[l] += proj * nx;
+        sy[l] += proj * ny;
+        sz[l] += proj * nz;
+      }
     }
-    out.x[i] = k_over_m * sx;
-    out.y[i] = k_over_m * sy;
-    out.z[i] = k_over_m * sz;
+    double dot = 0.0;
+    for (std::size_t l = 0; l < len; ++l) {
+      const std::size_t i = i0 + l;
+      out.x[i] = k_over_m * sx[l];
+      out.y[i] = k_over_m * sy[l];
+      out.z[i] = k_over_m * sz[l];
+      dot += u.x[i] * out.x[i] + u.y[i] * out.y[i] + u.z[i] * out.z[i];
+    }
+    if (block_dots != nullptr) block_dots[b] = dot;
   }
 }
 
@@ -309,44 +347,65 @@ double SpringNetwork::estimate_max_eigenvalue(int iterations) const {
   LBMLSM_CHECK(iterations >= 1,
                "max eigenvalue estimate: iterations = " << iterations << " must be at least 1");
   // Lanczos on D = K/M. Deterministic start vector (hash of the component index), so the
-  // estimate, like everything else here, is reproducible and thread-count independent.
+  // estimate, like everything else here, is reproducible and thread-count independent: every
+  // inner product is a sum of fixed-block partial sums combined serially in block order. The
+  // loops are fused to two synchronisation points per iteration (matrix-vector product with
+  // q·Dq; three-term update with |w|²) plus the normalisation, which matters on a loaded machine.
+  const std::size_t n = node_count_;
+  const bool parallel = n >= SpringNetwork::kMinParallelNodes;
+  const Index blocks = static_cast<Index>((n + kForceBlock - 1) / kForceBlock);
+  std::vector<double> partial(static_cast<std::size_t>(blocks));
+  const auto combine = [&] {  // serial, fixed order
+    double total = 0.0;
+    for (const double p : partial) total += p;
+    return total;
+  };
   NodeArrays q, q_prev, w;
-  q.resize(node_count_);
-  q_prev.resize(node_count_);
-  for (std::size_t i = 0; i < node_count_; ++i) {
+  q.resize(n);
+  q_prev.resize(n);
+  w.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
     q.x[i] = unit_interval_hash(3 * i);
     q.y[i] = unit_interval_hash(3 * i + 1);
     q.z[i] = unit_interval_hash(3 * i + 2);
   }
   const double norm0 = std::sqrt(dot(q, q));
-  for (std::size_t i = 0; i < node_count_; ++i) {
+  for (std::size_t i = 0; i < n; ++i) {
     q.x[i] /= norm0;
     q.y[i] /= norm0;
     q.z[i] /= norm0;
   }
   std::vector<double> alpha, beta;
   double beta_prev = 0.0;
-  const Index n = static_cast<Index>(node_count_);
   for (int m = 0; m < iterations; ++m) {
-    apply_dynamical_matrix(q, w);
-    const double a = dot(q, w);
+    dynamical_matrix_kernel(q, w, partial.data());
+    const double a = combine();  // q·Dq
     alpha.push_back(a);
-#pragma omp parallel for schedule(static)
-    for (Index i = 0; i < n; ++i) {
-      w.x[i] -= a * q.x[i] + beta_prev * q_prev.x[i];
-      w.y[i] -= a * q.y[i] + beta_prev * q_prev.y[i];
-      w.z[i] -= a * q.z[i] + beta_prev * q_prev.z[i];
+#pragma omp parallel for schedule(static) if (parallel)
+    for (Index blk = 0; blk < blocks; ++blk) {
+      const std::size_t i0 = static_cast<std::size_t>(blk) * kForceBlock;
+      const std::size_t i1 = std::min(n, i0 + kForceBlock);
+      double w2 = 0.0;
+      for (std::size_t i = i0; i < i1; ++i) {
+        w.x[i] -= a * q.x[i] + beta_prev * q_prev.x[i];
+        w.y[i] -= a * q.y[i] + beta_prev * q_prev.y[i];
+        w.z[i] -= a * q.z[i] + beta_prev * q_prev.z[i];
+        w2 += w.x[i] * w.x[i] + w.y[i] * w.y[i] + w.z[i] * w.z[i];
+      }
+      partial[static_cast<std::size_t>(blk)] = w2;
     }
-    const double b = std::sqrt(dot(w, w));
+    const double b = std::sqrt(combine());
     // Invariant subspace found (tiny network or exhausted Krylov space): T is exact.
     if (m + 1 == iterations || !(b > 1e-12 * std::abs(a))) break;
     beta.push_back(b);
     std::swap(q_prev, q);  // q_prev ← q
-#pragma omp parallel for schedule(static)
-    for (Index i = 0; i < n; ++i) {
-      q.x[i] = w.x[i] / b;
-      q.y[i] = w.y[i] / b;
-      q.z[i] = w.z[i] / b;
+    const double inv_b = 1.0 / b;
+    const Index nn = static_cast<Index>(n);
+#pragma omp parallel for schedule(static) if (parallel)
+    for (Index i = 0; i < nn; ++i) {
+      q.x[i] = w.x[i] * inv_b;
+      q.y[i] = w.y[i] * inv_b;
+      q.z[i] = w.z[i] * inv_b;
     }
     beta_prev = b;
   }

@@ -66,6 +66,8 @@ bool bitwise_equal(const NodeArrays& a, const NodeArrays& b) {
 TEST(SolidForces, ThreadCountIndependentBitForBit) {
   const SpringNetwork net(spherical_shell_sites(12.0, 4.0), Eigen::Vector3d(50.5, 50.25, 49.75),
                           kE, kRho);
+  // Large enough for the loops to actually run multithreaded.
+  ASSERT_GE(net.node_count(), SpringNetwork::kMinParallelNodes);
   const NodeArrays x = test::perturbed(net.reference_positions(), 0.05, 3);
   struct Result {
     NodeArrays forces, positions, velocities;

@@ -14,7 +14,7 @@ namespace lbmlsm::solid {
 /// a = R + h/2. The order is lexicographic in (i, j, k), so the result is deterministic and the
 /// set is invariant under the cubic symmetry group (x → −x, axis permutations).
 /// Throws lbmlsm::Error unless R > 0 and 0 < h < 2R (both finite).
-/// The node count approximates the shell volume 4πRh(1 + h²/(12R²)).
+/// The node count approximates the shell volume (4π/3)(a³ − b³) = 4πR²h(1 + h²/(12R²)).
 std::vector<Eigen::Vector3i> spherical_shell_sites(double middle_radius, double thickness);
 
 }  // namespace lbmlsm::solid

@@ -18,8 +18,9 @@ namespace lbmlsm::solid {
 
 /// A lattice spring network built from a set of simple-cubic lattice sites.
 ///
-/// Storage: node-major neighbour table with kSlots = 18 fixed slots per node (6 {100} + 12
-/// {110} directions, see slot_offsets()). An absent neighbour is stored as the node itself, so
+/// Storage: neighbour table with kSlots = 18 fixed slots per node (6 {100} + 12 {110}
+/// directions, see slot_offsets()), slot-major (all nodes' slot-0 neighbours, then slot 1, ...)
+/// so that the force kernel's inner loop over nodes vectorises. An absent neighbour is stored as the node itself, so
 /// its bond vector is exactly zero and contributes exactly zero force: the force kernel needs no
 /// branch. All per-node loops run as OpenMP `parallel for schedule(static)`; forces are gathered
 /// per node (no atomic scatter) and reductions use fixed blocks, so every result is bit-for-bit
@@ -30,6 +31,10 @@ class SpringNetwork {
   static constexpr int kSlots = 18;
   /// Slots [0, kNearestSlots) are the {100} bonds (rest length Δx), the others {110} (√2 Δx).
   static constexpr int kNearestSlots = 6;
+  /// Networks with fewer nodes run their per-node loops on one thread: the work (≲ 10 µs per
+  /// loop) is then smaller than an OpenMP fork/join, which on a loaded machine can cost a
+  /// scheduler time slice. Results do not depend on it (every loop is thread-count independent).
+  static constexpr std::size_t kMinParallelNodes = 4096;
 
   /// Lattice offsets of the 18 slots. Slots come in opposite pairs (2m, 2m+1); the even slot of
   /// each pair is the lexicographically positive direction, so "even slots only" visits every
@@ -63,7 +68,7 @@ class SpringNetwork {
   const Eigen::Vector3d& origin() const { return origin_; }
   /// Neighbour of node in the given slot, or node itself if that bond is absent.
   std::int32_t neighbour(std::size_t node, int slot) const {
-    return neighbours_[static_cast<std::size_t>(kSlots) * node + static_cast<std::size_t>(slot)];
+    return neighbours_[static_cast<std::size_t>(slot) * node_count_ + node];
   }
   /// Number of springs attached to node (18 for a node with all neighbours present).
   int coordination(std::size_t node) const;
@@ -101,6 +106,9 @@ class SpringNetwork {
   double estimate_max_eigenvalue(int iterations = 300) const;
 
  private:
+  /// out = D u; if block_dots is non-null, block_dots[b] = Σ_{i in force block b} u_i·out_i.
+  void dynamical_matrix_kernel(const NodeArrays& u, NodeArrays& out, double* block_dots) const;
+
   std::size_t node_count_ = 0;
   std::size_t bond_count_ = 0;
   double young_modulus_ = 0.0;
@@ -110,7 +118,7 @@ class SpringNetwork {
   Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
   std::vector<Eigen::Vector3i> sites_;
   NodeArrays reference_;
-  /// kSlots entries per node, node-major; absent bonds point back at the node itself.
+  /// kSlots entries per node, slot-major ([slot][node]); absent bonds point back at the node.
   std::vector<std::int32_t> neighbours_;
 };
 
