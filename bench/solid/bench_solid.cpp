@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -65,15 +66,28 @@ Options parse(int argc, char** argv) {
     const char* value = argv[++i];
     char* end = nullptr;
     const double v = std::strtod(value, &end);
-    LBMLSM_CHECK(end != value && *end == '\0', "option " << arg << ": '" << value
-                                                         << "' is not a number");
-    if (arg == "--threads") o.threads = static_cast<int>(v);
-    else if (arg == "--radius") o.radius = v;
-    else if (arg == "--thickness") o.thickness = v;
-    else if (arg == "--steps") o.steps = static_cast<int>(v);
-    else if (arg == "--repetitions") o.repetitions = static_cast<int>(v);
-    else if (arg == "--substeps") o.substeps = static_cast<int>(v);
-    else LBMLSM_CHECK(false, "unknown option " << arg << " (see --help)");
+    LBMLSM_CHECK(end != value && *end == '\0',
+                 "option " << arg << ": '" << value << "' is not a number");
+    const bool integral = std::abs(v) < 1e9 && v == std::floor(v);
+    const bool known = arg == "--radius" || arg == "--thickness" || arg == "--threads" ||
+                       arg == "--steps" || arg == "--repetitions" || arg == "--substeps";
+    LBMLSM_CHECK(known, "unknown option " << arg << " (see --help)");
+    if (arg == "--radius") {
+      o.radius = v;
+    } else if (arg == "--thickness") {
+      o.thickness = v;
+    } else {
+      LBMLSM_CHECK(integral, "option " << arg << ": '" << value << "' is not an integer");
+      if (arg == "--threads") {
+        o.threads = static_cast<int>(v);
+      } else if (arg == "--steps") {
+        o.steps = static_cast<int>(v);
+      } else if (arg == "--repetitions") {
+        o.repetitions = static_cast<int>(v);
+      } else {
+        o.substeps = static_cast<int>(v);
+      }
+    }
   }
   LBMLSM_CHECK(o.threads >= 0, "--threads " << o.threads << " must be >= 0");
   LBMLSM_CHECK(o.steps >= 1, "--steps " << o.steps << " must be >= 1");
@@ -122,10 +136,11 @@ int run(const Options& o) {
       "updates/s (%d threads, median of %d)\n",
       o.radius, o.thickness, nodes, static_cast<double>(bonds), stability.substeps, spring_rate,
       node_rate, threads, o.repetitions);
-  std::printf("timing: %d coupling steps per repetition, median %.4f s (min %.4f, max %.4f); "
-              "mean radial displacement now %.3e\n",
-              o.steps, median, times.front(), times.back(),
-              solver.observables(center).mean_radial_displacement);
+  std::printf(
+      "timing: %d coupling steps per repetition, median %.4f s (min %.4f, max %.4f); "
+      "mean radial displacement now %.3e\n",
+      o.steps, median, times.front(), times.back(),
+      solver.observables(center).mean_radial_displacement);
   return 0;
 }
 

@@ -43,9 +43,8 @@ std::array<double, K> deterministic_sums(std::size_t n, const Term& term) {
 /// Single sum over i in [0, n) of term(i) (a double), thread-count independent.
 template <class Term>
 double deterministic_sum(std::size_t n, const Term& term) {
-  return deterministic_sums<1>(n, [&](std::size_t i, std::array<double, 1>& acc) {
-    acc[0] += term(i);
-  })[0];
+  return deterministic_sums<1>(
+      n, [&](std::size_t i, std::array<double, 1>& acc) { acc[0] += term(i); })[0];
 }
 
 }  // namespace lbmlsm::solid::detail

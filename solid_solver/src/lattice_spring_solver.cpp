@@ -38,9 +38,8 @@ LatticeSpringSolver::LatticeSpringSolver(SpringNetwork network, int substeps,
 
 void LatticeSpringSolver::check_external_forces() const {
   LBMLSM_CHECK(external_forces_.size() == network_.node_count(),
-               "lattice spring solver: external forces hold " << external_forces_.size()
-                                                              << " nodes, network has "
-                                                              << network_.node_count());
+               "lattice spring solver: external forces hold "
+                   << external_forces_.size() << " nodes, network has " << network_.node_count());
 }
 
 void LatticeSpringSolver::refresh_accelerations() {
@@ -59,10 +58,9 @@ void LatticeSpringSolver::refresh_accelerations() {
 void LatticeSpringSolver::set_state(const NodeArrays& positions, const NodeArrays& velocities) {
   const std::size_t n = network_.node_count();
   LBMLSM_CHECK(positions.size() == n && velocities.size() == n,
-               "lattice spring solver: state with " << positions.size() << " positions and "
-                                                    << velocities.size()
-                                                    << " velocities, network has " << n
-                                                    << " nodes");
+               "lattice spring solver: state with "
+                   << positions.size() << " positions and " << velocities.size()
+                   << " velocities, network has " << n << " nodes");
   positions_ = positions;
   velocities_ = velocities;
   network_.compute_spring_forces(positions_, spring_forces_);
@@ -183,9 +181,9 @@ SolidObservables LatticeSpringSolver::observables(const Eigen::Vector3d& referen
         const double r = std::sqrt((positions_.x[i] - c.x()) * (positions_.x[i] - c.x()) +
                                    (positions_.y[i] - c.y()) * (positions_.y[i] - c.y()) +
                                    (positions_.z[i] - c.z()) * (positions_.z[i] - c.z()));
-        const double r0 = std::sqrt((X.x[i] - C.x()) * (X.x[i] - C.x()) +
-                                    (X.y[i] - C.y()) * (X.y[i] - C.y()) +
-                                    (X.z[i] - C.z()) * (X.z[i] - C.z()));
+        const double r0 =
+            std::sqrt((X.x[i] - C.x()) * (X.x[i] - C.x()) + (X.y[i] - C.y()) * (X.y[i] - C.y()) +
+                      (X.z[i] - C.z()) * (X.z[i] - C.z()));
         return r - r0;
       });
   obs.elastic_energy = network_.elastic_energy(positions_);

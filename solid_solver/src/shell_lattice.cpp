@@ -28,7 +28,8 @@ std::vector<Eigen::Vector3i> spherical_shell_sites(double middle_radius, double 
 
   std::vector<Eigen::Vector3i> sites;
   // Shell volume (4π/3)(a³ − b³) = 4πR²h(1 + h²/12R²) nodes, reserved with a little slack.
-  sites.reserve(static_cast<std::size_t>(4.0 * std::numbers::pi / 3.0 * (a2 * a - b2 * b) * 1.1) + 64);
+  sites.reserve(static_cast<std::size_t>(4.0 * std::numbers::pi / 3.0 * (a2 * a - b2 * b) * 1.1) +
+                64);
   for (int i = -n; i <= n; ++i) {
     for (int j = -n; j <= n; ++j) {
       for (int k = -n; k <= n; ++k) {

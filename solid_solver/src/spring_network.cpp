@@ -1,13 +1,12 @@
 #include "lbmlsm/solid/spring_network.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <numbers>
 #include <utility>
-
-#include <Eigen/Eigenvalues>
 
 #include "deterministic_sum.hpp"
 #include "lbmlsm/common/check.hpp"
@@ -26,19 +25,21 @@ constexpr std::size_t kForceBlock = 128;
 
 // Opposite pairs (2m, 2m+1), even member lexicographically positive (see slot_offsets()).
 const std::array<Eigen::Vector3i, kSlots> kSlotOffsets = {
-    Eigen::Vector3i(1, 0, 0),  Eigen::Vector3i(-1, 0, 0),  Eigen::Vector3i(0, 1, 0),
-    Eigen::Vector3i(0, -1, 0), Eigen::Vector3i(0, 0, 1),   Eigen::Vector3i(0, 0, -1),
-    Eigen::Vector3i(1, 1, 0),  Eigen::Vector3i(-1, -1, 0), Eigen::Vector3i(1, -1, 0),
-    Eigen::Vector3i(-1, 1, 0), Eigen::Vector3i(1, 0, 1),   Eigen::Vector3i(-1, 0, -1),
-    Eigen::Vector3i(1, 0, -1), Eigen::Vector3i(-1, 0, 1),  Eigen::Vector3i(0, 1, 1),
-    Eigen::Vector3i(0, -1, -1), Eigen::Vector3i(0, 1, -1), Eigen::Vector3i(0, -1, 1)};
+    Eigen::Vector3i(1, 0, 0),   Eigen::Vector3i(-1, 0, 0),  Eigen::Vector3i(0, 1, 0),
+    Eigen::Vector3i(0, -1, 0),  Eigen::Vector3i(0, 0, 1),   Eigen::Vector3i(0, 0, -1),
+    Eigen::Vector3i(1, 1, 0),   Eigen::Vector3i(-1, -1, 0), Eigen::Vector3i(1, -1, 0),
+    Eigen::Vector3i(-1, 1, 0),  Eigen::Vector3i(1, 0, 1),   Eigen::Vector3i(-1, 0, -1),
+    Eigen::Vector3i(1, 0, -1),  Eigen::Vector3i(-1, 0, 1),  Eigen::Vector3i(0, 1, 1),
+    Eigen::Vector3i(0, -1, -1), Eigen::Vector3i(0, 1, -1),  Eigen::Vector3i(0, -1, 1)};
 
 // Rest lengths |r_ij⁰| per slot: Δx for {100}, √2 Δx for {110}.
+// clang-format off
 constexpr std::array<double, kSlots> kRestLength = {
     1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
     std::numbers::sqrt2, std::numbers::sqrt2, std::numbers::sqrt2, std::numbers::sqrt2,
     std::numbers::sqrt2, std::numbers::sqrt2, std::numbers::sqrt2, std::numbers::sqrt2,
     std::numbers::sqrt2, std::numbers::sqrt2, std::numbers::sqrt2, std::numbers::sqrt2};
+// clang-format on
 
 // Added to |r|² before the square root so that an absent bond (j = i, r = 0 exactly) gives a
 // finite factor (1 − r0/√tiny) that multiplies an exactly zero bond vector: its force is exactly
@@ -81,8 +82,8 @@ class SiteIndex {
       for (std::size_t n = 0; n < sites.size(); ++n) {
         std::int32_t& slot = grid_[static_cast<std::size_t>(cell(sites[n]))];
         LBMLSM_CHECK(slot < 0, "spring network: duplicate lattice site ("
-                                   << sites[n].x() << ", " << sites[n].y() << ", "
-                                   << sites[n].z() << ") at positions " << slot << " and " << n
+                                   << sites[n].x() << ", " << sites[n].y() << ", " << sites[n].z()
+                                   << ") at positions " << slot << " and " << n
                                    << " of the site list");
         slot = static_cast<std::int32_t>(n);
       }
@@ -140,13 +141,14 @@ SpringNetwork::SpringNetwork(const std::vector<Eigen::Vector3i>& sites,
       node_mass_(density),
       origin_(origin),
       sites_(sites) {
-  LBMLSM_CHECK(std::isfinite(young_modulus) && young_modulus > 0.0,
-               "spring network: Young's modulus E = " << young_modulus
-                                                      << " must be positive and finite");
+  // The upper limit keeps the absent-bond padding of the force kernel finite (k·r0/√tiny).
+  LBMLSM_CHECK(std::isfinite(young_modulus) && young_modulus > 0.0 && young_modulus < 1e100,
+               "spring network: Young's modulus E = "
+                   << young_modulus << " must be positive, finite and below 1e100");
   LBMLSM_CHECK(std::isfinite(density) && density > 0.0,
                "spring network: density rho_s = " << density << " must be positive and finite");
-  LBMLSM_CHECK(origin.allFinite(), "spring network: origin (" << origin.transpose()
-                                                              << ") must be finite");
+  LBMLSM_CHECK(origin.allFinite(),
+               "spring network: origin (" << origin.transpose() << ") must be finite");
   LBMLSM_CHECK(!sites.empty(), "spring network: no lattice sites");
   LBMLSM_CHECK(sites.size() < static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()),
                "spring network: " << sites.size() << " sites exceed the int32 node index");
@@ -302,8 +304,8 @@ void SpringNetwork::dynamical_matrix_kernel(const NodeArrays& u, NodeArrays& out
 #pragma omp simd
       for (std::size_t l = 0; l < len; ++l) {
         const std::int32_t j = nb[l];
-        const double proj = nx * (u.x[i0 + l] - u.x[j]) + ny * (u.y[i0 + l] - u.y[j]) +
-                            nz * (u.z[i0 + l] - u.z[j]);
+        const double proj =
+            nx * (u.x[i0 + l] - u.x[j]) + ny * (u.y[i0 + l] - u.y[j]) + nz * (u.z[i0 + l] - u.z[j]);
         sx[l] += proj * nx;
         sy[l] += proj * ny;
         sz[l] += proj * nz;

@@ -37,11 +37,11 @@ int choose_substeps(double omega_max, double coupling_time_step, double target_o
                "choose_substeps: omega_max = " << omega_max << " must be finite and >= 0");
   LBMLSM_CHECK(std::isfinite(coupling_time_step) && coupling_time_step > 0.0,
                "choose_substeps: coupling time step = " << coupling_time_step
-                                                         << " must be positive and finite");
-  LBMLSM_CHECK(std::isfinite(target_omega_dt) && target_omega_dt > 0.0 &&
-                   target_omega_dt < kVerletLimit,
-               "choose_substeps: target omega_max*dt = "
-                   << target_omega_dt << " must lie in (0, 2), the velocity Verlet stability range");
+                                                        << " must be positive and finite");
+  LBMLSM_CHECK(
+      std::isfinite(target_omega_dt) && target_omega_dt > 0.0 && target_omega_dt < kVerletLimit,
+      "choose_substeps: target omega_max*dt = "
+          << target_omega_dt << " must lie in (0, 2), the velocity Verlet stability range");
   return smallest_substeps(omega_max * coupling_time_step, target_omega_dt, false);
 }
 
@@ -68,19 +68,19 @@ StabilityReport check_stability(const SpringNetwork& network, int requested_subs
 
   report.substeps = requested_substeps == 0 ? suggested : requested_substeps;
   report.lsm_time_step = coupling_time_step / report.substeps;
-  LBMLSM_CHECK(
-      omega_dt_coupling / report.substeps < kVerletLimit,
-      "lattice spring time step unstable: E = "
-          << network.young_modulus() << ", rho_s = " << network.density()
-          << " give k = 2E/5 = " << network.spring_constant() << ", M = " << network.node_mass()
-          << " and omega_max = " << report.omega_max << " (" << kEstimateSafety
-          << " x Lanczos estimate " << report.omega_max_estimate << ", Gershgorin bound "
-          << report.omega_max_bound << "); requested substeps = " << requested_substeps
-          << " gives LSM dt = " << coupling_time_step << "/" << requested_substeps << " = "
-          << report.lsm_time_step << ", but velocity Verlet needs dt < 2/omega_max = "
-          << report.stability_limit_dt << ". Use substeps >= " << smallest_stable
-          << " (or substeps = 0 to choose automatically: " << suggested
-          << " for omega_max*dt <= 1.5)");
+  LBMLSM_CHECK(omega_dt_coupling / report.substeps < kVerletLimit,
+               "lattice spring time step unstable: E = "
+                   << network.young_modulus() << ", rho_s = " << network.density()
+                   << " give k = 2E/5 = " << network.spring_constant()
+                   << ", M = " << network.node_mass() << " and omega_max = " << report.omega_max
+                   << " (" << kEstimateSafety << " x Lanczos estimate " << report.omega_max_estimate
+                   << ", Gershgorin bound " << report.omega_max_bound << "); requested substeps = "
+                   << requested_substeps << " gives LSM dt = " << coupling_time_step << "/"
+                   << requested_substeps << " = " << report.lsm_time_step
+                   << ", but velocity Verlet needs dt < 2/omega_max = " << report.stability_limit_dt
+                   << ". Use substeps >= " << smallest_stable
+                   << " (or substeps = 0 to choose automatically: " << suggested
+                   << " for omega_max*dt <= 1.5)");
   return report;
 }
 

@@ -1,11 +1,10 @@
 #pragma once
 /// @file solid_test_support.hpp
 /// Small helpers shared by the lbmlsm::solid tests.
+#include <Eigen/Core>
 #include <cstdio>
 #include <random>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "lbmlsm/solid/node_arrays.hpp"
 

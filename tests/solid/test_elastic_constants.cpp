@@ -19,8 +19,8 @@
 namespace lbmlsm::solid {
 namespace {
 
-constexpr double kE = 67.5;      // paper's Young's modulus (lattice units)
-constexpr double kRho = 11.25;   // paper's density
+constexpr double kE = 67.5;     // paper's Young's modulus (lattice units)
+constexpr double kRho = 11.25;  // paper's density
 constexpr double kStrain = 1e-5;
 constexpr double kRelTol = 1e-4;
 
@@ -47,8 +47,7 @@ Eigen::Matrix3d bulk_stress(const SpringNetwork& net, const Eigen::Matrix3d& eps
 }
 
 TEST(SolidElasticConstants, StiffnessTensorFromAffineStrain) {
-  const SpringNetwork net(test::box_sites(12, 12, 12), Eigen::Vector3d(-5.5, -5.5, -5.5), kE,
-                          kRho);
+  const SpringNetwork net(test::box_sites(12, 12, 12), Eigen::Vector3d(-5.5, -5.5, -5.5), kE, kRho);
   const double k = net.spring_constant();
   ASSERT_DOUBLE_EQ(k, 0.4 * kE);
 
@@ -66,8 +65,8 @@ TEST(SolidElasticConstants, StiffnessTensorFromAffineStrain) {
 
   const double young = (c11 - c12) * (c11 + 2.0 * c12) / (c11 + c12);
   const double poisson = c12 / (c11 + c12);
-  LBMLSM_REPORT("C11/k = %.8f C12/k = %.8f C44/k = %.8f  E = %.6f (5k/2 = %.6f) nu = %.8f",
-                c11 / k, c12 / k, c44 / k, young, 2.5 * k, poisson);
+  LBMLSM_REPORT("C11/k = %.8f C12/k = %.8f C44/k = %.8f  E = %.6f (5k/2 = %.6f) nu = %.8f", c11 / k,
+                c12 / k, c44 / k, young, 2.5 * k, poisson);
   EXPECT_NEAR(c11 / (3.0 * k), 1.0, kRelTol);
   EXPECT_NEAR(c12 / k, 1.0, kRelTol);
   EXPECT_NEAR(c44 / k, 1.0, kRelTol);
@@ -79,8 +78,7 @@ TEST(SolidElasticConstants, StiffnessTensorFromAffineStrain) {
 // Uniaxial stress: with ε_yy = ε_zz = −ν ε_xx and ν = 1/4 the lateral stresses vanish and
 // σ_xx = E ε_xx.
 TEST(SolidElasticConstants, UniaxialStressGivesYoungModulus) {
-  const SpringNetwork net(test::box_sites(12, 12, 12), Eigen::Vector3d(-5.5, -5.5, -5.5), kE,
-                          kRho);
+  const SpringNetwork net(test::box_sites(12, 12, 12), Eigen::Vector3d(-5.5, -5.5, -5.5), kE, kRho);
   Eigen::Matrix3d eps = Eigen::Matrix3d::Zero();
   eps(0, 0) = kStrain;
   eps(1, 1) = eps(2, 2) = -0.25 * kStrain;
@@ -101,12 +99,13 @@ TEST(SolidElasticConstants, ElasticEnergyOfUniaxialStrainMatchesBondCount) {
   const int L = 12;
   const SpringNetwork net(test::box_sites(L, L, L), Eigen::Vector3d::Zero(), kE, kRho);
   const double k = net.spring_constant();
-  EXPECT_EQ(net.bond_count(), static_cast<std::size_t>(3 * (L - 1) * L * L + 6 * (L - 1) * (L - 1) * L));
+  EXPECT_EQ(net.bond_count(),
+            static_cast<std::size_t>(3 * (L - 1) * L * L + 6 * (L - 1) * (L - 1) * L));
   NodeArrays x = net.reference_positions();
   for (double& v : x.x) v *= 1.0 + kStrain;
   const double energy = net.elastic_energy(x);
-  const double expected = 0.5 * k * kStrain * kStrain *
-                          ((L - 1.0) * L * L + 2.0 * (L - 1.0) * (L - 1.0) * L);
+  const double expected =
+      0.5 * k * kStrain * kStrain * ((L - 1.0) * L * L + 2.0 * (L - 1.0) * (L - 1.0) * L);
   LBMLSM_REPORT("uniaxial-strain energy / bond-count prediction = %.8f", energy / expected);
   EXPECT_NEAR(energy / expected, 1.0, kRelTol);
 }

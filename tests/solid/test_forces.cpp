@@ -25,7 +25,8 @@ TEST(SolidForces, EqualMinusEnergyGradientByFiniteDifferences) {
   NodeArrays f;
   net.compute_spring_forces(x, f);
   double f_rms = 0.0;
-  for (std::size_t i = 0; i < f.size(); ++i) f_rms += f.x[i] * f.x[i] + f.y[i] * f.y[i] + f.z[i] * f.z[i];
+  for (std::size_t i = 0; i < f.size(); ++i)
+    f_rms += f.x[i] * f.x[i] + f.y[i] * f.y[i] + f.z[i] * f.z[i];
   f_rms = std::sqrt(f_rms / (3.0 * f.size()));
 
   const double h = 1e-5;
@@ -64,8 +65,8 @@ bool bitwise_equal(const NodeArrays& a, const NodeArrays& b) {
 // static-schedule chunk boundaries again): forces, energy, Lanczos estimate, and 10 coupling
 // steps of the solver with external forces — all must agree bit for bit.
 TEST(SolidForces, ThreadCountIndependentBitForBit) {
-  const SpringNetwork net(spherical_shell_sites(12.0, 4.0), Eigen::Vector3d(50.5, 50.25, 49.75),
-                          kE, kRho);
+  const SpringNetwork net(spherical_shell_sites(12.0, 4.0), Eigen::Vector3d(50.5, 50.25, 49.75), kE,
+                          kRho);
   // Large enough for the loops to actually run multithreaded.
   ASSERT_GE(net.node_count(), SpringNetwork::kMinParallelNodes);
   const NodeArrays x = test::perturbed(net.reference_positions(), 0.05, 3);
@@ -122,8 +123,7 @@ TEST(SolidForces, SpringForcesConserveMomentum) {
     sum += Eigen::Vector3d(f.x[i], f.y[i], f.z[i]);
     abs_sum += std::abs(f.x[i]) + std::abs(f.y[i]) + std::abs(f.z[i]);
   }
-  LBMLSM_REPORT("momentum: |sum F| / sum|F| = %.2e over %zu nodes", sum.norm() / abs_sum,
-                f.size());
+  LBMLSM_REPORT("momentum: |sum F| / sum|F| = %.2e over %zu nodes", sum.norm() / abs_sum, f.size());
   EXPECT_LT(sum.norm(), 1e-13 * abs_sum);
 }
 

@@ -112,8 +112,8 @@ TEST(SolidStability, ExactBoundary) {
     EXPECT_FALSE(failure(net, n, limit_coupling_dt * (1.0 + 1e-9)).empty()) << n;
   }
   // choose_substeps: smallest n with ω Δt / n ≤ target, including exact ties.
-  EXPECT_EQ(choose_substeps(5.3666, 1.0), 4);   // 5.3666/4 = 1.34
-  EXPECT_EQ(choose_substeps(6.0, 1.0), 4);      // 6/4 = 1.5 exactly: allowed
+  EXPECT_EQ(choose_substeps(5.3666, 1.0), 4);  // 5.3666/4 = 1.34
+  EXPECT_EQ(choose_substeps(6.0, 1.0), 4);     // 6/4 = 1.5 exactly: allowed
   EXPECT_EQ(choose_substeps(6.0000001, 1.0), 5);
   EXPECT_EQ(choose_substeps(1.0, 1.0), 1);
   EXPECT_EQ(choose_substeps(0.0, 1.0), 1);

@@ -29,7 +29,8 @@ SpringNetwork cube(int n) {
 double shadow_energy(const LatticeSpringSolver& s) {
   const NodeArrays& f = s.spring_forces();
   double f2 = 0.0;
-  for (std::size_t i = 0; i < f.size(); ++i) f2 += f.x[i] * f.x[i] + f.y[i] * f.y[i] + f.z[i] * f.z[i];
+  for (std::size_t i = 0; i < f.size(); ++i)
+    f2 += f.x[i] * f.x[i] + f.y[i] * f.y[i] + f.z[i] * f.z[i];
   const double dt = s.time_step();
   return s.kinetic_energy() + s.elastic_energy() - dt * dt / 8.0 * f2 / s.network().node_mass();
 }
@@ -63,7 +64,7 @@ TEST(SolidVerletEnergy, BoundedAtOmegaDtOne) {
       "Verlet omega_max*dt = 1 on 8^3 cube, %d steps: drift of %d-step mean energy %.3e, max "
       "|E-E0|/E0 %.3e, max shadow-energy deviation %.3e",
       steps, window, drift, max_dev, max_shadow_dev);
-  EXPECT_LT(drift, 1e-4);       // no secular drift
+  EXPECT_LT(drift, 1e-4);         // no secular drift
   EXPECT_LT(max_dev, 1.0 / 3.0);  // the rigorous linear bound above
   // Shadow energy: exact in the linear limit; the residual is the geometric nonlinearity,
   // O(strain · (ω_maxΔt)²/8) ~ 1e-4 relative at strain 1e-3.

@@ -3,9 +3,8 @@
 /// The simple-cubic lattice sites that make up the paper's elastic spherical shell
 /// (Sec. III A: middle radius R, thickness h; Appendix B: inner radius b = R − h/2, outer
 /// radius a = R + h/2).
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 namespace lbmlsm::solid {
 

@@ -5,12 +5,11 @@
 /// and {110} bond, all with the same spring constant k. For small deformations this network is
 /// a linear-elastic, isotropic solid with Young's modulus E = 5k/(2Δx) and Poisson's ratio
 /// ν = 1/4 (C11 = 3k, C12 = C44 = k), so k = 2E/5; the node mass is M = ρ_s Δx³.
+#include <Eigen/Core>
 #include <array>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "lbmlsm/solid/node_arrays.hpp"
 
@@ -20,11 +19,11 @@ namespace lbmlsm::solid {
 ///
 /// Storage: neighbour table with kSlots = 18 fixed slots per node (6 {100} + 12 {110}
 /// directions, see slot_offsets()), slot-major (all nodes' slot-0 neighbours, then slot 1, ...)
-/// so that the force kernel's inner loop over nodes vectorises. An absent neighbour is stored as the node itself, so
-/// its bond vector is exactly zero and contributes exactly zero force: the force kernel needs no
-/// branch. All per-node loops run as OpenMP `parallel for schedule(static)`; forces are gathered
-/// per node (no atomic scatter) and reductions use fixed blocks, so every result is bit-for-bit
-/// independent of the thread count.
+/// so that the force kernel's inner loop over nodes vectorises. An absent neighbour is stored as
+/// the node itself, so its bond vector is exactly zero and contributes exactly zero force: the
+/// force kernel needs no branch. All per-node loops run as OpenMP `parallel for schedule(static)`;
+/// forces are gathered per node (no atomic scatter) and reductions use fixed blocks, so every
+/// result is bit-for-bit independent of the thread count.
 class SpringNetwork {
  public:
   /// Neighbour slots per node: 6 {100} bonds followed by 12 {110} bonds.
