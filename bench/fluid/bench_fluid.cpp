@@ -36,7 +36,7 @@ constexpr double kBytesPerUpdate = 19 * 8 * 2;
 
 struct Options {
   std::vector<int> sizes{128, 256};
-  int repetitions = 5;
+  int repetitions = 7;
   int reference_size = 32;
   double stream_gib = 1.0;
 };
@@ -47,9 +47,10 @@ void print_help() {
       "                   [--stream-gib G] [--help]\n\n"
       "Measures the fast D3Q19 kernel (lbmlsm::fluid::FastFluidLattice) on a fully fluid\n"
       "periodic N^3 box (default N = 128 and 256), lambda = lambda_B = -1, after a warm-up, as\n"
-      "the median of R timed repetitions (default 5). Before each size it measures the memory\n"
-      "bandwidth with an in-place stream a[i] = s*a[i] + t over a G GiB array (default 1; 16\n"
-      "bytes per element, median of 7) and prints\n"
+      "the median of R timed repetitions (default 7). Each repetition is preceded by one pass of\n"
+      "an in-place stream a[i] = s*a[i] + t over a G GiB array (default 1; 16 bytes per element)\n"
+      "that measures the memory bandwidth in the same conditions (median of the R passes).\n"
+      "Prints\n"
       "  fluid N^3: <MLUPS> MLUPS, bandwidth <GB/s> GB/s, roofline fraction <MLUPS/(BW/304 B)>\n"
       "Then the reference kernel at --reference-size (default 32) for comparison.\n"
       "Threads: OpenMP (OMP_NUM_THREADS; set OMP_PROC_BIND=close OMP_PLACES=cores to pin).\n");
@@ -107,37 +108,40 @@ double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-/// In-place read-modify-write stream bandwidth in GB/s (1e9 bytes/s), median of `reps`.
-double stream_bandwidth(double gib, int reps) {
-  const auto n = static_cast<std::int64_t>(gib * (1 << 30) / sizeof(double));
-  std::unique_ptr<double[]> a(new double[static_cast<std::size_t>(n)]);  // not touched yet
-  double* p = a.get();
+/// The in-place read-modify-write stream a[i] = s·a[i] + t over a GiB-sized array, first
+/// touched by the threads that stream it.
+class Stream {
+ public:
+  explicit Stream(double gib)
+      : n_(static_cast<std::int64_t>(gib * (1 << 30) / sizeof(double))),
+        a_(new double[static_cast<std::size_t>(n_)]) {  // not touched yet
+    double* p = a_.get();
+    const std::int64_t n = n_;
 #pragma omp parallel for schedule(static)
-  for (std::int64_t i = 0; i < n; ++i) p[i] = 1.0;  // first touch by the streaming threads
-  const double s = 0.999999, t = 1e-6;
-  std::vector<double> times;
-  for (int r = 0; r < reps + 1; ++r) {  // the first pass is a warm-up
+    for (std::int64_t i = 0; i < n; ++i) p[i] = 1.0;
+  }
+  /// One timed pass; returns GB/s (1e9 bytes/s), counting 2 × 8 bytes per element.
+  double pass() {
+    double* p = a_.get();
+    const std::int64_t n = n_;
+    const double s = 0.999999, t = 1e-6;
     const auto start = Clock::now();
 #pragma omp parallel for schedule(static)
     for (std::int64_t i = 0; i < n; ++i) p[i] = s * p[i] + t;
     const double dt = seconds_since(start);
-    if (r > 0) times.push_back(dt);
+    return 2.0 * 8.0 * static_cast<double>(n) / dt / 1e9;
   }
-  volatile double sink = p[n / 3];  // keep the stream observable
-  (void)sink;
-  return 2.0 * 8.0 * static_cast<double>(n) / median(times) / 1e9;
-}
 
-/// Median MLUPS of `lattice` over `reps` repetitions of `steps` steps each, after `warmup` steps.
-double mlups(FluidLattice& lattice, int warmup, int steps, int reps) {
-  for (int s = 0; s < warmup; ++s) lattice.step();
-  std::vector<double> times;
-  for (int r = 0; r < reps; ++r) {
-    const auto start = Clock::now();
-    for (int s = 0; s < steps; ++s) lattice.step();
-    times.push_back(seconds_since(start));
-  }
-  return static_cast<double>(lattice.fluid_node_count()) * steps / median(times) / 1e6;
+ private:
+  std::int64_t n_;
+  std::unique_ptr<double[]> a_;
+};
+
+/// MLUPS of `steps` steps of `lattice`.
+double timed_steps(FluidLattice& lattice, int steps) {
+  const auto start = Clock::now();
+  for (int s = 0; s < steps; ++s) lattice.step();
+  return static_cast<double>(lattice.fluid_node_count()) * steps / seconds_since(start) / 1e6;
 }
 
 }  // namespace
@@ -149,26 +153,46 @@ int main(int argc, char** argv) {
     std::printf("bench_fluid: %d OpenMP threads, OMP_PROC_BIND=%s, float64, D3Q19 AA pattern\n",
                 omp_get_max_threads(), bind != nullptr ? bind : "(unset)");
     const RelaxationParameters relaxation{-1.0, -1.0};
+    Stream stream(options.stream_gib);
     for (const int n : options.sizes) {
-      const double bandwidth = stream_bandwidth(options.stream_gib, 7);
       FastFluidLattice lattice(Grid(n, n, n), 1.0, relaxation);
       // Steps per repetition: ~0.2 s of work at ~100 MLUPS, and even (one AA pair).
       const double nodes = static_cast<double>(n) * n * n;
-      int steps = std::max(2, static_cast<int>(2e7 / nodes) / 2 * 2);
-      const double rate = mlups(lattice, 2, steps, options.repetitions);
+      const int steps = std::max(2, static_cast<int>(2e7 / nodes) / 2 * 2);
+      // Warm-up, then repetitions that alternate a stream pass and a kernel timing, so that
+      // both medians see the same (shared, noisy) machine.
+      stream.pass();
+      timed_steps(lattice, 2);
+      std::vector<double> bandwidths, rates;
+      for (int r = 0; r < options.repetitions; ++r) {
+        bandwidths.push_back(stream.pass());
+        rates.push_back(timed_steps(lattice, steps));
+      }
+      const double bandwidth = median(bandwidths), rate = median(rates);
       const double roofline = bandwidth * 1e9 / kBytesPerUpdate / 1e6;
       std::printf(
           "fluid %d^3: %.1f MLUPS, bandwidth %.1f GB/s, roofline fraction %.2f"
-          "  (roofline %.1f MLUPS; %d steps x %d repetitions)\n",
-          n, rate, bandwidth, rate / roofline, roofline, steps, options.repetitions);
+          "  (roofline %.1f MLUPS; MLUPS min/max %.1f/%.1f, GB/s min/max %.1f/%.1f; "
+          "%d x %d steps)\n",
+          n, rate, bandwidth, rate / roofline, roofline,
+          *std::min_element(rates.begin(), rates.end()),
+          *std::max_element(rates.begin(), rates.end()),
+          *std::min_element(bandwidths.begin(), bandwidths.end()),
+          *std::max_element(bandwidths.begin(), bandwidths.end()), options.repetitions, steps);
       std::fflush(stdout);
     }
     if (options.reference_size > 0) {
       const int n = options.reference_size;
       ReferenceFluidLattice reference(Grid(n, n, n), 1.0, relaxation);
-      const double rate = mlups(reference, 1, 2, 3);
+      timed_steps(reference, 1);
+      std::vector<double> rates;
+      for (int r = 0; r < 3; ++r) rates.push_back(timed_steps(reference, 2));
+      const double rate = median(rates);
       FastFluidLattice fast(Grid(n, n, n), 1.0, relaxation);
-      const double fast_rate = mlups(fast, 2, 20, options.repetitions);
+      timed_steps(fast, 2);
+      rates.clear();
+      for (int r = 0; r < options.repetitions; ++r) rates.push_back(timed_steps(fast, 20));
+      const double fast_rate = median(rates);
       std::printf("reference %d^3: %.2f MLUPS (serial, two arrays); fast %d^3: %.1f MLUPS\n", n,
                   rate, n, fast_rate);
     }
