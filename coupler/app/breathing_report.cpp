@@ -43,8 +43,34 @@ void add_breathing_report(const proto::Scenario& scenario, const std::vector<dou
         analysis::estimate_modes(time, mean_radial_displacement, 4);
     const double measured = analysis::dominant_angular_frequency(estimate);
     summary.set("frequency_measured", measured);
-    const double reference = analytic.empty() ? NAN : analytic.front();
+    // Compare with the analytic branch nearest to the dominant mode: at large c_s/c_f the
+    // second branch carries most of the amplitude (paper Fig. 6 discussion).
+    std::size_t branch = 0;
+    for (std::size_t k = 1; k < analytic.size(); ++k)
+      if (std::abs(analytic[k] - measured) < std::abs(analytic[branch] - measured)) branch = k;
+    const double reference = analytic.empty() ? NAN : analytic[branch];
+    summary.set("frequency_analytic_matched", reference);
+    summary.set("frequency_analytic_branch", static_cast<long long>(branch));
     summary.set("relative_error", (measured - reference) / reference);
+    // Each analytic branch against the nearest measured mode (Fig. 6 plots both branches).
+    std::vector<JsonObject> branches;
+    for (std::size_t k = 0; k < analytic.size(); ++k) {
+      const analysis::OscillationMode* nearest = nullptr;
+      for (const auto& m : estimate.modes)
+        if (m.angular_frequency > 0 &&
+            (nearest == nullptr || std::abs(m.angular_frequency - analytic[k]) <
+                                       std::abs(nearest->angular_frequency - analytic[k])))
+          nearest = &m;
+      JsonObject b;
+      b.set("analytic", analytic[k]);
+      if (nearest != nullptr) {
+        b.set("measured", nearest->angular_frequency)
+            .set("amplitude", nearest->amplitude)
+            .set("relative_error", (nearest->angular_frequency - analytic[k]) / analytic[k]);
+      }
+      branches.push_back(b);
+    }
+    summary.set("branches", branches);
     std::vector<JsonObject> modes;
     for (const auto& m : estimate.modes) {
       JsonObject mode;

@@ -22,7 +22,7 @@ namespace {
 volatile std::sig_atomic_t g_stop_signal = 0;
 void on_signal(int signal) { g_stop_signal = signal; }
 
-std::chrono::milliseconds ms(double seconds) {
+std::chrono::milliseconds seconds_to_ms(double seconds) {
   return std::chrono::milliseconds(static_cast<long long>(1000.0 * seconds));
 }
 
@@ -70,7 +70,7 @@ CoSimulation::~CoSimulation() = default;
 void CoSimulation::handshake(Peer& peer) {
   proto::Envelope hello;
   try {
-    hello = peer.channel->receive(ms(options_.connect_timeout_seconds));
+    hello = peer.channel->receive(seconds_to_ms(options_.connect_timeout_seconds));
   } catch (const PeerTimeout&) {
     throw PeerTimeout(peer.process + " did not connect to " + peer.channel->endpoint() +
                       " within " + std::to_string(options_.connect_timeout_seconds) +
@@ -80,6 +80,7 @@ void CoSimulation::handshake(Peer& peer) {
     proto::Envelope error;
     error.mutable_error()->set_message(reason);
     peer.channel->send(error);
+    peer.alive = false;  // a refused participant exits; it owes no Goodbye
     throw Error("refused " + peer.process + ": " + reason);
   };
   if (hello.body_case() != proto::Envelope::kHello)
@@ -110,7 +111,7 @@ void CoSimulation::setup_participants() {
     setup.mutable_setup()->set_fluid_present(fluid_ != nullptr);
     setup.mutable_setup()->set_output_directory(options_.output_directory);
     solid_->channel->send(setup);
-    solid_->ready = solid_->channel->expect(proto::Envelope::kReady, ms(options_.connect_timeout_seconds * 10)).ready();
+    solid_->ready = solid_->channel->expect(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).ready();
     const auto& interface = solid_->ready.interface();
     LBMLSM_CHECK(interface.reference_positions_size() == 3 * interface.node_ids_size(),
                  "protocol error: solid interface has " << interface.node_ids_size() << " ids but "
@@ -126,13 +127,13 @@ void CoSimulation::setup_participants() {
     *setup.mutable_setup()->mutable_interface() = solid_->ready.interface();
     setup.mutable_setup()->set_output_directory(options_.output_directory);
     fluid_->channel->send(setup);
-    fluid_->ready = fluid_->channel->expect(proto::Envelope::kReady, ms(options_.connect_timeout_seconds * 10)).ready();
+    fluid_->ready = fluid_->channel->expect(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).ready();
     forces_.assign(3 * static_cast<std::size_t>(solid_->ready.interface().node_ids_size()), 0.0);
   }
 }
 
 void CoSimulation::advance(std::int64_t step, bool want_observables) {
-  const auto reply_timeout = ms(options_.step_timeout_seconds);
+  const auto reply_timeout = seconds_to_ms(options_.step_timeout_seconds);
   // 1. LSM iteration (Fig. 2): elastic + fluid forces, velocity Verlet.
   proto::Envelope request;
   proto::SolidStep* solid_step = request.mutable_solid_step();
@@ -209,8 +210,8 @@ void CoSimulation::shutdown_participants(bool success, const std::string& reason
     if (peer == nullptr || !peer->alive || !peer->channel) continue;
     try {
       // A participant may still be sending an Error; the Goodbye follows within seconds.
-      proto::Envelope bye = peer->channel->receive(ms(5000));
-      while (bye.body_case() != proto::Envelope::kGoodbye) bye = peer->channel->receive(ms(5000));
+      proto::Envelope bye = peer->channel->receive(seconds_to_ms(5.0));
+      while (bye.body_case() != proto::Envelope::kGoodbye) bye = peer->channel->receive(seconds_to_ms(5.0));
       peer->goodbye = bye.goodbye();
       peer->said_goodbye = true;
     } catch (...) {
@@ -311,7 +312,7 @@ int CoSimulation::run() {
   std::string status = "completed", error;
   int exit_code = kExitSuccess;
   try {
-    const auto heartbeat = ms(options_.heartbeat_timeout_seconds);
+    const auto heartbeat = seconds_to_ms(options_.heartbeat_timeout_seconds);
     solid_ = std::make_unique<Peer>();
     solid_->process = "solid_solver";
     solid_->role = proto::ROLE_SOLID;

@@ -1,10 +1,12 @@
 """The in-vacuo breathing mode through the real processes (coupler + solid_solver).
 
 A small shell (R = 20, h = 6, E = 67.5, rho_s = 11.25) oscillates at the frequency of Eq. (B23).
-Tolerance: the paper's Fig. 3 shows the LSM deviation from B23 falling with the number of layers
-h (about 9 % at h = 2, under 2 % at h = 10 for R = 50); the measured deviation of this build is
-recorded in docs/validation.md for h = 6 and is asserted here with a 1.5 percentage-point margin
-for the different R, so a regression in the solid, the coupling loop or the estimator fails it.
+Tolerance: the paper's Fig. 3 shows the LSM deviation from B23 set by the number of node layers
+h (about 9 % at h = 2, under 2 % at h = 10 for R = 50): the shell's surface nodes lack part of
+their springs, which softens the membrane, so the simulated frequency is LOW by an amount that
+falls like 1/h. This build measures -4.08 % at R = 50, h = 6 (docs/validation.md) and -3.9 % at
+R = 20, h = 6; the test asserts the sign and a band of +-1.5 percentage points around -4 %, so a
+regression in the solid, the coupling loop or the estimator fails it.
 """
 import math
 import unittest
@@ -37,7 +39,9 @@ class BreathingVacuo(unittest.TestCase):
         s = summary(self.out)
         # Lamb's thin-shell value and B23 differ by O((h/R)^2): B23 must be the reference.
         self.assertGreater(s["frequency_analytic"], s["lamb_frequency"])
-        self.assertLess(abs(s["relative_error"]), RELATIVE_TOLERANCE,
+        self.assertGreater(s["relative_error"], -0.055,
+                           f"measured {s['frequency_measured']}, B23 {s['frequency_analytic']}")
+        self.assertLess(s["relative_error"], -0.025,
                         f"measured {s['frequency_measured']}, B23 {s['frequency_analytic']}")
 
     def test_observables_are_complete_and_conserve_energy(self):
@@ -58,8 +62,6 @@ class BreathingVacuo(unittest.TestCase):
         # Initial radial strain 0.01 of R = 20: the displacement starts near +0.2 (b..a mean).
         self.assertAlmostEqual(o["mean_radial_displacement"][0], 0.01 * 20, delta=0.01)
 
-
-RELATIVE_TOLERANCE = 0.05
 
 if __name__ == "__main__":
     unittest.main()
