@@ -37,6 +37,20 @@ def start_long_run(name, *extra):
 
 
 class Launcher(unittest.TestCase):
+    def test_every_executable_has_help(self):
+        build = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(os.path.dirname(LAUNCHER), "..", "build"))
+        names = [n for n in os.listdir(os.path.join(build, "bin"))]
+        for required in ("coupler", "solid_solver", "bench_solid", "breathing_table"):
+            self.assertIn(required, names)
+        for name in names:
+            r = subprocess.run([os.path.join(build, "bin", name), "--help"], capture_output=True,
+                               text=True, timeout=30)
+            self.assertEqual(r.returncode, 0, f"{name} --help: {r.stderr}")
+            self.assertIn("usage", (r.stdout + r.stderr).lower(), name)
+        r = lbmlsm("--help")
+        self.assertEqual(r.returncode, 0)
+        self.assertIn("run", r.stdout)
+
     def test_check_prints_the_plan(self):
         r = lbmlsm("check", VACUO)
         self.assertEqual(r.returncode, 0, r.stderr)
