@@ -193,8 +193,11 @@ int main(int argc, char** argv) {
       rates.clear();
       for (int r = 0; r < options.repetitions; ++r) rates.push_back(timed_steps(fast, 20));
       const double fast_rate = median(rates);
-      std::printf("reference %d^3: %.2f MLUPS (serial, two arrays); fast %d^3: %.1f MLUPS\n", n,
-                  rate, n, fast_rate);
+      std::printf("reference %d^3: %.2f MLUPS (serial, two arrays); fast %d^3: %.1f MLUPS (%s)\n",
+                  n, rate, n, fast_rate,
+                  fast.fluid_node_count() > FastFluidLattice::parallel_threshold
+                      ? "OpenMP"
+                      : "serial: at or below the fast kernel's OpenMP threshold");
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_fluid: %s\n", e.what());

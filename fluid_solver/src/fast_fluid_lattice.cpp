@@ -3,6 +3,7 @@
 #include <omp.h>
 #include <sys/mman.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <new>
 
@@ -17,9 +18,7 @@ constexpr auto opp(int i) {
   return D3Q19::opposite[static_cast<std::size_t>(i)];
 }
 
-// Below this many fluid nodes a step runs on one thread: the small lattices of the tests would
-// otherwise spend their time in OpenMP barriers (and stall badly on a shared, busy machine).
-constexpr Index kParallelThreshold = 32768;
+constexpr Index kParallelThreshold = FastFluidLattice::parallel_threshold;
 constexpr std::size_t kParallelLinkThreshold = 4096;
 
 // Ladd's collision, Eqs. (5)–(6), in moment space on `count` consecutive nodes. rd[k][n] is the
@@ -27,7 +26,7 @@ constexpr std::size_t kParallelLinkThreshold = 4096;
 // collision.cpp, expanded for D3Q19 with c_f² = 1/3:
 //   f_i* = a_i [A + 3 j·e_i + (9/2) S:e_i e_i],  A = ρ − (3/2) tr S,  S = ρvv + Π^neq*.
 // The AA pattern guarantees that different n touch disjoint memory, which `omp simd` asserts.
-void collide_nodes(const double* const* rd, double* const* wr, Index begin, Index end, double omega,
+void collide_block(const double* const* rd, double* const* wr, Index begin, Index end, double omega,
                    double omega_bulk) {
   const double* r0 = rd[0];
   const double* r1 = rd[1];
@@ -133,6 +132,28 @@ void collide_nodes(const double* const* rd, double* const* wr, Index begin, Inde
   }
 }
 
+// Software prefetch for the 19 streams: the hardware prefetchers do not keep 19 read/write
+// streams per core in flight. Prefetching every cache line of each stream kPrefetchAhead nodes
+// ahead, into L2 (prefetcht2, locality hint 1), raised 256³ from ~110–120 to ~155–170 MLUPS on
+// the development machine (2 Zen 4 cores; t0/t1/nta hints and write prefetches were slower, and
+// 512 or more nodes ahead fell back to ~120–145).
+constexpr Index kPrefetchBlock = 64;   // nodes per prefetch burst (8 cache lines per stream)
+constexpr Index kPrefetchAhead = 384;  // nodes (doubles) ahead, = 48 cache lines per stream
+
+void collide_nodes(const double* const* rd, double* const* wr, Index begin, Index end, double omega,
+                   double omega_bulk) {
+  for (Index b = begin; b < end; b += kPrefetchBlock) {
+    const Index e = std::min(end, b + kPrefetchBlock);
+    for (int k = 0; k < Q; ++k) {
+      // Prefetches never fault, so running past the end of a row or of the array is harmless.
+      for (Index p = b + kPrefetchAhead; p < e + kPrefetchAhead; p += 8) {
+        __builtin_prefetch(rd[k] + p, 0, 1);
+      }
+    }
+    collide_block(rd, wr, b, e, omega, omega_bulk);
+  }
+}
+
 }  // namespace
 
 void FastFluidLattice::FreeDeleter::operator()(double* p) const {
@@ -143,9 +164,12 @@ FastFluidLattice::FastFluidLattice(const Grid& grid, double reference_density,
                                    const RelaxationParameters& relaxation)
     : FluidLattice(grid, reference_density, relaxation) {
   const Index n = grid.size();
-  // Rows of f[i] are padded to a multiple of 8 doubles (64-byte aligned) plus 17 cache lines, so
-  // that for power-of-two lattices the 19 streams start at different offsets within a page.
-  stride_ = (static_cast<std::size_t>(n) + 7) / 8 * 8 + 17 * 8;
+  // Rows of f[i] are padded to a multiple of 8 doubles (64-byte aligned) plus 73 cache lines:
+  // an odd number of lines, so that for power-of-two lattices the 19 streams start at different
+  // offsets within a page, and more than the prefetch reach, so that prefetch addresses stay
+  // inside the allocation.
+  static_assert(8 * 73 >= kPrefetchAhead + kPrefetchBlock);
+  stride_ = (static_cast<std::size_t>(n) + 7) / 8 * 8 + 8 * 73;
   constexpr std::size_t kHugePage = std::size_t{2} << 20;
   const std::size_t bytes = (Q * stride_ * sizeof(double) + kHugePage - 1) / kHugePage * kHugePage;
   auto* p = static_cast<double*>(std::aligned_alloc(kHugePage, bytes));

@@ -35,7 +35,8 @@ namespace lbmlsm::fluid {
 ///
 /// Only fluid nodes cost work: update_geometry() builds maximal x-runs of FLUID nodes, split at
 /// the periodic x faces into segments of constant neighbour offsets, and balances them over the
-/// OpenMP threads (static partition by node count). The inner loop is branch-free.
+/// OpenMP threads (static partition by node count). The inner loop is branch-free, vectorised
+/// (`omp simd`), and software-prefetches the 19 streams ahead into L2.
 class FastFluidLattice final : public FluidLattice {
  public:
   FastFluidLattice(const Grid& grid, double reference_density,
@@ -45,6 +46,10 @@ class FastFluidLattice final : public FluidLattice {
   const char* kernel_name() const override { return "fast"; }
   void get_distributions(Index node, double* f) const override;
   void set_distributions(Index node, const double* f) override;
+
+  /// Lattices with at most this many fluid nodes step on one thread: small lattices would
+  /// otherwise spend their time in OpenMP barriers (and stall on a shared, busy machine).
+  static constexpr Index parallel_threshold = 32768;
 
   /// True after an odd number of steps (the AA "swapped" layout); for tests and diagnostics.
   bool swapped_layout() const { return swapped_; }
