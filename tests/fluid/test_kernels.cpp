@@ -95,7 +95,7 @@ INSTANTIATE_TEST_SUITE_P(Kernels, KernelTest, ::testing::Values(Kernel::Referenc
 
 // The fast kernel against the reference kernel, step by step (both AA layouts), with fixed and
 // moving walls, vacuum, λ ≠ −1. `grid` above 32768 fluid nodes also runs the OpenMP path.
-void expect_kernels_agree(const Grid& grid, int steps) {
+void expect_kernels_agree(const Grid& grid, int steps, bool threaded) {
   const RelaxationParameters r{-1.6, -0.2};
   ReferenceFluidLattice ref(grid, 1.0, r);
   FastFluidLattice fast(grid, 1.0, r);
@@ -104,6 +104,7 @@ void expect_kernels_agree(const Grid& grid, int steps) {
   test::randomise(ref, 22);
   test::randomise(fast, 22);
   ASSERT_EQ(ref.boundary_links().size(), fast.boundary_links().size());
+  ASSERT_EQ(fast.fluid_node_count() > FastFluidLattice::parallel_threshold, threaded);
   ASSERT_EQ(test::relative_difference(fast, ref), 0.0);
   for (int s = 0; s < steps; ++s) {
     random_wall_velocities(ref, 40 + static_cast<std::uint64_t>(s));
@@ -126,16 +127,16 @@ void expect_kernels_agree(const Grid& grid, int steps) {
 }
 
 TEST(FastKernel, AgreesWithReferenceOnSmallLattice) {
-  expect_kernels_agree(Grid(12, 10, 8), 7);
+  expect_kernels_agree(Grid(12, 10, 8), 7, false);
 }
 
 TEST(FastKernel, AgreesWithReferenceOnThreadedLattice) {
-  expect_kernels_agree(Grid(48, 32, 30), 3);
+  expect_kernels_agree(Grid(48, 32, 30), 3, true);
 }
 
 TEST(FastKernel, AgreesWithReferenceOnDegenerateDimensions) {
   // One- and two-node periodic dimensions make nodes their own neighbours.
-  expect_kernels_agree(Grid(7, 1, 2), 5);
+  expect_kernels_agree(Grid(7, 1, 2), 5, false);
 }
 
 }  // namespace
