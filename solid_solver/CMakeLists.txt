@@ -22,3 +22,7 @@ endif()
 # The process (app/): the only code where lbmlsm::solid meets the protocol library.
 add_executable(solid_solver app/main.cpp app/solid_process.cpp)
 target_link_libraries(solid_solver PRIVATE lbmlsm::solid lbmlsm::coupling OpenMP::OpenMP_CXX)
+
+# The first alternative solid participant: prescribed rigid motion, no springs (app/).
+add_executable(prescribed_solid app/prescribed_solid.cpp)
+target_link_libraries(prescribed_solid PRIVATE lbmlsm::solid lbmlsm::coupling)

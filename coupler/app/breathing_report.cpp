@@ -95,4 +95,45 @@ void add_breathing_report(const proto::Scenario& scenario, const std::vector<dou
   }
 }
 
+bool is_rigid_cavity_scene(const proto::Scenario& scenario) {
+  return scenario.has_fluid() && scenario.fluid().initial_density_perturbation() != 0.0 &&
+         scenario.shell().model() == proto::PRESCRIBED &&
+         scenario.shell().prescribed().kind() == proto::PrescribedMotion::REST;
+}
+
+void add_cavity_report(const proto::Scenario& scenario, const std::vector<double>& time,
+                       const std::vector<double>& center_density, double fluid_nodes,
+                       double mean_link_radius, JsonObject& summary) {
+  const double c_f = 1.0 / std::sqrt(3.0);
+  // Every fluid node stands for one lattice cell, so the fluid's volume is fluid_nodes Δx³ and
+  // the sphere of that volume is the cavity the lattice actually resolves (link bounce-back puts
+  // the wall half-way along each link, i.e. on the cells' faces).
+  const double b_volume = std::cbrt(3.0 * fluid_nodes / (4.0 * M_PI));
+  const double b_nominal = scenario.shell().middle_radius() - 0.5 * scenario.shell().thickness();
+  const auto analytic = analysis::rigid_cavity_frequencies(b_volume, c_f, 2);
+  JsonObject cavity;
+  cavity.set("effective_radius_volume", b_volume)
+      .set("mean_link_radius", mean_link_radius)
+      .set("nominal_inner_radius", b_nominal)
+      .set("frequency_analytic", analytic.front())
+      .set("frequency_analytic_link_radius", analysis::rigid_cavity_frequencies(mean_link_radius, c_f, 1).front())
+      .set("frequency_analytic_nominal_radius", analysis::rigid_cavity_frequencies(b_nominal, c_f, 1).front());
+  try {
+    const auto estimate = analysis::estimate_modes(time, center_density, 4);
+    const double measured = analysis::dominant_angular_frequency(estimate);
+    const auto& mode = estimate.modes.front();
+    cavity.set("frequency_measured", measured)
+        .set("damping_rate_measured", mode.damping_rate)
+        .set("relative_error", (measured - analytic.front()) / analytic.front());
+    // Sound absorption of the mode: Γ = (4η/3 + η_B) k² / (2ρ), k = ω / c_f.
+    const proto::Fluid& f = scenario.fluid();
+    const double k = analytic.front() / c_f;
+    cavity.set("damping_rate_analytic",
+               (4.0 * f.shear_viscosity() / 3.0 + f.bulk_viscosity()) * k * k / (2.0 * f.density()));
+  } catch (const std::exception& e) {
+    cavity.set("frequency_error", std::string(e.what()));
+  }
+  summary.set("rigid_cavity", cavity);
+}
+
 }  // namespace lbmlsm::coupler

@@ -17,4 +17,16 @@ bool is_breathing_scene(const proto::Scenario& scenario);
 void add_breathing_report(const proto::Scenario& scenario, const std::vector<double>& time,
                           const std::vector<double>& mean_radial_displacement, JsonObject& summary);
 
+/// True for the rigid-cavity scene: a fluid with an initial density perturbation inside a
+/// prescribed shell at rest (paper Eq. B30).
+bool is_rigid_cavity_scene(const proto::Scenario& scenario);
+
+/// Adds the rigid-cavity check: the frequency of the density at the centre against Eq. (B30),
+/// j1(ω b / c_f) = 0, with b the radius of the sphere whose volume equals the fluid's
+/// (`fluid_nodes` Δx³); the mean boundary-link radius and the nominal inner radius are reported
+/// alongside.
+void add_cavity_report(const proto::Scenario& scenario, const std::vector<double>& time,
+                       const std::vector<double>& center_density, double fluid_nodes,
+                       double mean_link_radius, JsonObject& summary);
+
 }  // namespace lbmlsm::coupler

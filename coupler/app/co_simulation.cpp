@@ -57,7 +57,9 @@ struct CoSimulation::Peer {
 };
 
 std::vector<std::string> required_processes(const proto::Scenario& scenario) {
-  std::vector<std::string> processes{"solid_solver"};
+  // The solid side: the lattice spring solver, or the prescribed-motion participant.
+  std::vector<std::string> processes{
+      scenario.shell().model() == proto::PRESCRIBED ? "prescribed_solid" : "solid_solver"};
   if (scenario.has_fluid()) processes.push_back("fluid_solver");
   return processes;
 }
@@ -296,6 +298,10 @@ JsonObject CoSimulation::summary(const std::string& status, const std::string& e
   if (is_breathing_scene(scenario) && recorder_) {
     add_breathing_report(scenario, recorder_->times(), recorder_->mean_radial_displacement(), s);
   }
+  if (is_rigid_cavity_scene(scenario) && recorder_ && !recorder_->center_density().empty()) {
+    add_cavity_report(scenario, recorder_->times(), recorder_->center_density(),
+                      recorder_->initial_fluid_nodes(), recorder_->initial_link_radius(), s);
+  }
   return s;
 }
 
@@ -314,11 +320,11 @@ int CoSimulation::run() {
   try {
     const auto heartbeat = seconds_to_ms(options_.heartbeat_timeout_seconds);
     solid_ = std::make_unique<Peer>();
-    solid_->process = "solid_solver";
+    solid_->process = required_processes(scenario).front();
     solid_->role = proto::ROLE_SOLID;
     LBMLSM_CHECK(!options_.solid_endpoint.empty(), "coupler: --solid-endpoint is required");
     solid_->channel = std::make_unique<Channel>(Channel::Side::kCoupler, options_.solid_endpoint,
-                                                "solid_solver", heartbeat);
+                                                solid_->process, heartbeat);
     if (scenario.has_fluid()) {
       LBMLSM_CHECK(!options_.fluid_endpoint.empty(),
                    "coupler: the scene has a fluid, so --fluid-endpoint is required");

@@ -23,6 +23,12 @@ ObservablesRecorder::ObservablesRecorder(const std::string& path, bool fluid_pre
     fluid_nodes_ = file_.add_column("fluid_nodes", 1, "1", "number of fluid LBM nodes", true);
     created_ = file_.add_column("created_nodes", 1, "1", "fluid nodes created this step", true);
     destroyed_ = file_.add_column("destroyed_nodes", 1, "1", "fluid nodes destroyed this step", true);
+    created_mass_ = file_.add_column("created_mass", 1, "rho dx^3", "mass of the nodes created this step");
+    destroyed_mass_ = file_.add_column("destroyed_mass", 1, "rho dx^3", "mass of the nodes destroyed this step");
+    center_density_ = file_.add_column("center_density", 1, "rho", "fluid density at the node nearest the shell centre");
+    links_ = file_.add_column("boundary_links", 1, "1", "fluid-wall links (Eq. 12)", true);
+    link_radius_ = file_.add_column("mean_link_radius", 1, "dx", "mean distance of link midpoints from the shell centre");
+    force_on_solid_ = file_.add_column("force_on_solid", 3, "rho dx^4/dt^2", "total fluid force on the interface nodes (Eq. 16)");
   }
 }
 
@@ -46,6 +52,18 @@ void ObservablesRecorder::record(std::int64_t step, double time, const proto::So
     file_.set(fluid_nodes_, static_cast<double>(f->fluid_nodes()));
     file_.set(created_, static_cast<double>(f->created_nodes()));
     file_.set(destroyed_, static_cast<double>(f->destroyed_nodes()));
+    file_.set(created_mass_, f->created_mass());
+    file_.set(destroyed_mass_, f->destroyed_mass());
+    file_.set(center_density_, f->center_density());
+    file_.set(links_, static_cast<double>(f->boundary_links()));
+    file_.set(link_radius_, f->mean_link_radius());
+    const double F[3] = {f->force_on_solid().x(), f->force_on_solid().y(), f->force_on_solid().z()};
+    file_.set(force_on_solid_, F);
+    if (center_density_series_.empty()) {
+      first_link_radius_ = f->mean_link_radius();
+      first_fluid_nodes_ = static_cast<double>(f->fluid_nodes());
+    }
+    center_density_series_.push_back(f->center_density());
   }
   file_.commit_row();
   times_.push_back(time);

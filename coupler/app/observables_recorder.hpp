@@ -25,6 +25,11 @@ class ObservablesRecorder {
   /// The recorded mean radial displacement, for the frequency analysis.
   const std::vector<double>& times() const { return times_; }
   const std::vector<double>& mean_radial_displacement() const { return mean_radial_displacement_; }
+  /// The fluid density at the shell centre (rigid-cavity analysis) and the initial mean
+  /// boundary-link radius (the effective wall radius of the bounce-back boundary).
+  const std::vector<double>& center_density() const { return center_density_series_; }
+  double initial_link_radius() const { return first_link_radius_; }
+  double initial_fluid_nodes() const { return first_fluid_nodes_; }
 
  private:
   TimeSeriesFile file_;
@@ -33,8 +38,11 @@ class ObservablesRecorder {
   Stopwatch since_flush_;
   int step_, time_, mrd_, mean_velocity_, center_of_mass_, kinetic_, elastic_, solid_energy_;
   int fluid_mass_ = -1, fluid_momentum_ = -1, fluid_kinetic_ = -1, fluid_nodes_ = -1,
-      created_ = -1, destroyed_ = -1;
-  std::vector<double> times_, mean_radial_displacement_;
+      created_ = -1, destroyed_ = -1, created_mass_ = -1, destroyed_mass_ = -1,
+      center_density_ = -1, links_ = -1, link_radius_ = -1, force_on_solid_ = -1;
+  std::vector<double> times_, mean_radial_displacement_, center_density_series_;
+  double first_link_radius_ = 0;
+  double first_fluid_nodes_ = 0;
 };
 
 }  // namespace lbmlsm::coupler

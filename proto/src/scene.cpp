@@ -182,10 +182,16 @@ void validate_scene(const LoadedScene& scene) {
   if (s.has_fluid()) {
     require(scene, s.fluid().density() > 0, {"fluid", "density"}, str(s.fluid().density()),
             "must be > 0");
+    // Eq. (7): λ = −2/(1 + 6η/ρ) and λ_B = −2/(1 + 9η_B/ρ) lie in (−2, 0) exactly when the
+    // viscosities are positive (τ > 1/2 in BGK terms).
     require(scene, s.fluid().shear_viscosity() > 0, {"fluid", "shear_viscosity"},
-            str(s.fluid().shear_viscosity()), "must be > 0");
+            str(s.fluid().shear_viscosity()),
+            "must be > 0: Eq. (7) then gives lambda = -2/(1 + 6 eta/rho) in (-2, 0), the stable "
+            "range of Eq. (5); allowed shear_viscosity range (0, inf)");
     require(scene, s.fluid().bulk_viscosity() > 0, {"fluid", "bulk_viscosity"},
-            str(s.fluid().bulk_viscosity()), "must be > 0");
+            str(s.fluid().bulk_viscosity()),
+            "must be > 0: Eq. (7) then gives lambda_B = -2/(1 + 9 eta_B/rho) in (-2, 0); allowed "
+            "bulk_viscosity range (0, inf)");
   }
 }
 

@@ -145,12 +145,14 @@ int run_solid_participant(const std::string& endpoint, double connect_timeout_se
     auto* interface = ready.mutable_interface();
     interface->set_node_mass(model.solver->network().node_mass());
     const NodeArrays& X = model.solver->network().reference_positions();
+    const NodeArrays& x0 = model.solver->positions();
+    const NodeArrays& v0 = model.solver->velocities();
     for (auto id : model.interface_nodes) {
       interface->add_node_ids(id);
       const auto i = static_cast<std::size_t>(id);
-      interface->add_reference_positions(X.x[i]);
-      interface->add_reference_positions(X.y[i]);
-      interface->add_reference_positions(X.z[i]);
+      for (double value : {X.x[i], X.y[i], X.z[i]}) interface->add_reference_positions(value);
+      for (double value : {x0.x[i], x0.y[i], x0.z[i]}) interface->add_initial_positions(value);
+      for (double value : {v0.x[i], v0.y[i], v0.z[i]}) interface->add_initial_velocities(value);
     }
     link->send_ready(ready);
 

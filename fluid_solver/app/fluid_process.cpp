@@ -1,0 +1,267 @@
+#include "fluid_process.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "lbmlsm/common/participant.hpp"
+#include "lbmlsm/common/scene.hpp"
+#include "lbmlsm/common/stopwatch.hpp"
+#include "lbmlsm/fluid/d3q19.hpp"
+#include "lbmlsm/fluid/fast_fluid_lattice.hpp"
+#include "lbmlsm/fluid/reference_fluid_lattice.hpp"
+
+namespace lbmlsm::fluid {
+
+namespace {
+
+Eigen::Vector3d to_eigen(const proto::Vec3& v) { return {v.x(), v.y(), v.z()}; }
+
+void set_vec3(proto::Vec3* out, const Eigen::Vector3d& v) {
+  out->set_x(v.x());
+  out->set_y(v.y());
+  out->set_z(v.z());
+}
+
+std::string str(double v) {
+  std::ostringstream s;
+  s.precision(8);
+  s << v;
+  return s.str();
+}
+
+/// First positive zero of j1: the lowest radial mode of a rigid spherical cavity (Eq. B30).
+constexpr double kFirstZeroOfJ1 = 4.493409457909064;
+
+double spherical_j0(double x) { return std::abs(x) < 1e-8 ? 1.0 : std::sin(x) / x; }
+
+}  // namespace
+
+Grid scene_grid(const proto::Scenario& scenario) {
+  const proto::Shell& shell = scenario.shell();
+  const proto::Fluid& fluid = scenario.fluid();
+  const Eigen::Vector3d center = to_eigen(shell.center());
+  const double a = shell.middle_radius() + 0.5 * shell.thickness();
+  Eigen::Vector3d origin;
+  std::array<int, 3> n{};
+  if (fluid.has_box()) {
+    const proto::Box& box = fluid.box();
+    origin = to_eigen(box.origin());
+    n = {box.nx(), box.ny(), box.nz()};
+    for (int d = 0; d < 3; ++d) {
+      const char* name[] = {"nx", "ny", "nz"};
+      if (n[d] < 3)
+        throw SceneFieldError({"fluid", "box", name[d]}, std::string("fluid.box.") + name[d] + " = " +
+                                                               std::to_string(n[d]) + " must be >= 3");
+    }
+  } else {
+    if (fluid.padding() < 1)
+      throw SceneFieldError({"fluid", "padding"}, "fluid.padding = " + std::to_string(fluid.padding()) +
+                                                      " must be >= 1");
+    const int half = static_cast<int>(std::ceil(a)) + fluid.padding();
+    for (int d = 0; d < 3; ++d) {
+      origin[d] = std::floor(center[d]) - half;
+      n[d] = 2 * half + 2;
+    }
+  }
+  // The shell and one node of margin must lie inside the box (the box is periodic: a shell
+  // touching a face would meet its own image).
+  for (int d = 0; d < 3; ++d) {
+    const double low = origin[d], high = origin[d] + n[d] - 1;
+    if (center[d] - a < low + 1 || center[d] + a > high - 1) {
+      const char axis[] = {'x', 'y', 'z'};
+      std::ostringstream s;
+      s << "the shell (centre " << axis[d] << " = " << center[d] << ", outer radius a = " << a
+        << ") does not fit in the fluid box along " << axis[d] << ": the box spans [" << low << ", "
+        << high << "] and the shell needs [" << center[d] - a - 1 << ", " << center[d] + a + 1
+        << "] (one node of margin); enlarge fluid.box or move the shell";
+      throw SceneFieldError({"fluid", "box"}, s.str());
+    }
+  }
+  return Grid(n[0], n[1], n[2], origin);
+}
+
+RelaxationParameters scene_relaxation(const proto::Scenario& scenario) {
+  const proto::Fluid& f = scenario.fluid();
+  try {
+    return relaxation_from_viscosities(f.density(), f.shear_viscosity(), f.bulk_viscosity());
+  } catch (const Error& e) {
+    throw SceneFieldError({"fluid", "shear_viscosity"},
+                          std::string("fluid { shear_viscosity: ") + str(f.shear_viscosity()) +
+                              " bulk_viscosity: " + str(f.bulk_viscosity()) + " }: " + e.what());
+  }
+}
+
+proto::SolverPlan fluid_plan(const proto::Scenario& scenario) {
+  const Grid grid = scene_grid(scenario);
+  const RelaxationParameters relaxation = scene_relaxation(scenario);
+  const proto::Shell& shell = scenario.shell();
+  const double b = shell.middle_radius() - 0.5 * shell.thickness();
+  proto::SolverPlan plan;
+  plan.set_node_count(grid.size());
+  plan.set_active_node_count(static_cast<std::int64_t>(4.0 / 3.0 * M_PI * b * b * b));
+  plan.set_time_step(1);
+  // One distribution array (19 doubles per node, AA pattern) + node types + link lists.
+  plan.set_memory_bytes(static_cast<std::int64_t>(grid.size()) * (19 * 8 + 1) +
+                        static_cast<std::int64_t>(4.0 * M_PI * b * b * 10 * 96));
+  std::ostringstream s;
+  s << "D3Q19 LBM (" << (scenario.fluid().kernel() == proto::Fluid::REFERENCE ? "reference" : "fast")
+    << " kernel): box " << grid.nx() << " x " << grid.ny() << " x " << grid.nz() << " at ("
+    << grid.origin().x() << ", " << grid.origin().y() << ", " << grid.origin().z() << "), about "
+    << plan.active_node_count() << " fluid nodes, lambda = " << relaxation.lambda
+    << ", lambda_B = " << relaxation.lambda_bulk;
+  plan.set_description(s.str());
+  return plan;
+}
+
+FluidModel::FluidModel(const proto::Scenario& scenario, const proto::InterfaceNodes& interface)
+    : scenario_(scenario), center_(to_eigen(scenario.shell().center())) {
+  const Grid grid = scene_grid(scenario);
+  const RelaxationParameters relaxation = scene_relaxation(scenario);
+  const proto::Fluid& f = scenario.fluid();
+  if (f.kernel() == proto::Fluid::REFERENCE) {
+    lattice_ = std::make_unique<ReferenceFluidLattice>(grid, f.density(), relaxation);
+  } else {
+    lattice_ = std::make_unique<FastFluidLattice>(grid, f.density(), relaxation);
+  }
+  const int n3 = interface.reference_positions_size();
+  LBMLSM_CHECK(n3 > 0 && interface.initial_positions_size() == n3,
+               "the solid sent " << n3 / 3 << " interface nodes with "
+                                 << interface.initial_positions_size() / 3
+                                 << " initial positions; the fluid needs both");
+  std::vector<double> reference(interface.reference_positions().begin(),
+                                interface.reference_positions().end());
+  coupling_ = std::make_unique<ShellCoupling>(*lattice_, std::move(reference),
+                                              scenario.coupling().cutoff(), center_);
+  coupling_->initialize(interface.initial_positions().data());
+
+  // Initial fluid: f_eq(ρ_0 (1 + δ j0(k r)), v_0) on every fluid node; k puts the lowest
+  // rigid-cavity mode's node of j0' at the inner radius b (Eq. B30).
+  const double b = scenario.shell().middle_radius() - 0.5 * scenario.shell().thickness();
+  const double k = kFirstZeroOfJ1 / b;
+  const Eigen::Vector3d v0 = f.has_initial_velocity() ? to_eigen(f.initial_velocity())
+                                                      : to_eigen(scenario.shell().initial_velocity());
+  double best = 1e300;
+  for (Index node = 0; node < grid.size(); ++node) {
+    const double r = (grid.position(node) - center_).norm();
+    if (r < best) best = r, center_node_ = node;
+    if (lattice_->node_type(node) != NodeType::FLUID) continue;
+    const double density = f.density() * (1.0 + f.initial_density_perturbation() * spherical_j0(k * r));
+    lattice_->set_equilibrium(node, density, v0);
+  }
+  const std::vector<double> initial_velocities(interface.initial_velocities().begin(),
+                                               interface.initial_velocities().end());
+  last_report_ = coupling_->prepare_step(interface.initial_positions().data(),
+                                         initial_velocities.data());
+  last_report_.created = last_report_.destroyed = 0;
+}
+
+void FluidModel::step(const double* positions, const double* velocities, double* forces) {
+  last_report_ = coupling_->prepare_step(positions, velocities);
+  lattice_->step();
+  coupling_->spread_forces(forces);
+  last_force_.setZero();
+  const Index n = coupling_->interface_node_count();
+  for (Index i = 0; i < n; ++i)
+    last_force_ += Eigen::Vector3d(forces[3 * i], forces[3 * i + 1], forces[3 * i + 2]);
+}
+
+proto::FluidObservables FluidModel::observables() const {
+  proto::FluidObservables o;
+  o.set_fluid_mass(lattice_->total_mass());
+  set_vec3(o.mutable_fluid_momentum(), lattice_->total_momentum());
+  double kinetic = 0;
+  const Index size = lattice_->grid().size();
+  for (Index node = 0; node < size; ++node) {
+    if (lattice_->node_type(node) != NodeType::FLUID) continue;
+    const double rho = lattice_->density(node);
+    kinetic += 0.5 * lattice_->momentum(node).squaredNorm() / rho;
+  }
+  o.set_kinetic_energy(kinetic);
+  o.set_fluid_nodes(lattice_->fluid_node_count());
+  o.set_created_nodes(last_report_.created);
+  o.set_destroyed_nodes(last_report_.destroyed);
+  o.set_created_mass(last_report_.created_total.mass);
+  o.set_destroyed_mass(last_report_.destroyed_total.mass);
+  o.set_center_density(lattice_->node_type(center_node_) == NodeType::FLUID
+                           ? lattice_->density(center_node_)
+                           : NAN);
+  const auto& links = lattice_->boundary_links();
+  double radius = 0;
+  for (const auto& link : links) radius += (link.midpoint - center_).norm();
+  o.set_boundary_links(static_cast<std::int64_t>(links.size()));
+  o.set_mean_link_radius(links.empty() ? 0.0 : radius / static_cast<double>(links.size()));
+  set_vec3(o.mutable_force_on_solid(), last_force_);
+  return o;
+}
+
+proto::SolverPlan FluidModel::plan() const {
+  proto::SolverPlan plan = fluid_plan(scenario_);
+  plan.set_active_node_count(lattice_->fluid_node_count());
+  std::ostringstream s;
+  s << plan.description() << "; " << lattice_->fluid_node_count() << " fluid nodes, "
+    << lattice_->boundary_links().size() << " boundary links, "
+    << coupling_->interface_node_count() << " interface LSM nodes";
+  plan.set_description(s.str());
+  return plan;
+}
+
+int run_fluid_participant(const std::string& endpoint, double connect_timeout_seconds) {
+  std::int64_t step = 0;
+  std::unique_ptr<Participant> link;
+  try {
+    link = std::make_unique<Participant>(proto::ROLE_FLUID, endpoint, "fluid_solver " LBMLSM_VERSION,
+                                         std::vector<std::string>{"d3q19", "ladd_mrt"});
+    const auto timeout = std::chrono::milliseconds(static_cast<long>(1000 * connect_timeout_seconds));
+    link->handshake(timeout);
+    const proto::Setup setup = link->receive_setup(timeout);
+    std::unique_ptr<FluidModel> model;
+    try {
+      model = std::make_unique<FluidModel>(setup.scenario(), setup.interface());
+    } catch (const std::exception& e) {
+      link->send_error(e.what(), 0);
+      std::fprintf(stderr, "fluid_solver: %s\n", e.what());
+      return kExitError;
+    }
+    proto::Ready ready;
+    *ready.mutable_plan() = model->plan();
+    *ready.mutable_fluid_observables() = model->observables();
+    link->send_ready(ready);
+    const int n3 = setup.interface().reference_positions_size();
+    std::vector<double> forces(static_cast<std::size_t>(n3));
+    while (true) {
+      proto::Envelope request = link->next_request();
+      if (request.body_case() == proto::Envelope::kShutdown) {
+        link->send_goodbye(step);
+        return kExitSuccess;
+      }
+      LBMLSM_CHECK(request.body_case() == proto::Envelope::kFluidStep,
+                   "protocol error: expected fluid_step or shutdown, got " << body_name(request.body_case()));
+      const proto::FluidStep& s = request.fluid_step();
+      LBMLSM_CHECK(s.step() == step + 1, "protocol error: expected step " << step + 1
+                                                                          << ", coupler sent step " << s.step());
+      LBMLSM_CHECK(s.positions_size() == n3 && s.velocities_size() == n3,
+                   "protocol error: " << s.positions_size() << " positions and " << s.velocities_size()
+                                      << " velocities for " << n3 / 3 << " interface nodes");
+      Stopwatch compute;
+      model->step(s.positions().data(), s.velocities().data(), forces.data());
+      step = s.step();
+      proto::Envelope reply;
+      proto::FluidForces* out = reply.mutable_fluid_forces();
+      out->set_step(step);
+      out->mutable_forces()->Add(forces.begin(), forces.end());
+      if (s.want_observables()) *out->mutable_observables() = model->observables();
+      link->send_reply(reply, out->mutable_timing(), compute.seconds());
+    }
+  } catch (const PeerGone& e) {
+    std::fprintf(stderr, "fluid_solver: the coupler went away at step %lld: %s\n",
+                 static_cast<long long>(step), e.what());
+    return kExitPeerGone;
+  } catch (const std::exception& e) {
+    if (link) link->send_error(e.what(), step);
+    std::fprintf(stderr, "fluid_solver: error at step %lld: %s\n", static_cast<long long>(step), e.what());
+    return kExitError;
+  }
+}
+
+}  // namespace lbmlsm::fluid

@@ -1,0 +1,54 @@
+#pragma once
+/// @file fluid_process.hpp
+/// The fluid participant: the LBM fluid of a scene (paper Sec. II A) inside the shell, coupled
+/// to the solid's interface nodes (Sec. II C) over the protocol of docs/protocol.md. This is the
+/// only place where the fluid library (lbmlsm::fluid) meets the protocol library.
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+
+#include "lbmlsm/fluid/fluid_lattice.hpp"
+#include "lbmlsm/fluid/relaxation.hpp"
+#include "lbmlsm/fluid/shell_coupling.hpp"
+#include "lbmlsm/proto/coupling.pb.h"
+
+namespace lbmlsm::fluid {
+
+/// The lattice box of a scene: `fluid.box` if given, else a cube around the shell with
+/// `fluid.padding` nodes beyond the outer radius. Throws SceneFieldError if the shell does not
+/// fit in the box (with the numbers).
+Grid scene_grid(const proto::Scenario& scenario);
+
+/// λ and λ_B of Eq. (7) for the scene's fluid; throws SceneFieldError when out of (−2, 0).
+RelaxationParameters scene_relaxation(const proto::Scenario& scenario);
+
+/// The plan of a fluid model without building it (for `lbmlsm check`).
+proto::SolverPlan fluid_plan(const proto::Scenario& scenario);
+
+/// A scene's fluid, built and initialised from the solid's interface nodes.
+class FluidModel {
+ public:
+  FluidModel(const proto::Scenario& scenario, const proto::InterfaceNodes& interface);
+
+  /// One coupling step (Fig. 2): reclassify, v_b (Eq. 13), stream + bounce-back (Eq. 12),
+  /// collide, forces (Eqs. 14–16) into `forces` (3n).
+  void step(const double* positions, const double* velocities, double* forces);
+
+  proto::FluidObservables observables() const;
+  proto::SolverPlan plan() const;
+  FluidLattice& lattice() { return *lattice_; }
+
+ private:
+  proto::Scenario scenario_;
+  Eigen::Vector3d center_;
+  std::unique_ptr<FluidLattice> lattice_;
+  std::unique_ptr<ShellCoupling> coupling_;
+  CouplingStepReport last_report_;
+  Eigen::Vector3d last_force_ = Eigen::Vector3d::Zero();
+  Index center_node_ = 0;
+};
+
+/// Runs the participant loop against the coupler at `endpoint`; returns the exit code.
+int run_fluid_participant(const std::string& endpoint, double connect_timeout_seconds);
+
+}  // namespace lbmlsm::fluid

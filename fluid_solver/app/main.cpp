@@ -1,0 +1,58 @@
+// fluid_solver: the D3Q19 lattice Boltzmann participant of an lbmlsm co-simulation.
+#include <omp.h>
+
+#include <cstdio>
+
+#include "fluid_process.hpp"
+#include "lbmlsm/common/command_line.hpp"
+#include "lbmlsm/common/json_object.hpp"
+#include "lbmlsm/common/participant.hpp"
+#include "lbmlsm/common/scene.hpp"
+
+int main(int argc, char** argv) {
+  using namespace lbmlsm;
+  CommandLine cli("fluid_solver",
+                  "The enclosed fluid of an lbmlsm co-simulation (paper Sec. II A): D3Q19 lattice\n"
+                  "Boltzmann with Ladd's collision, coupled to the shell by moving link bounce-back\n"
+                  "(Sec. II C). Normally started by `scripts/lbmlsm run`. With --check, validates the\n"
+                  "scene's fluid (viscosity range, box) and prints the plan as JSON.");
+  cli.add_option("coupler", "ENDPOINT", "coupler endpoint to connect to (ipc://... or tcp://...)");
+  cli.add_option("check", "SCENE", "validate SCENE's fluid and print the plan as JSON, then exit");
+  cli.add_option("set", "FRAGMENT", "textproto fragment merged over the scene (with --check)",
+                 std::nullopt, true);
+  cli.add_option("connect-timeout", "SECONDS", "give up if the coupler does not answer", "60");
+  cli.add_option("threads", "N", "OpenMP threads (default: OMP_NUM_THREADS or all cores)", "");
+  try {
+    if (!cli.parse(argc, argv)) return kExitSuccess;
+    if (!cli.get("threads").empty()) omp_set_num_threads(static_cast<int>(cli.get_int("threads")));
+    if (cli.has("check")) {
+      LoadedScene scene = load_scene(cli.get("check"), cli.get_all("set"));
+      validate_scene(scene);
+      LBMLSM_CHECK(scene.scenario().has_fluid(), "the scene has no 'fluid { ... }' block");
+      proto::SolverPlan plan;
+      fluid::RelaxationParameters relaxation;
+      try {
+        plan = fluid::fluid_plan(scene.scenario());
+        relaxation = fluid::scene_relaxation(scene.scenario());
+      } catch (const SceneFieldError& e) {
+        throw scene.located(e);
+      }
+      JsonObject json;
+      json.set("process", "fluid_solver")
+          .set("node_count", static_cast<long long>(plan.node_count()))
+          .set("fluid_nodes_estimate", static_cast<long long>(plan.active_node_count()))
+          .set("lambda", relaxation.lambda)
+          .set("lambda_bulk", relaxation.lambda_bulk)
+          .set("memory_bytes", static_cast<long long>(plan.memory_bytes()))
+          .set("build_seconds", 0.0)
+          .set("description", plan.description());
+      std::printf("%s\n", json.dump().c_str());
+      return kExitSuccess;
+    }
+    LBMLSM_CHECK(cli.has("coupler"), "fluid_solver: --coupler ENDPOINT or --check SCENE is required");
+    return fluid::run_fluid_participant(cli.get("coupler"), cli.get_double("connect-timeout"));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "fluid_solver: %s\n", e.what());
+    return kExitError;
+  }
+}

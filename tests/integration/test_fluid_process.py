@@ -1,0 +1,71 @@
+"""The fluid process inside the real process set-up, driven by the prescribed-motion solid.
+
+1. Rigid cavity (paper Eq. B30): fluid at rest inside a shell held fixed, started from a small
+   radial density perturbation, rings at the lowest root of j1(omega b / c_f) = 0. The cavity the
+   lattice resolves is the union of the fluid nodes' unit cells (link bounce-back puts the wall on
+   the cell faces), so b is the radius of the sphere of that volume; the staircase deviates from
+   that sphere by at most half a cell, so we allow 1 % (measured deviation in docs/validation.md).
+   The damping must match the sound absorption (4 eta/3 + eta_B) k^2 / (2 rho) within 10 %.
+2. Prescribed radial oscillation: fluid nodes are created and destroyed as the wall moves; the
+   fluid mass stays bounded and the run completes with both processes.
+"""
+import unittest
+
+import numpy as np
+
+from lbmlsm_testing import SCENARIOS, lbmlsm, observables, scratch, summary
+
+CAVITY = ["--set", "steps: 600 shell { middle_radius: 12 thickness: 4 } "
+                   "fluid { shear_viscosity: 0.02 bulk_viscosity: 0.02 }"]
+
+
+class RigidCavity(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.out = scratch("cavity")
+        cls.result = lbmlsm("run", f"{SCENARIOS}/rigid_cavity.textproto", "--out", cls.out,
+                            "--quiet", *CAVITY)
+        if cls.result.returncode != 0:
+            print(cls.result.stdout, cls.result.stderr)
+
+    def test_both_processes_ran(self):
+        self.assertEqual(self.result.returncode, 0, self.result.stderr)
+        s = summary(self.out)
+        self.assertEqual(s["processes"], ["prescribed_solid", "fluid_solver"])
+        self.assertEqual(s["status"], "completed")
+
+    def test_frequency_matches_b30(self):
+        c = summary(self.out)["rigid_cavity"]
+        self.assertLess(abs(c["relative_error"]), 0.01,
+                        f"measured {c['frequency_measured']}, B30 {c['frequency_analytic']} "
+                        f"(b = {c['effective_radius_volume']})")
+
+    def test_damping_matches_sound_absorption(self):
+        c = summary(self.out)["rigid_cavity"]
+        self.assertLess(abs(c["damping_rate_measured"] / c["damping_rate_analytic"] - 1), 0.10, c)
+
+    def test_mass_is_conserved_in_a_fixed_cavity(self):
+        o = observables(self.out)
+        mass = o["fluid_mass"]
+        # No node is created or destroyed and bounce-back at a wall at rest conserves mass.
+        self.assertEqual(int(np.sum(o["created_nodes"])), 0)
+        self.assertEqual(int(np.sum(o["destroyed_nodes"])), 0)
+        self.assertLess(np.max(np.abs(mass - mass[0])) / mass[0], 1e-12)
+
+
+class PrescribedOscillation(unittest.TestCase):
+    def test_nodes_are_created_and_destroyed(self):
+        out = scratch("oscillation")
+        r = lbmlsm("run", f"{SCENARIOS}/prescribed_oscillation.textproto", "--out", out, "--quiet",
+                   "--set", "steps: 300 shell { middle_radius: 12 thickness: 4 }")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        o = observables(out)
+        self.assertGreater(int(np.sum(o["created_nodes"])), 0)
+        self.assertGreater(int(np.sum(o["destroyed_nodes"])), 0)
+        # The wall pushes the fluid: a net radial force acts, but by symmetry no net force.
+        force = o["force_on_solid"]
+        self.assertLess(np.max(np.abs(force)), 1e-6 * max(1.0, np.max(np.abs(o["fluid_mass"]))))
+
+
+if __name__ == "__main__":
+    unittest.main()
