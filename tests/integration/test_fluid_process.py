@@ -62,9 +62,10 @@ class PrescribedOscillation(unittest.TestCase):
         o = observables(out)
         self.assertGreater(int(np.sum(o["created_nodes"])), 0)
         self.assertGreater(int(np.sum(o["destroyed_nodes"])), 0)
-        # The wall pushes the fluid: a net radial force acts, but by symmetry no net force.
+        # The wall pushes the fluid radially; the node set and the motion have cubic symmetry,
+        # so the net force on the shell cancels up to round-off.
         force = o["force_on_solid"]
-        self.assertLess(np.max(np.abs(force)), 1e-6 * max(1.0, np.max(np.abs(o["fluid_mass"]))))
+        self.assertLess(np.max(np.abs(force)), 1e-8)
 
 
 if __name__ == "__main__":
