@@ -7,6 +7,7 @@ add_library(lbmlsm_coupling
   src/channel.cpp
   src/check.cpp
   src/command_line.cpp
+  src/field_series_file.cpp
   src/json_object.cpp
   src/participant.cpp
   src/scene.cpp

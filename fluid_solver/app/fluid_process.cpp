@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "lbmlsm/common/field_series_file.hpp"
 #include "lbmlsm/common/participant.hpp"
 #include "lbmlsm/common/scene.hpp"
 #include "lbmlsm/common/stopwatch.hpp"
@@ -195,6 +196,26 @@ proto::FluidObservables FluidModel::observables() const {
   return o;
 }
 
+void FluidModel::write_fields(std::int64_t step, FieldSeriesFile& file) const {
+  const Grid& grid = lattice_->grid();
+  const auto n = static_cast<std::size_t>(grid.size());
+  std::vector<float> density(n, 0.0f), velocity(3 * n, 0.0f), type(n);
+  for (std::size_t node = 0; node < n; ++node) {
+    const auto index = static_cast<Index>(node);
+    const NodeType t = lattice_->node_type(index);
+    type[node] = static_cast<float>(static_cast<int>(t));
+    if (t != NodeType::FLUID) continue;
+    density[node] = static_cast<float>(lattice_->density(index));
+    const Eigen::Vector3d u = lattice_->velocity(index);
+    for (int c = 0; c < 3; ++c) velocity[3 * node + c] = static_cast<float>(u[c]);
+  }
+  file.begin_lattice_snapshot(step, static_cast<double>(step), grid.dimensions(), grid.origin());
+  file.add_scalar("density", density);
+  file.add_vector("velocity", velocity);
+  file.add_scalar("node_type", type);  // 0 fluid, 1 solid, 2 inactive
+  file.end_snapshot();
+}
+
 proto::SolverPlan FluidModel::plan() const {
   proto::SolverPlan plan = fluid_plan(scenario_);
   plan.set_active_node_count(lattice_->fluid_node_count());
@@ -227,6 +248,12 @@ int run_fluid_participant(const std::string& endpoint, double connect_timeout_se
     *ready.mutable_plan() = model->plan();
     *ready.mutable_fluid_observables() = model->observables();
     link->send_ready(ready);
+    const int fields_every = setup.scenario().output().fields_every();
+    std::unique_ptr<FieldSeriesFile> fields;
+    if (fields_every > 0 && !setup.output_directory().empty()) {
+      fields = std::make_unique<FieldSeriesFile>(setup.output_directory(), "fields_fluid");
+      model->write_fields(0, *fields);
+    }
     const int n3 = setup.interface().reference_positions_size();
     std::vector<double> forces(static_cast<std::size_t>(n3));
     while (true) {
@@ -252,6 +279,7 @@ int run_fluid_participant(const std::string& endpoint, double connect_timeout_se
       out->mutable_forces()->Add(forces.begin(), forces.end());
       if (s.want_observables()) *out->mutable_observables() = model->observables();
       link->send_reply(reply, out->mutable_timing(), compute.seconds());
+      if (fields && step % fields_every == 0) model->write_fields(step, *fields);
     }
   } catch (const PeerGone& e) {
     std::fprintf(stderr, "fluid_solver: the coupler went away at step %lld: %s\n",

@@ -12,6 +12,10 @@
 #include "lbmlsm/fluid/shell_coupling.hpp"
 #include "lbmlsm/proto/coupling.pb.h"
 
+namespace lbmlsm {
+class FieldSeriesFile;
+}
+
 namespace lbmlsm::fluid {
 
 /// The lattice box of a scene: `fluid.box` if given, else a cube around the shell with
@@ -35,6 +39,8 @@ class FluidModel {
   void step(const double* positions, const double* velocities, double* forces);
 
   proto::FluidObservables observables() const;
+  /// One snapshot for ParaView: density, velocity and node type on the whole lattice.
+  void write_fields(std::int64_t step, FieldSeriesFile& file) const;
   proto::SolverPlan plan() const;
   FluidLattice& lattice() { return *lattice_; }
 

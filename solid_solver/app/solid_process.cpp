@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "lbmlsm/common/field_series_file.hpp"
 #include "lbmlsm/common/participant.hpp"
 #include "lbmlsm/common/scene.hpp"
 #include "lbmlsm/common/stopwatch.hpp"
@@ -117,6 +118,28 @@ void fill_interface_state(const SolidModelSetup& model, proto::SolidState* state
   }
 }
 
+/// One snapshot of the shell for ParaView: node positions, velocities and displacements.
+void write_solid_fields(const SolidModelSetup& model, std::int64_t step, FieldSeriesFile& file) {
+  const NodeArrays& x = model.solver->positions();
+  const NodeArrays& v = model.solver->velocities();
+  const NodeArrays& X = model.solver->network().reference_positions();
+  const std::size_t n = x.size();
+  std::vector<float> xyz(3 * n), velocity(3 * n), displacement(3 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double p[3] = {x.x[i], x.y[i], x.z[i]}, u[3] = {v.x[i], v.y[i], v.z[i]},
+                 r[3] = {X.x[i], X.y[i], X.z[i]};
+    for (int c = 0; c < 3; ++c) {
+      xyz[3 * i + c] = static_cast<float>(p[c]);
+      velocity[3 * i + c] = static_cast<float>(u[c]);
+      displacement[3 * i + c] = static_cast<float>(p[c] - r[c]);
+    }
+  }
+  file.begin_point_snapshot(step, static_cast<double>(step), xyz);
+  file.add_vector("velocity", velocity);
+  file.add_vector("displacement", displacement);
+  file.end_snapshot();
+}
+
 }  // namespace
 
 int run_solid_participant(const std::string& endpoint, double connect_timeout_seconds) {
@@ -155,6 +178,13 @@ int run_solid_participant(const std::string& endpoint, double connect_timeout_se
       for (double value : {v0.x[i], v0.y[i], v0.z[i]}) interface->add_initial_velocities(value);
     }
     link->send_ready(ready);
+
+    const int fields_every = setup.scenario().output().fields_every();
+    std::unique_ptr<FieldSeriesFile> fields;
+    if (fields_every > 0 && !setup.output_directory().empty()) {
+      fields = std::make_unique<FieldSeriesFile>(setup.output_directory(), "fields_solid");
+      write_solid_fields(model, 0, *fields);
+    }
 
     NodeArrays& external = model.solver->external_forces();
     const auto& ids = model.interface_nodes;
@@ -195,7 +225,9 @@ int run_solid_participant(const std::string& endpoint, double connect_timeout_se
       state->set_step(step);
       if (!ids.empty()) fill_interface_state(model, state);
       if (request_step.want_observables()) *state->mutable_observables() = solid_observables(model);
-      link->send_reply(reply, state->mutable_timing(), compute.seconds());
+      const double compute_seconds = compute.seconds();
+      link->send_reply(reply, state->mutable_timing(), compute_seconds);
+      if (fields && step % fields_every == 0) write_solid_fields(model, step, *fields);
     }
   } catch (const PeerGone& e) {
     std::fprintf(stderr, "solid_solver: the coupler went away at step %lld: %s\n",
