@@ -39,13 +39,15 @@ def main():
     rows = []
     for gamma in args.ratios:
         E = 5.0 / 6.0 * rho_s * (gamma * CF) ** 2
+        # At least ~6 periods of the in-vacuo mode (omega ~ 0.0173 gamma at R = 50, h = 10).
+        steps = max(args.steps, int(2400 / gamma * args.radius / 50))
         for kind in (["vacuo"] if args.vacuo_only else ["vacuo", "filled"]):
             out = os.path.join(args.out, f"{kind}_g{gamma:g}")
             scene = "breathing_vacuo" if kind == "vacuo" else "breathing_filled"
             if not (args.reuse and os.path.exists(os.path.join(out, "summary.json"))):
                 command = [sys.executable, os.path.join(REPO, "scripts", "lbmlsm"), "run",
                            os.path.join(REPO, "scenarios", scene + ".textproto"), "--out", out, "--quiet",
-                           "--set", f"steps: {args.steps} shell {{ middle_radius: {args.radius} "
+                           "--set", f"steps: {steps} shell {{ middle_radius: {args.radius} "
                                     f"thickness: {args.thickness} young_modulus: {E!r} density: {rho_s} }}"]
                 print("$", " ".join(command), file=sys.stderr, flush=True)
                 subprocess.run(command, check=True)
