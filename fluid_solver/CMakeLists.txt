@@ -8,12 +8,17 @@ add_library(lbmlsm_fluid
   src/node_type.cpp
   src/reference_fluid_lattice.cpp
   src/relaxation.cpp
+  src/shell_coupling.cpp
 )
 add_library(lbmlsm::fluid ALIAS lbmlsm_fluid)
 target_include_directories(lbmlsm_fluid PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(lbmlsm_fluid PUBLIC lbmlsm::coupling Eigen3::Eigen OpenMP::OpenMP_CXX)
+# Eqs. (13)/(16) must compute bit-identical squared distances in both passes (no FMA contraction).
+set_source_files_properties(src/shell_coupling.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 # ---- fluid_solver executable ---------------------------------------------------------------
-# Reserved for the process/networking engineer: add here
-#   add_executable(fluid_solver src/main.cpp)
-#   target_link_libraries(fluid_solver PRIVATE lbmlsm::fluid)
+# The process (app/): the only code where lbmlsm::fluid meets the protocol library.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/shell_coupling.cpp)
+  add_executable(fluid_solver app/main.cpp app/fluid_process.cpp)
+  target_link_libraries(fluid_solver PRIVATE lbmlsm::fluid lbmlsm::coupling OpenMP::OpenMP_CXX)
+endif()

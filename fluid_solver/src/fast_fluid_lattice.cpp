@@ -216,10 +216,9 @@ void FastFluidLattice::set_distributions(Index node, const double* f) {
   for (int i = 0; i < Q; ++i) data_[slot_of(node, i)] = f[i];
 }
 
-void FastFluidLattice::on_geometry_changed() {
-  segments_.clear();
-  const int nx = grid_.nx(), ny = grid_.ny(), nz = grid_.nz();
-  const auto add = [&](int x0, int x1, int y, int z) {  // fluid nodes x0..x1-1 of row (y, z)
+void FastFluidLattice::add_row_segments(int y, int z, std::vector<Segment>& out) const {
+  const int nx = grid_.nx();
+  const auto add = [&](int x0, int x1) {  // fluid nodes x0..x1-1 of row (y, z)
     Segment s;
     const Index first = grid_.index(x0, y, z);
     s.begin = first;
@@ -229,33 +228,59 @@ void FastFluidLattice::on_geometry_changed() {
       s.offset[static_cast<std::size_t>(i)] =
           grid_.wrapped_index(x0 + e[0], y + e[1], z + e[2]) - first;
     }
-    segments_.push_back(s);
+    out.push_back(s);
   };
-  for (int z = 0; z < nz; ++z) {
-    for (int y = 0; y < ny; ++y) {
-      const Index row = grid_.index(0, y, z);
-      int x = 0;
-      while (x < nx) {
-        if (node_type(row + x) != NodeType::FLUID) {
-          ++x;
-          continue;
-        }
-        int end = x;
-        while (end < nx && node_type(row + end) == NodeType::FLUID) ++end;
-        // Offsets are constant only away from the periodic x faces: split off x = 0 and nx − 1.
-        int a = x, b = end;
-        if (a == 0) {
-          add(0, 1, y, z);
-          a = 1;
-        }
-        const bool last = (b == nx && a < b);
-        if (last) b = nx - 1;
-        if (a < b) add(a, b, y, z);
-        if (last) add(nx - 1, nx, y, z);
-        x = end;
-      }
+  const Index row = grid_.index(0, y, z);
+  int x = 0;
+  while (x < nx) {
+    if (node_type(row + x) != NodeType::FLUID) {
+      ++x;
+      continue;
     }
+    int end = x;
+    while (end < nx && node_type(row + end) == NodeType::FLUID) ++end;
+    // Offsets are constant only away from the periodic x faces: split off x = 0 and nx − 1.
+    int a = x, b = end;
+    if (a == 0) {
+      add(0, 1);
+      a = 1;
+    }
+    const bool last = (b == nx && a < b);
+    if (last) b = nx - 1;
+    if (a < b) add(a, b);
+    if (last) add(nx - 1, nx);
+    x = end;
   }
+}
+
+void FastFluidLattice::on_geometry_changed() {
+  segments_.clear();
+  for (int z = 0; z < grid_.nz(); ++z) {
+    for (int y = 0; y < grid_.ny(); ++y) add_row_segments(y, z, segments_);
+  }
+  partition_threads_ = 0;  // re-balance at the next step
+}
+
+void FastFluidLattice::on_geometry_changed_incremental(const std::vector<Index>& changed_nodes) {
+  // A segment depends only on the node types of its own x-row: rebuild the rows that contain a
+  // changed node and keep the others (segments are ordered by row, then x).
+  const Index nx = grid_.nx();
+  changed_rows_.clear();
+  for (const Index node : changed_nodes) {
+    const Index row = node / nx;
+    if (changed_rows_.empty() || changed_rows_.back() != row) changed_rows_.push_back(row);
+  }  // changed_nodes is sorted, so the rows are too
+  std::swap(segments_, scratch_segments_);
+  segments_.clear();
+  const std::vector<Segment>& old = scratch_segments_;
+  std::size_t o = 0;
+  for (const Index row : changed_rows_) {
+    while (o < old.size() && old[o].begin / nx < row) segments_.push_back(old[o++]);
+    while (o < old.size() && old[o].begin / nx == row) ++o;
+    const Index y = row % grid_.ny(), z = row / grid_.ny();
+    add_row_segments(static_cast<int>(y), static_cast<int>(z), segments_);
+  }
+  while (o < old.size()) segments_.push_back(old[o++]);
   partition_threads_ = 0;  // re-balance at the next step
 }
 

@@ -1,5 +1,6 @@
 #include "lbmlsm/fluid/fluid_lattice.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -47,6 +48,7 @@ void FluidLattice::set_node_type(Index node, NodeType type) {
   const NodeType old = node_type(node);
   if (old == type) return;
   geometry_up_to_date_ = false;
+  note_type_change(node);
   node_types_[static_cast<std::size_t>(node)] = type;
   if (type == NodeType::FLUID) {
     ++fluid_count_;
@@ -65,6 +67,7 @@ MassMomentum FluidLattice::convert_to_fluid(Index node, double density,
   LBMLSM_CHECK(std::isfinite(density) && density > 0.0,
                "convert_to_fluid: density " << density << " must be positive");
   geometry_up_to_date_ = false;
+  note_type_change(node);
   node_types_[static_cast<std::size_t>(node)] = NodeType::FLUID;
   ++fluid_count_;
   // Sec. II C: the new node gets the equilibrium distribution of Eq. (3).
@@ -76,6 +79,7 @@ MassMomentum FluidLattice::convert_to_solid(Index node) {
   check_fluid(node, "convert_to_solid");
   MassMomentum removed{density(node), momentum(node)};
   geometry_up_to_date_ = false;
+  note_type_change(node);
   node_types_[static_cast<std::size_t>(node)] = NodeType::SOLID;
   --fluid_count_;
   return removed;
@@ -94,14 +98,92 @@ double FluidLattice::mean_neighbour_density(Index node) const {
   return count > 0 ? sum / count : reference_density_;
 }
 
-void FluidLattice::update_geometry() {
+void FluidLattice::note_type_change(Index node) {
+  if (pending_overflow_) return;
+  // Beyond this many changes a full pass over the box is as cheap as the incremental update.
+  const auto limit = static_cast<std::size_t>(std::max<Index>(1024, grid_.size() / 64));
+  if (pending_changes_.size() >= limit) {
+    pending_overflow_ = true;
+    pending_changes_.clear();
+    return;
+  }
+  pending_changes_.push_back(node);
+}
+
+void FluidLattice::on_geometry_changed_incremental(const std::vector<Index>& /*changed_nodes*/) {
+  on_geometry_changed();
+}
+
+void FluidLattice::neighbours(int x, int y, int z, Index* out) const {
+  const int nx = grid_.nx(), ny = grid_.ny(), nz = grid_.nz();
+  for (int i = 1; i < D3Q19::Q; ++i) {
+    const auto& e = D3Q19::e[static_cast<std::size_t>(i)];
+    int a = x + e[0], b = y + e[1], c = z + e[2];
+    a = a < 0 ? a + nx : (a >= nx ? a - nx : a);
+    b = b < 0 ? b + ny : (b >= ny ? b - ny : b);
+    c = c < 0 ? c + nz : (c >= nz ? c - nz : c);
+    out[i] = Index{a} + Index{nx} * (Index{b} + Index{ny} * Index{c});
+  }
+}
+
+void FluidLattice::rebuild_links_full() {
   links_.clear();
-  const Index n = grid_.size();
-  for (Index node = 0; node < n; ++node) {
+  std::array<Index, D3Q19::Q> nb{};
+  const int nx = grid_.nx(), ny = grid_.ny(), nz = grid_.nz();
+  Index node = 0;
+  for (int z = 0; z < nz; ++z) {
+    for (int y = 0; y < ny; ++y) {
+      for (int x = 0; x < nx; ++x, ++node) {
+        if (node_type(node) != NodeType::FLUID) continue;
+        neighbours(x, y, z, nb.data());
+        const Eigen::Vector3d r = grid_.origin() + Eigen::Vector3d(x, y, z);
+        for (int i = 1; i < D3Q19::Q; ++i) {
+          const Index wall = nb[static_cast<std::size_t>(i)];
+          if (node_type(wall) == NodeType::FLUID) continue;
+          BoundaryLink link;
+          link.node = node;
+          link.direction = i;
+          link.wall_node = wall;
+          link.midpoint = r + 0.5 * velocity_vector(i);  // r_b = r + e_i/2 (Eq. 12)
+          links_.push_back(link);
+        }
+      }
+    }
+  }
+}
+
+void FluidLattice::rebuild_links_incremental() {
+  // A link (r, i) depends on the types of r and r + e_i only: it can have changed only if r is
+  // a changed node or a neighbour of one. Those nodes' links are rebuilt, all others kept, and
+  // the two sorted lists merged, so the result equals a full rebuild.
+  affected_.clear();
+  std::array<Index, D3Q19::Q> nb{};
+  for (const Index node : pending_changes_) {
+    const auto c = grid_.coordinates(node);
+    neighbours(c[0], c[1], c[2], nb.data());
+    affected_.push_back(node);
+    for (int i = 1; i < D3Q19::Q; ++i) affected_.push_back(nb[static_cast<std::size_t>(i)]);
+  }
+  std::sort(affected_.begin(), affected_.end());
+  affected_.erase(std::unique(affected_.begin(), affected_.end()), affected_.end());
+
+  const std::vector<BoundaryLink>& old = scratch_links_;
+  std::size_t o = 0;
+  for (const Index node : affected_) {
+    while (o < old.size() && old[o].node < node) {
+      links_.push_back(old[o]);
+      link_origins_.push_back(static_cast<Index>(o));
+      ++o;
+    }
+    const std::size_t old_begin = o;
+    while (o < old.size() && old[o].node == node) ++o;
     if (node_type(node) != NodeType::FLUID) continue;
-    const Eigen::Vector3d r = grid_.position(node);
+    const auto c = grid_.coordinates(node);
+    neighbours(c[0], c[1], c[2], nb.data());
+    const Eigen::Vector3d r = grid_.origin() + Eigen::Vector3d(c[0], c[1], c[2]);
+    std::size_t match = old_begin;
     for (int i = 1; i < D3Q19::Q; ++i) {
-      const Index wall = grid_.neighbour(node, i);
+      const Index wall = nb[static_cast<std::size_t>(i)];
       if (node_type(wall) == NodeType::FLUID) continue;
       BoundaryLink link;
       link.node = node;
@@ -109,9 +191,51 @@ void FluidLattice::update_geometry() {
       link.wall_node = wall;
       link.midpoint = r + 0.5 * velocity_vector(i);  // r_b = r + e_i/2 (Eq. 12)
       links_.push_back(link);
+      while (match < o && old[match].direction < i) ++match;
+      link_origins_.push_back(match < o && old[match].direction == i ? static_cast<Index>(match)
+                                                                     : Index{-1});
     }
   }
-  on_geometry_changed();
+  for (; o < old.size(); ++o) {
+    links_.push_back(old[o]);
+    link_origins_.push_back(static_cast<Index>(o));
+  }
+}
+
+void FluidLattice::update_geometry(GeometryUpdate mode) {
+  std::swap(links_, scratch_links_);  // scratch_links_ = the previous list
+  links_.clear();
+  link_origins_.clear();
+  const bool incremental = mode == GeometryUpdate::Automatic && !pending_overflow_;
+  if (incremental) {
+    rebuild_links_incremental();
+    for (BoundaryLink& link : links_) {
+      link.wall_velocity.setZero();
+      link.force.setZero();
+    }
+    std::sort(pending_changes_.begin(), pending_changes_.end());
+    pending_changes_.erase(std::unique(pending_changes_.begin(), pending_changes_.end()),
+                           pending_changes_.end());
+    on_geometry_changed_incremental(pending_changes_);
+  } else {
+    rebuild_links_full();
+    // Origins by a merge of the two lists, both sorted by (node, direction).
+    const std::vector<BoundaryLink>& old = scratch_links_;
+    std::size_t o = 0;
+    for (const BoundaryLink& link : links_) {
+      while (o < old.size() && (old[o].node < link.node ||
+                                (old[o].node == link.node && old[o].direction < link.direction)))
+        ++o;
+      link_origins_.push_back(o < old.size() && old[o].node == link.node &&
+                                      old[o].direction == link.direction
+                                  ? static_cast<Index>(o)
+                                  : Index{-1});
+    }
+    on_geometry_changed();
+  }
+  last_update_incremental_ = incremental;
+  pending_changes_.clear();
+  pending_overflow_ = false;
   geometry_up_to_date_ = true;
 }
 

@@ -7,6 +7,7 @@ lbmlsm_add_gtest(fluid_tests
     test_kernels.cpp
     test_node_conversion.cpp
     test_relaxation.cpp
+    test_shell_coupling.cpp
     test_waves.cpp
   LIBS lbmlsm::fluid
   LABELS fluid)

@@ -35,7 +35,8 @@ namespace lbmlsm::fluid {
 ///
 /// Only fluid nodes cost work: update_geometry() builds maximal x-runs of FLUID nodes, split at
 /// the periodic x faces into segments of constant neighbour offsets, and balances them over the
-/// OpenMP threads (static partition by node count). The inner loop is branch-free, vectorised
+/// OpenMP threads (static partition by node count). An incremental update rebuilds only the
+/// x-rows that contain a changed node. The inner loop is branch-free, vectorised
 /// (`omp simd`), and software-prefetches the 19 streams ahead into L2.
 class FastFluidLattice final : public FluidLattice {
  public:
@@ -57,6 +58,7 @@ class FastFluidLattice final : public FluidLattice {
  protected:
   void do_step() override;
   void on_geometry_changed() override;
+  void on_geometry_changed_incremental(const std::vector<Index>& changed_nodes) override;
 
  private:
   /// Consecutive FLUID nodes [begin, end) of one x-row, all with the same periodic neighbour
@@ -80,6 +82,8 @@ class FastFluidLattice final : public FluidLattice {
   void links_after_even();
   void links_after_odd();
   void partition_threads(int threads);
+  /// Appends the segments of x-row (y, z) to out.
+  void add_row_segments(int y, int z, std::vector<Segment>& out) const;
 
   std::size_t stride_ = 0;  ///< distance between the rows of f[i] (≥ number of nodes)
   struct FreeDeleter {
@@ -88,6 +92,8 @@ class FastFluidLattice final : public FluidLattice {
   std::unique_ptr<double[], FreeDeleter> data_;
   bool swapped_ = false;
   std::vector<Segment> segments_;
+  std::vector<Segment> scratch_segments_;  ///< the previous list during an incremental update
+  std::vector<Index> changed_rows_;        ///< scratch of the incremental update
   std::vector<std::size_t>
       thread_begin_;  ///< thread t owns segments [thread_begin_[t], thread_begin_[t+1])
   int partition_threads_ = 0;

@@ -87,9 +87,22 @@ class FluidLattice {
   /// Mean density of the FLUID nodes among the 18 neighbours of `node`, or ρ_0 if there are none.
   double mean_neighbour_density(Index node) const;
 
+  /// How update_geometry() rebuilds the link list and the kernel's node lists.
+  ///  - Automatic: only around the nodes whose type changed since the last update (cost
+  ///    O(changed nodes + links + kernel segments), independent of the box volume), or a full
+  ///    rebuild when that is cheaper or nothing was built yet;
+  ///  - Full: a pass over the whole box.
+  /// Both give the same boundary_links() and the same kernel lists.
+  enum class GeometryUpdate { Automatic, Full };
   /// Rebuilds boundary_links() and the kernel's node lists after node types changed. All link
   /// wall velocities are reset to zero and forces to zero.
-  void update_geometry();
+  void update_geometry(GeometryUpdate mode = GeometryUpdate::Automatic);
+  /// After update_geometry(): for each link of boundary_links(), the index of the link with the
+  /// same (node, direction) in the list before that update, or −1 if the link is new. Lets a
+  /// caller carry per-link data (e.g. neighbour lists) across geometry changes.
+  const std::vector<Index>& link_origins() const { return link_origins_; }
+  /// True if the last update_geometry() was incremental (diagnostics, tests).
+  bool last_geometry_update_incremental() const { return last_update_incremental_; }
   /// False between a node-type change and the next update_geometry().
   bool geometry_up_to_date() const { return geometry_up_to_date_; }
 
@@ -130,8 +143,12 @@ class FluidLattice {
   /// The kernel's step: collide, stream, bounce back with links_[·].wall_velocity, write
   /// links_[·].force.
   virtual void do_step() = 0;
-  /// Called by update_geometry() after links_ was rebuilt.
+  /// Called by update_geometry() after links_ was rebuilt over the whole box.
   virtual void on_geometry_changed() = 0;
+  /// Called by an incremental update_geometry() instead of on_geometry_changed(), with the
+  /// sorted, unique nodes whose type changed since the previous update. The default does the
+  /// full on_geometry_changed().
+  virtual void on_geometry_changed_incremental(const std::vector<Index>& changed_nodes);
 
   /// Throws unless the node exists and is FLUID.
   void check_fluid(Index node, const char* what) const;
@@ -143,9 +160,22 @@ class FluidLattice {
   std::vector<BoundaryLink> links_;
 
  private:
+  /// Records a node-type change for the next incremental update_geometry().
+  void note_type_change(Index node);
+  /// The 18 periodic neighbours of node (x, y, z) (D3Q19 directions 1..18) into out[1..18].
+  void neighbours(int x, int y, int z, Index* out) const;
+  void rebuild_links_full();
+  void rebuild_links_incremental();
+
   Index fluid_count_;
   std::int64_t time_ = 0;
   bool geometry_up_to_date_ = false;
+  std::vector<Index> pending_changes_;  ///< nodes whose type changed since the last update
+  bool pending_overflow_ = true;        ///< too many changes (or never built): full rebuild
+  bool last_update_incremental_ = false;
+  std::vector<BoundaryLink> scratch_links_;  ///< the previous list during an update
+  std::vector<Index> link_origins_;
+  std::vector<Index> affected_;  ///< scratch: changed nodes and their neighbours
 };
 
 }  // namespace lbmlsm::fluid

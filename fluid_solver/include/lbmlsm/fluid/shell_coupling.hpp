@@ -1,0 +1,228 @@
+#pragma once
+/// @file shell_coupling.hpp
+/// The fluid side of the LBM/LSM coupling (paper Sec. II C, Fig. 1, Eqs. 12–16): which LBM nodes
+/// are solid, fluid or vacuum given the interface LSM nodes, node creation and destruction as the
+/// solid moves, the wall velocities of the boundary links (Eq. 13) and the spreading of the link
+/// forces onto the LSM nodes (Eq. 16).
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "lbmlsm/fluid/fluid_lattice.hpp"
+
+namespace lbmlsm::fluid {
+
+/// What prepare_step() changed, and what the coming lattice step will do to the fluid's mass and
+/// momentum, so that the caller can check the balances:
+///
+///   M(after step) − M(before prepare_step) = created.mass − destroyed.mass + bounce_back_mass
+///   P(after step) − P(before prepare_step) = created.momentum − destroyed.momentum
+///                                            − Σ_b F̄_b − rest_momentum
+///
+/// (M, P: FluidLattice::total_mass(), total_momentum(); Σ_b F̄_b: FluidLattice::
+/// total_boundary_force() after the step). Both hold to round-off: collisions and free streaming
+/// conserve mass and momentum exactly; a bounce-back at link (r, i) replaces the outgoing f_i* by
+/// f_k = f_i* − 2 ρ_0 a_i e_i·v_b / c_f² (Eq. 12), which adds that (negative for e_i·v_b > 0)
+/// mass and the momentum −(f_i* + f_k) e_i = −F_b (Eq. 14), and F_b = F̄_b + 2 ρ_0 a_i e_i
+/// (Eq. 15).
+struct CouplingStepReport {
+  Index created = 0, destroyed = 0;  ///< fluid nodes created / destroyed this step
+  MassMomentum created_total;        ///< mass and momentum entering the fluid with created nodes
+  MassMomentum destroyed_total;      ///< mass and momentum leaving the fluid with destroyed nodes
+  Index boundary_links = 0;          ///< links after the update
+  bool neighbour_lists_rebuilt = false;  ///< the Verlet lists were rebuilt from scratch
+
+  // ---- additions -----------------------------------------------------------------------------
+  Index solidified = 0;   ///< INACTIVE nodes that became SOLID (no fluid involved)
+  Index inactivated = 0;  ///< freed SOLID nodes that touch no fluid and became INACTIVE
+  Index new_links = 0;    ///< links that needed a new candidate list (0 when rebuilt)
+  int creation_layers = 0;  ///< layers of the creation (2+ when freed nodes formed chains)
+  /// The lists were rebuilt although no node moved more than skin/2, because the links added
+  /// since the last build exceeded a quarter of the links then.
+  bool rebuilt_for_new_links = false;
+  bool geometry_changed = false;  ///< some node changed type (update_geometry() was called)
+  /// Σ_b −2 ρ_0 a_i e_i·v_b / c_f² over the links: the mass that the bounce-back of the coming
+  /// step adds to the fluid (Eq. 12).
+  double bounce_back_mass = 0.0;
+  /// Σ_b 2 ρ_0 a_i e_i over the links: the momentum removed from F_b by Eq. (15), i.e. what a
+  /// fluid at rest at ρ_0 would give the walls in one step. For any closed fluid region it is
+  /// zero (every interior pair r, r + e_i is counted once with e_i and once with −e_i), so it is
+  /// round-off only; it is reported for the balance.
+  Eigen::Vector3d rest_momentum = Eigen::Vector3d::Zero();
+};
+
+/// Couples a FluidLattice to a set of interface LSM nodes (paper Sec. II C).
+///
+/// Classification (Fig. 1): an LBM node within √3/2 Δx (half the [111] lattice length) of any
+/// interface LSM node is SOLID. Of the remaining nodes, the 18-connected region that contains
+/// the interior point is FLUID; everything else is INACTIVE (vacuum). 18-connectivity is the
+/// D3Q19 streaming connectivity: fluid streams along the twelve {110} links too, so two nodes
+/// that share only an edge exchange fluid and belong to the same region; a 6-connected fill
+/// would leave such nodes INACTIVE while the fluid beside them bounces back off them.
+///
+/// Per coupling step (Fig. 2): prepare_step(x, v) → lattice.step() → spread_forces(F).
+///
+/// Neighbour searches: the coverage test (√3/2) marks the ≤ 8 lattice nodes around each LSM node
+/// directly, with a per-node coverage count updated only for LSM nodes whose marked set changed
+/// (O(n) per step, no box pass). Eq. (13) and (16) use Verlet lists built with a cell list of the
+/// LSM nodes (cell edge ≥ D + skin):
+///  - per link, the LSM nodes within D + skin/2 of its midpoint at the build (r_b is fixed,
+///    so an LSM node within D of r_b now moved less than skin/2 and was within D + skin/2);
+///  - per LSM node, the transposed list (node → links), for the node-parallel gather of Eq. 16.
+/// The lists are reused until some LSM node moved more than skin/2 since the build. When the
+/// link set changes without a rebuild, only new links get candidate lists, and the links that
+/// are new since the build enter Eq. (16) through a small extra transposed list; a full rebuild
+/// happens when these extras exceed a quarter of the links of the build. The weights 1/d² are
+/// computed from the current positions every step; only the candidate lists are reused.
+///
+/// Determinism: every sum runs over its terms in one canonical order (Eq. 13: ascending LSM node
+/// index; Eq. 16: ascending link (node, direction)), whatever the lists or the thread count, so
+/// results are bit-identical for any number of OpenMP threads and with or without list reuse.
+///
+/// Not thread-safe (one object is used by one thread; OpenMP is used inside).
+class ShellCoupling {
+ public:
+  /// reference_positions: 3n packed undeformed positions of the interface LSM nodes (scene
+  /// coordinates, the lattice's Grid::position() frame). cutoff: D of Eqs. (13) and (16).
+  /// interior_point: a point inside the shell (seed of the fluid region). skin: Verlet skin.
+  /// @throws lbmlsm::Error if the positions are not 3n finite values with n ≥ 1, if D ≤ 0 or
+  ///         skin ≤ 0, or if n or the lattice size exceed 32-bit indices.
+  ShellCoupling(FluidLattice& lattice, std::vector<double> reference_positions, double cutoff,
+                const Eigen::Vector3d& interior_point, double skin = 1.0);
+
+  /// Initial classification from `positions` (3n) as described above, then update_geometry()
+  /// and the neighbour lists. Fluid nodes keep whatever distributions they have (nodes that
+  /// become FLUID get f_eq(ρ_0, 0) from set_node_type(); the caller sets the initial state
+  /// afterwards). Link wall velocities are zero until prepare_step().
+  /// @throws lbmlsm::Error if the interior point lies outside the box or within √3/2 of an LSM
+  ///         node (empty fluid region), or if the fluid region reaches a face of the box (the
+  ///         shell does not enclose the interior point, or it is not inside the box).
+  void initialize(const double* positions);
+
+  /// Before each fluid step (Fig. 2), with the LSM positions and velocities (3n each):
+  /// reclassifies; FLUID nodes now within √3/2 of an LSM node are destroyed (convert_to_solid());
+  /// SOLID nodes no longer covered that touch (18 neighbours) a FLUID node are created with f_eq
+  /// at the mean density of their fluid neighbours and the local wall velocity (Eq. 13 at the
+  /// node) — in layers, each layer seeing the fluid of the previous ones, until nothing changes;
+  /// freed nodes that touch no fluid become INACTIVE; uncovered INACTIVE nodes stay INACTIVE and
+  /// covered ones become SOLID. Then update_geometry() if anything changed, and every link's
+  /// wall_velocity by Eq. (13) at its midpoint.
+  /// @throws lbmlsm::Error if initialize() was not called, a value is not finite, or some link
+  ///         (or created node) has no LSM node within D (D too small for the lattice): the
+  ///         lattice is left with that link's wall velocity zero.
+  CouplingStepReport prepare_step(const double* positions, const double* velocities);
+
+  /// After lattice.step(): the force on each interface LSM node, Eq. (16), from the links'
+  /// F̄_b (Eq. 15), with the positions of the last prepare_step(). Writes 3n values. The force
+  /// of each link is shared with weights (1/d²)/Σ(1/d²), so Σ over nodes = Σ over links to
+  /// round-off.
+  /// @throws lbmlsm::Error if prepare_step() was not called or the lattice geometry changed since.
+  void spread_forces(double* forces) const;
+
+  /// n, the number of interface LSM nodes.
+  Index interface_node_count() const { return n_; }
+  double cutoff() const { return cutoff_; }
+  double skin() const { return skin_; }
+
+  /// Links (indices into lattice.boundary_links()) that have no LSM node within D at the last
+  /// prepare_step() or initialize(): their v_b and force cannot be mapped (prepare_step() refuses).
+  const std::vector<Index>& unmapped_links() const { return unmapped_; }
+  /// Eq. (13) at an arbitrary point with the current positions and velocities (a brute-force
+  /// cell-list query): the inverse-square average of the velocities of the LSM nodes within D,
+  /// summed in ascending node order. `found` (optional) tells whether any node was within D;
+  /// if none, returns zero.
+  Eigen::Vector3d wall_velocity_at(const Eigen::Vector3d& point, bool* found = nullptr) const;
+  /// Σ 1/d² over the LSM nodes within D of link `link`'s midpoint (the Eq. 13/16 normalisation),
+  /// as of the last prepare_step().
+  double link_weight_sum(Index link) const;
+
+  /// Rebuild the Verlet lists from scratch at every prepare_step() (for tests and checks).
+  void set_rebuild_every_step(bool on) { rebuild_every_step_ = on; }
+  /// Number of Verlet-list rebuilds so far (initialize() counts one).
+  std::int64_t list_rebuilds() const { return list_rebuilds_; }
+  /// Total number of candidate (link, LSM node) pairs in the link lists (memory, cost).
+  std::int64_t candidate_pairs() const;
+
+ private:
+  using I32 = std::int32_t;
+
+  void load(const double* positions, const double* velocities);
+  bool covered(Index node) const { return cover_count_[static_cast<std::size_t>(node)] > 0; }
+  /// Recomputes the ≤ 8 covered lattice nodes of every LSM node and updates the coverage
+  /// counts; appends lattice nodes whose count became or left zero to touched_.
+  void update_coverage();
+  /// Eq. (13) at a point over the cell list (current positions; build positions for the search).
+  Eigen::Vector3d eq13_at(double x, double y, double z, bool* found) const;
+  void build_cell_list();
+  /// Full rebuild of slots, link candidate lists and transposed lists (build positions = current).
+  void rebuild_lists();
+  /// Link set changed without a rebuild: carry the slots over, give new links new slots.
+  /// Returns false if a full rebuild is needed instead.
+  bool update_lists_for_new_links(std::int64_t& new_links);
+  /// Candidate LSM nodes within D + skin/2 of (x, y, z) at the build positions, ascending.
+  void query_candidates(double x, double y, double z, double radius, std::vector<I32>& out) const;
+  void build_extra_transpose();
+  void link_pass(CouplingStepReport& report);
+
+  FluidLattice& lattice_;
+  Grid grid_;
+  Index n_ = 0;
+  std::vector<double> reference_;
+  double cutoff_, cutoff2_, skin_;
+  Eigen::Vector3d interior_;
+  bool initialized_ = false;
+  bool prepared_ = false;
+  bool rebuild_every_step_ = false;
+  std::int64_t list_rebuilds_ = 0;
+
+  // LSM node data (structure of arrays): current positions / velocities, build positions.
+  std::vector<double> px_, py_, pz_, vx_, vy_, vz_, bx_, by_, bz_;
+
+  // Coverage (√3/2 test): per LSM node, the lattice cell corner (x, y, z) and the 8-bit mask of
+  // covered corners; per lattice node, the number of LSM nodes covering it.
+  std::vector<int> cover_base_;  // 3 per LSM node
+  std::vector<std::uint8_t> cover_mask_;
+  std::vector<int> new_base_;
+  std::vector<std::uint8_t> new_mask_;
+  std::vector<std::uint16_t> cover_count_;
+  std::vector<Index> touched_;
+  std::vector<Index> freed_, layer_;
+  std::vector<double> layer_density_;
+  std::vector<Eigen::Vector3d> layer_velocity_;
+
+  // Cell list of the LSM nodes at the build positions.
+  double cell_size_ = 0.0;
+  Eigen::Vector3d cell_origin_ = Eigen::Vector3d::Zero();
+  std::array<int, 3> cell_dims_{1, 1, 1};
+  std::vector<I32> cell_start_, cell_nodes_;
+
+  // Links. A slot is a link's stable identity between rebuilds: slot data is indexed by slot,
+  // and at a rebuild slot = link index (so ascending slot = ascending (node, direction)).
+  std::vector<I32> link_slot_;                 // per current link
+  std::vector<std::int64_t> slot_key_;         // node·19 + direction
+  std::vector<double> smx_, smy_, smz_;        // midpoint (+inf once the link is gone)
+  std::vector<std::int64_t> slot_offset_;      // candidate list of the slot in pool_
+  std::vector<I32> slot_count_;
+  std::vector<I32> pool_;                      // candidate LSM nodes, ascending per slot
+  I32 base_slots_ = 0;                         // slots of the last rebuild
+  mutable std::vector<double> sgx_, sgy_, sgz_;  // F̄_b / Σ(1/d²) per slot (spread_forces)
+  std::vector<double> weight_sum_;             // Σ 1/d² per current link
+  std::vector<Index> unmapped_;
+  std::vector<I32> old_link_slot_;
+  Index prepared_links_ = -1;
+
+  // Transposed lists: LSM node → slots (base: ascending slot = canonical order; extra: slots
+  // new since the rebuild, sorted by key).
+  std::vector<std::int64_t> tbase_start_;
+  std::vector<I32> tbase_;
+  std::vector<std::int64_t> textra_start_;
+  std::vector<I32> textra_;
+
+  // Scratch.
+  std::vector<std::vector<I32>> thread_pool_;
+  std::vector<I32> query_;
+  std::vector<std::int64_t> cursor_;
+};
+
+}  // namespace lbmlsm::fluid
