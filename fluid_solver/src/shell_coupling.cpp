@@ -29,8 +29,29 @@ constexpr double kHalfDiagonal = 0.70710678118654757;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kNoBase = std::numeric_limits<int>::min();
 
-std::int64_t link_key(const BoundaryLink& link) {
-  return link.node * Q + link.direction;
+// Four-lane double vectors (GCC vector extensions; AVX2/AVX-512 with -march=native).
+constexpr std::size_t kLanes = 4;
+constexpr int kAhead = 8;  // blocks prefetched ahead in the Eq. (13) loop
+typedef double V4 __attribute__((vector_size(32)));
+typedef long long M4 __attribute__((vector_size(32)));
+inline V4 splat(double v) {
+  return V4{v, v, v, v};
+}
+/// value where mask is set, +0 elsewhere.
+inline V4 select(M4 mask, V4 value) {
+  return reinterpret_cast<V4>(reinterpret_cast<M4>(value) & mask);
+}
+/// Fixed-order combination of the lanes.
+inline double reduce(V4 v) {
+  return (v[0] + v[1]) + (v[2] + v[3]);
+}
+inline V4 load4(const double* p) {
+  V4 v;
+  __builtin_memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void store4(double* p, V4 v) {
+  __builtin_memcpy(p, &v, sizeof v);
 }
 
 }  // namespace
@@ -63,14 +84,28 @@ ShellCoupling::ShellCoupling(FluidLattice& lattice, std::vector<double> referenc
   LBMLSM_CHECK(interior_point.allFinite(), "ShellCoupling: the interior point is not finite");
   n_ = static_cast<Index>(reference_.size() / 3);
   const auto n = static_cast<std::size_t>(n_);
-  for (auto* v : {&px_, &py_, &pz_, &vx_, &vy_, &vz_, &bx_, &by_, &bz_}) v->assign(n, 0.0);
+  // Spatial internal order: by rounded z, then rounded y, then x of the reference positions
+  // (ties by the caller's index), so that nearby nodes form runs of consecutive indices.
+  order_.resize(n);
+  std::iota(order_.begin(), order_.end(), I32{0});
+  const double* ref = reference_.data();
+  std::stable_sort(order_.begin(), order_.end(), [ref](I32 a, I32 b) {
+    const double az = std::round(ref[3 * a + 2]), bz = std::round(ref[3 * b + 2]);
+    if (az != bz) return az < bz;
+    const double ay = std::round(ref[3 * a + 1]), by = std::round(ref[3 * b + 1]);
+    if (ay != by) return ay < by;
+    return ref[3 * a] < ref[3 * b];
+  });
+  // Padded to a multiple of 4 (vector blocks) with nodes at +inf, at rest.
+  const std::size_t padded = (n + kLanes - 1) / kLanes * kLanes;
+  for (auto* v : {&px_, &py_, &pz_, &bx_, &by_, &bz_}) v->assign(padded, kInf);
+  for (auto* v : {&vx_, &vy_, &vz_, &fx_, &fy_, &fz_}) v->assign(padded, 0.0);
   cover_base_.assign(3 * n, kNoBase);
   cover_mask_.assign(n, 0);
   new_base_.assign(3 * n, kNoBase);
   new_mask_.assign(n, 0);
   cover_count_.assign(static_cast<std::size_t>(grid_.size()), 0);
-  textra_start_.assign(n + 1, 0);
-  thread_pool_.resize(static_cast<std::size_t>(std::max(1, omp_get_max_threads())));
+  thread_blocks_.resize(static_cast<std::size_t>(std::max(1, omp_get_max_threads())));
 }
 
 void ShellCoupling::load(const double* positions, const double* velocities) {
@@ -80,14 +115,15 @@ void ShellCoupling::load(const double* positions, const double* velocities) {
 #pragma omp parallel for schedule(static) reduction(+ : bad) if (n > kParallelNodes)
   for (std::int64_t j = 0; j < n; ++j) {
     const auto u = static_cast<std::size_t>(j);
-    px_[u] = positions[3 * j];
-    py_[u] = positions[3 * j + 1];
-    pz_[u] = positions[3 * j + 2];
+    const std::int64_t c = order_[u];  // the caller's index
+    px_[u] = positions[3 * c];
+    py_[u] = positions[3 * c + 1];
+    pz_[u] = positions[3 * c + 2];
     if (!(std::isfinite(px_[u]) && std::isfinite(py_[u]) && std::isfinite(pz_[u]))) ++bad;
     if (velocities != nullptr) {
-      vx_[u] = velocities[3 * j];
-      vy_[u] = velocities[3 * j + 1];
-      vz_[u] = velocities[3 * j + 2];
+      vx_[u] = velocities[3 * c];
+      vy_[u] = velocities[3 * c + 1];
+      vz_[u] = velocities[3 * c + 2];
       if (!(std::isfinite(vx_[u]) && std::isfinite(vy_[u]) && std::isfinite(vz_[u]))) ++bad;
     } else {
       vx_[u] = vy_[u] = vz_[u] = 0.0;
@@ -341,29 +377,31 @@ void ShellCoupling::initialize(const double* positions) {
 
 // ---- Verlet lists ------------------------------------------------------------------------------
 
+ShellCoupling::I32 ShellCoupling::append_blocks(const std::vector<I32>& candidates,
+                                                std::vector<I32>& blocks) const {
+  // The aligned blocks of 4 internal indices that hold a candidate, ascending. The other nodes
+  // of a block are more than D + skin/2 from the midpoint at the build, hence more than D now:
+  // they contribute +0, exactly like the candidates beyond D.
+  I32 count = 0;
+  for (const I32 j : candidates) {
+    const I32 block = j / static_cast<I32>(kLanes);
+    if (count > 0 && blocks.back() == block) continue;
+    blocks.push_back(block);
+    ++count;
+  }
+  return count;
+}
+
 void ShellCoupling::rebuild_lists() {
-  // Build positions and the cell list are current (the caller copied them).
+  // Build positions and the cell list are current (the caller copied them). Links of one fluid
+  // node form a contiguous group: one cell-list query per group (radius + √2/2 around the
+  // node), then a filter per link. Groups are split into contiguous blocks, one per thread, and
+  // the threads' blocks concatenated in order: blocks_ is the same for any thread count.
   const std::vector<BoundaryLink>& links = lattice_.boundary_links();
   const auto L = static_cast<std::int64_t>(links.size());
-  link_slot_.resize(static_cast<std::size_t>(L));
-  slot_key_.resize(static_cast<std::size_t>(L));
-  smx_.resize(static_cast<std::size_t>(L));
-  smy_.resize(static_cast<std::size_t>(L));
-  smz_.resize(static_cast<std::size_t>(L));
-  slot_offset_.resize(static_cast<std::size_t>(L));
-  slot_count_.resize(static_cast<std::size_t>(L));
-  for (std::int64_t b = 0; b < L; ++b) {
-    const auto u = static_cast<std::size_t>(b);
-    link_slot_[u] = static_cast<I32>(b);
-    slot_key_[u] = link_key(links[u]);
-    smx_[u] = links[u].midpoint.x();
-    smy_[u] = links[u].midpoint.y();
-    smz_[u] = links[u].midpoint.z();
-  }
-  // Links of one fluid node form a contiguous group; one cell-list query per group (radius
-  // + √2/2 around the node), then a filter per link. Groups are split into contiguous blocks,
-  // one per thread, and the blocks' lists concatenated in order: pool_ is the same for any
-  // thread count.
+  block_offset_.resize(static_cast<std::size_t>(L));
+  block_count_.resize(static_cast<std::size_t>(L));
+  candidate_count_.resize(static_cast<std::size_t>(L));
   std::vector<std::int64_t> group_begin;
   for (std::int64_t b = 0; b < L; ++b) {
     if (b == 0 || links[static_cast<std::size_t>(b)].node !=
@@ -375,15 +413,15 @@ void ShellCoupling::rebuild_lists() {
   const double radius = cutoff_ + 0.5 * skin_;
   const double r2 = radius * radius;
   const int threads = L > kParallelLinks ? std::max(1, omp_get_max_threads()) : 1;
-  if (static_cast<int>(thread_pool_.size()) < threads)
-    thread_pool_.resize(static_cast<std::size_t>(threads));
+  if (static_cast<int>(thread_blocks_.size()) < threads)
+    thread_blocks_.resize(static_cast<std::size_t>(threads));
 #pragma omp parallel num_threads(threads)
   {
     const int t = omp_get_thread_num(), nt = omp_get_num_threads();
     const std::int64_t g0 = groups * t / nt, g1 = groups * (t + 1) / nt;
-    std::vector<I32>& pool = thread_pool_[static_cast<std::size_t>(t)];
-    pool.clear();
-    std::vector<I32> candidates;
+    std::vector<I32>& blocks = thread_blocks_[static_cast<std::size_t>(t)];
+    blocks.clear();
+    std::vector<I32> candidates, kept;
     for (std::int64_t g = g0; g < g1; ++g) {
       const std::int64_t b0 = group_begin[static_cast<std::size_t>(g)];
       const std::int64_t b1 = group_begin[static_cast<std::size_t>(g + 1)];
@@ -391,130 +429,114 @@ void ShellCoupling::rebuild_lists() {
       query_candidates(r.x(), r.y(), r.z(), radius + kHalfDiagonal, candidates);
       for (std::int64_t b = b0; b < b1; ++b) {
         const auto u = static_cast<std::size_t>(b);
-        slot_offset_[u] = static_cast<std::int64_t>(pool.size());
+        const Eigen::Vector3d& m = links[u].midpoint;
+        kept.clear();
         for (const I32 jj : candidates) {
           const auto j = static_cast<std::size_t>(jj);
-          const double dx = bx_[j] - smx_[u], dy = by_[j] - smy_[u], dz = bz_[j] - smz_[u];
-          if (dx * dx + dy * dy + dz * dz <= r2) pool.push_back(jj);
+          const double dx = bx_[j] - m.x(), dy = by_[j] - m.y(), dz = bz_[j] - m.z();
+          if (dx * dx + dy * dy + dz * dz <= r2) kept.push_back(jj);
         }
-        slot_count_[u] = static_cast<I32>(static_cast<std::int64_t>(pool.size()) -
-                                          slot_offset_[u]);
+        block_offset_[u] = static_cast<std::int64_t>(blocks.size());
+        block_count_[u] = append_blocks(kept, blocks);
+        candidate_count_[u] = static_cast<I32>(kept.size());
       }
     }
 #pragma omp barrier
 #pragma omp single
     {
       std::size_t total = 0;
-      for (int k = 0; k < nt; ++k) total += thread_pool_[static_cast<std::size_t>(k)].size();
-      pool_.resize(total);
+      for (int k = 0; k < nt; ++k) total += thread_blocks_[static_cast<std::size_t>(k)].size();
+      blocks_.resize(total);
     }
     std::size_t base = 0;
-    for (int k = 0; k < t; ++k) base += thread_pool_[static_cast<std::size_t>(k)].size();
-    std::copy(pool.begin(), pool.end(), pool_.begin() + static_cast<std::ptrdiff_t>(base));
+    for (int k = 0; k < t; ++k) base += thread_blocks_[static_cast<std::size_t>(k)].size();
+    std::copy(blocks.begin(), blocks.end(), blocks_.begin() + static_cast<std::ptrdiff_t>(base));
     const std::int64_t b0 = group_begin[static_cast<std::size_t>(g0)];
     const std::int64_t b1 = group_begin[static_cast<std::size_t>(g1)];
     for (std::int64_t b = b0; b < b1; ++b)
-      slot_offset_[static_cast<std::size_t>(b)] += static_cast<std::int64_t>(base);
+      block_offset_[static_cast<std::size_t>(b)] += static_cast<std::int64_t>(base);
   }
-  base_slots_ = static_cast<I32>(L);
-
-  // Transposed lists (LSM node → slots) by a counting sort; slots ascending per node.
-  const auto n = static_cast<std::size_t>(n_);
-  tbase_start_.assign(n + 1, 0);
-  for (const I32 j : pool_) ++tbase_start_[static_cast<std::size_t>(j) + 1];
-  for (std::size_t j = 0; j < n; ++j) tbase_start_[j + 1] += tbase_start_[j];
-  tbase_.resize(pool_.size());
-  {
-    std::vector<std::int64_t> cursor(tbase_start_.begin(), tbase_start_.end() - 1);
-    for (std::int64_t s = 0; s < L; ++s) {
-      const auto u = static_cast<std::size_t>(s);
-      const I32* list = pool_.data() + slot_offset_[u];
-      for (I32 k = 0; k < slot_count_[u]; ++k)
-        tbase_[static_cast<std::size_t>(cursor[static_cast<std::size_t>(list[k])]++)] =
-            static_cast<I32>(s);
-    }
-  }
-  textra_start_.assign(n + 1, 0);
-  textra_.clear();
+  live_blocks_ = static_cast<std::int64_t>(blocks_.size());
+  partition_nodes();
   ++list_rebuilds_;
 }
 
-bool ShellCoupling::update_lists_for_new_links(std::int64_t& new_links) {
+std::int64_t ShellCoupling::update_lists_for_new_links() {
   const std::vector<BoundaryLink>& links = lattice_.boundary_links();
   const std::vector<Index>& origins = lattice_.link_origins();
-  std::swap(old_link_slot_, link_slot_);
-  // Retire every old slot, then revive those whose link survived (a midpoint of +inf puts the
-  // slot beyond D of every node, so the Eq. 16 gather skips it without a branch).
-  for (const I32 s : old_link_slot_) smx_[static_cast<std::size_t>(s)] = kInf;
+  std::swap(old_block_offset_, block_offset_);
+  std::swap(old_block_count_, block_count_);
+  std::swap(old_candidate_count_, candidate_count_);
   const auto L = static_cast<std::int64_t>(links.size());
-  link_slot_.resize(static_cast<std::size_t>(L));
+  block_offset_.resize(static_cast<std::size_t>(L));
+  block_count_.resize(static_cast<std::size_t>(L));
+  candidate_count_.resize(static_cast<std::size_t>(L));
   const double radius = cutoff_ + 0.5 * skin_;
-  new_links = 0;
+  std::int64_t new_links = 0;
+  live_blocks_ = 0;
   for (std::int64_t b = 0; b < L; ++b) {
     const auto u = static_cast<std::size_t>(b);
-    const BoundaryLink& link = links[u];
     const Index origin = origins[u];
-    if (origin >= 0) {
-      const I32 s = old_link_slot_[static_cast<std::size_t>(origin)];
-      link_slot_[u] = s;
-      smx_[static_cast<std::size_t>(s)] = link.midpoint.x();
-      continue;
+    if (origin >= 0) {  // same (node, direction), same midpoint: the list stays valid
+      const auto o = static_cast<std::size_t>(origin);
+      block_offset_[u] = old_block_offset_[o];
+      block_count_[u] = old_block_count_[o];
+      candidate_count_[u] = old_candidate_count_[o];
+    } else {
+      const Eigen::Vector3d& m = links[u].midpoint;
+      query_candidates(m.x(), m.y(), m.z(), radius, query_);
+      block_offset_[u] = static_cast<std::int64_t>(blocks_.size());
+      block_count_[u] = append_blocks(query_, blocks_);
+      candidate_count_[u] = static_cast<I32>(query_.size());
+      ++new_links;
     }
-    const auto s = static_cast<I32>(slot_key_.size());
-    link_slot_[u] = s;
-    slot_key_.push_back(link_key(link));
-    smx_.push_back(link.midpoint.x());
-    smy_.push_back(link.midpoint.y());
-    smz_.push_back(link.midpoint.z());
-    slot_offset_.push_back(static_cast<std::int64_t>(pool_.size()));
-    query_candidates(link.midpoint.x(), link.midpoint.y(), link.midpoint.z(), radius, query_);
-    pool_.insert(pool_.end(), query_.begin(), query_.end());
-    slot_count_.push_back(static_cast<I32>(query_.size()));
-    ++new_links;
+    live_blocks_ += block_count_[u];
   }
-  const auto extra = static_cast<std::int64_t>(slot_key_.size()) - base_slots_;
-  if (extra > std::max<std::int64_t>(256, base_slots_ / 4)) return false;
-  if (new_links > 0 || extra > 0) build_extra_transpose();
-  return true;
+  // Lists of removed links are garbage in blocks_: compact when they are the majority.
+  if (static_cast<std::int64_t>(blocks_.size()) > 2 * live_blocks_ + 4096) compact_lists();
+  return new_links;
 }
 
-void ShellCoupling::build_extra_transpose() {
-  // Live slots created since the rebuild, transposed, each node's entries sorted by link key.
-  const auto n = static_cast<std::size_t>(n_);
-  std::fill(textra_start_.begin(), textra_start_.end(), 0);
-  const auto slots = static_cast<I32>(slot_key_.size());
-  std::size_t total = 0;
-  for (I32 s = base_slots_; s < slots; ++s) {
-    const auto u = static_cast<std::size_t>(s);
-    if (smx_[u] == kInf) continue;
-    const I32* list = pool_.data() + slot_offset_[u];
-    for (I32 k = 0; k < slot_count_[u]; ++k) ++textra_start_[static_cast<std::size_t>(list[k]) + 1];
-    total += static_cast<std::size_t>(slot_count_[u]);
+void ShellCoupling::compact_lists() {
+  std::vector<I32>& next = query_;  // scratch
+  next.clear();
+  next.reserve(static_cast<std::size_t>(live_blocks_));
+  for (std::size_t b = 0; b < block_offset_.size(); ++b) {
+    const std::int64_t o = block_offset_[b];
+    block_offset_[b] = static_cast<std::int64_t>(next.size());
+    next.insert(next.end(), blocks_.begin() + o, blocks_.begin() + o + block_count_[b]);
   }
-  for (std::size_t j = 0; j < n; ++j) textra_start_[j + 1] += textra_start_[j];
-  textra_.resize(total);
-  cursor_.assign(textra_start_.begin(), textra_start_.end() - 1);
-  std::vector<std::int64_t>& cursor = cursor_;
-  for (I32 s = base_slots_; s < slots; ++s) {
-    const auto u = static_cast<std::size_t>(s);
-    if (smx_[u] == kInf) continue;
-    const I32* list = pool_.data() + slot_offset_[u];
-    for (I32 k = 0; k < slot_count_[u]; ++k)
-      textra_[static_cast<std::size_t>(cursor[static_cast<std::size_t>(list[k])]++)] = s;
+  blocks_.swap(next);
+}
+
+void ShellCoupling::partition_nodes() {
+  // Contiguous ranges of blocks (so that no vector block straddles two threads) with equal
+  // numbers of (link, block) evaluations.
+  const int threads = std::max(1, omp_get_max_threads());
+  const auto nblocks = (static_cast<std::size_t>(n_) + kLanes - 1) / kLanes;
+  std::vector<std::int64_t> count(nblocks, 0);
+  for (std::size_t b = 0; b < block_offset_.size(); ++b) {
+    const I32* list = blocks_.data() + block_offset_[b];
+    for (I32 k = 0; k < block_count_[b]; ++k) ++count[static_cast<std::size_t>(list[k])];
   }
-  for (std::size_t j = 0; j < n; ++j) {
-    std::sort(textra_.begin() + textra_start_[j], textra_.begin() + textra_start_[j + 1],
-              [&](I32 a, I32 b) {
-                return slot_key_[static_cast<std::size_t>(a)] <
-                       slot_key_[static_cast<std::size_t>(b)];
-              });
+  const std::int64_t total = std::accumulate(count.begin(), count.end(), std::int64_t{0});
+  node_split_.assign(static_cast<std::size_t>(threads) + 1, static_cast<std::int64_t>(nblocks));
+  node_split_[0] = 0;
+  std::int64_t done = 0;
+  int t = 1;
+  for (std::size_t k = 0; k < nblocks && t < threads; ++k) {
+    while (t < threads && done >= total * t / threads)
+      node_split_[static_cast<std::size_t>(t++)] = static_cast<std::int64_t>(k);
+    done += count[k];
   }
 }
 
 std::int64_t ShellCoupling::candidate_pairs() const {
-  std::int64_t total = 0;
-  for (const I32 s : link_slot_) total += slot_count_[static_cast<std::size_t>(s)];
-  return total;
+  return std::accumulate(candidate_count_.begin(), candidate_count_.end(), std::int64_t{0});
+}
+
+std::int64_t ShellCoupling::candidate_blocks() const {
+  return live_blocks_;
 }
 
 double ShellCoupling::link_weight_sum(Index link) const {
@@ -526,33 +548,47 @@ double ShellCoupling::link_weight_sum(Index link) const {
 // ---- Eq. (13) -----------------------------------------------------------------------------------
 
 void ShellCoupling::link_pass(CouplingStepReport& report) {
+  // Link-parallel. Lane l of the vector sums takes the LSM nodes with internal index ≡ l (mod 4)
+  // in ascending order (aligned blocks of 4, masked to d ≤ D).
   std::vector<BoundaryLink>& links = lattice_.boundary_links();
   const auto L = static_cast<std::int64_t>(links.size());
   weight_sum_.resize(static_cast<std::size_t>(L));
-  const double d2max = cutoff2_;
+  const double* px = px_.data();
+  const double* py = py_.data();
+  const double* pz = pz_.data();
+  const double* vx = vx_.data();
+  const double* vy = vy_.data();
+  const double* vz = vz_.data();
+  const V4 d2max = splat(cutoff2_);
 #pragma omp parallel for schedule(static) if (L > kParallelLinks)
   for (std::int64_t b = 0; b < L; ++b) {
     const auto u = static_cast<std::size_t>(b);
-    const auto s = static_cast<std::size_t>(link_slot_[u]);
-    const double mx = smx_[s], my = smy_[s], mz = smz_[s];
-    const I32* list = pool_.data() + slot_offset_[s];
-    const I32 count = slot_count_[s];
-    double sum = 0.0, vx = 0.0, vy = 0.0, vz = 0.0;
+    const Eigen::Vector3d& m = links[u].midpoint;
+    const V4 mx = splat(m.x()), my = splat(m.y()), mz = splat(m.z());
+    const I32* list = blocks_.data() + block_offset_[u];
+    const I32 count = block_count_[u];
+    V4 sum = splat(0.0), sx = splat(0.0), sy = splat(0.0), sz = splat(0.0);
     for (I32 k = 0; k < count; ++k) {
-      const auto j = static_cast<std::size_t>(list[k]);
-      const double dx = px_[j] - mx, dy = py_[j] - my, dz = pz_[j] - mz;
-      const double d2 = dx * dx + dy * dy + dz * dz;
-      if (d2 <= d2max) {
-        const double w = 1.0 / d2;  // Eq. (13): inverse-square weights
-        sum += w;
-        vx += w * vx_[j];
-        vy += w * vy_[j];
-        vz += w * vz_[j];
+      const std::size_t j = kLanes * static_cast<std::size_t>(list[k]);
+      if (k + kAhead < count) {
+        const std::size_t a = kLanes * static_cast<std::size_t>(list[k + kAhead]);
+        for (const double* p : {px, py, pz, vx, vy, vz}) __builtin_prefetch(p + a, 0, 3);
       }
+      const V4 dx = load4(px + j) - mx;
+      const V4 dy = load4(py + j) - my;
+      const V4 dz = load4(pz + j) - mz;
+      const V4 d2 = dx * dx + dy * dy + dz * dz;
+      const V4 w = select(d2 <= d2max, 1.0 / d2);  // Eq. (13): 1/d² within D, else +0
+      sum += w;
+      sx += w * load4(vx + j);
+      sy += w * load4(vy + j);
+      sz += w * load4(vz + j);
     }
-    weight_sum_[u] = sum;
-    links[u].wall_velocity =
-        sum > 0.0 ? Eigen::Vector3d(vx / sum, vy / sum, vz / sum) : Eigen::Vector3d::Zero();
+    const double total = reduce(sum);
+    weight_sum_[u] = total;
+    links[u].wall_velocity = total > 0.0 ? Eigen::Vector3d(reduce(sx) / total, reduce(sy) / total,
+                                                           reduce(sz) / total)
+                                         : Eigen::Vector3d::Zero();
   }
   // Serial, fixed order: the balance terms of the coming step and the unmapped links.
   unmapped_.clear();
@@ -581,6 +617,12 @@ CouplingStepReport ShellCoupling::prepare_step(const double* positions, const do
   LBMLSM_CHECK(velocities != nullptr, "ShellCoupling::prepare_step(): null velocities");
   CouplingStepReport report;
   prepared_ = false;
+  double clock = omp_get_wtime();
+  const auto lap = [&clock](double& into) {
+    const double now = omp_get_wtime();
+    into = now - clock;
+    clock = now;
+  };
   load(positions, velocities);
 
   // Verlet criterion: largest displacement since the build.
@@ -600,6 +642,8 @@ CouplingStepReport ShellCoupling::prepare_step(const double* positions, const do
     std::copy(pz_.begin(), pz_.end(), bz_.begin());
     build_cell_list();
   }
+
+  lap(report.seconds_input);
 
   // Reclassification (Sec. II C).
   touched_.clear();
@@ -674,29 +718,22 @@ CouplingStepReport ShellCoupling::prepare_step(const double* positions, const do
     changed = true;
   }
 
+  lap(report.seconds_classify);
   if (changed) {
     lattice_.update_geometry();
     report.geometry_changed = true;
   }
+  lap(report.seconds_geometry);
   if (rebuild) {
     rebuild_lists();
     report.neighbour_lists_rebuilt = true;
   } else if (changed) {
-    std::int64_t new_links = 0;
-    if (update_lists_for_new_links(new_links)) {
-      report.new_links = new_links;
-    } else {
-      std::copy(px_.begin(), px_.end(), bx_.begin());
-      std::copy(py_.begin(), py_.end(), by_.begin());
-      std::copy(pz_.begin(), pz_.end(), bz_.begin());
-      build_cell_list();
-      rebuild_lists();
-      report.neighbour_lists_rebuilt = true;
-      report.rebuilt_for_new_links = true;
-    }
+    report.new_links = update_lists_for_new_links();
   }
+  lap(report.seconds_lists);
 
   link_pass(report);
+  lap(report.seconds_wall_velocity);
   if (!unmapped_.empty()) {
     const BoundaryLink& link = lattice_.boundary_links()[static_cast<std::size_t>(unmapped_[0])];
     LBMLSM_CHECK(false, "ShellCoupling: " << unmapped_.size()
@@ -720,68 +757,75 @@ void ShellCoupling::spread_forces(double* forces) const {
   LBMLSM_CHECK(forces != nullptr, "ShellCoupling::spread_forces(): null output");
   const std::vector<BoundaryLink>& links = lattice_.boundary_links();
   const auto L = static_cast<std::int64_t>(links.size());
-  const std::size_t slots = slot_key_.size();
-  if (sgx_.size() < slots) {
-    sgx_.resize(slots);
-    sgy_.resize(slots);
-    sgz_.resize(slots);
-  }
-  // Link-parallel: each link's force divided by its normalisation Σ 1/d².
+  gx_.resize(static_cast<std::size_t>(L));
+  gy_.resize(static_cast<std::size_t>(L));
+  gz_.resize(static_cast<std::size_t>(L));
+  // Each link's force divided by its normalisation Σ 1/d² (Eq. 16).
 #pragma omp parallel for schedule(static) if (L > kParallelLinks)
   for (std::int64_t b = 0; b < L; ++b) {
     const auto u = static_cast<std::size_t>(b);
-    const auto s = static_cast<std::size_t>(link_slot_[u]);
     const double inv = 1.0 / weight_sum_[u];
-    sgx_[s] = links[u].force.x() * inv;
-    sgy_[s] = links[u].force.y() * inv;
-    sgz_[s] = links[u].force.z() * inv;
+    gx_[u] = links[u].force.x() * inv;
+    gy_[u] = links[u].force.y() * inv;
+    gz_[u] = links[u].force.z() * inv;
   }
-  // Node-parallel gather over the transposed lists, in ascending link (node, direction) order.
-  const std::int64_t n = n_;
-  const double d2max = cutoff2_;
-  const double* mx = smx_.data();
-  const double* my = smy_.data();
-  const double* mz = smz_.data();
-  const double* gx = sgx_.data();
-  const double* gy = sgy_.data();
-  const double* gz = sgz_.data();
-  const std::int64_t* key = slot_key_.data();
-#pragma omp parallel for schedule(dynamic, 512) if (n > kParallelNodes)
-  for (std::int64_t j = 0; j < n; ++j) {
-    const auto u = static_cast<std::size_t>(j);
-    const double x = px_[u], y = py_[u], z = pz_[u];
-    double fx = 0.0, fy = 0.0, fz = 0.0;
-    const auto add = [&](I32 slot) {
-      const auto s = static_cast<std::size_t>(slot);
-      // Same expression as in link_pass() (x_j − r_b): the same d² bit for bit.
-      const double dx = x - mx[s], dy = y - my[s], dz = z - mz[s];
-      const double d2 = dx * dx + dy * dy + dz * dz;
-      if (d2 <= d2max) {
-        const double w = 1.0 / d2;  // Eq. (16)
-        fx += w * gx[s];
-        fy += w * gy[s];
-        fz += w * gz[s];
-      }
-    };
-    std::int64_t a = tbase_start_[u];
-    const std::int64_t a1 = tbase_start_[u + 1];
-    std::int64_t e = textra_start_[u];
-    const std::int64_t e1 = textra_start_[u + 1];
-    if (e == e1) {
-      for (; a < a1; ++a) add(tbase_[static_cast<std::size_t>(a)]);
-    } else {
-      while (a < a1 || e < e1) {
-        if (e == e1 || (a < a1 && key[tbase_[static_cast<std::size_t>(a)]] <
-                                      key[textra_[static_cast<std::size_t>(e)]])) {
-          add(tbase_[static_cast<std::size_t>(a++)]);
-        } else {
-          add(textra_[static_cast<std::size_t>(e++)]);
-        }
+  // Scatter in ascending link order; thread t adds only to its range of blocks
+  // [split_t, split_t+1), so every node receives its terms in ascending link order whatever the
+  // thread count. Terms beyond D are +0 (no change).
+  const double* px = px_.data();
+  const double* py = py_.data();
+  const double* pz = pz_.data();
+  double* fx = fx_.data();
+  double* fy = fy_.data();
+  double* fz = fz_.data();
+  const V4 d2max = splat(cutoff2_);
+  const int threads = static_cast<int>(node_split_.size()) - 1;
+  const bool parallel = threads > 1 && n_ > kParallelNodes && L > kParallelLinks;
+#pragma omp parallel num_threads(parallel ? threads : 1)
+  {
+    const int t = omp_get_thread_num();
+    const auto nblocks = static_cast<I32>((n_ + static_cast<Index>(kLanes) - 1) /
+                                          static_cast<Index>(kLanes));
+    const auto lo = static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t)] : 0);
+    const auto hi =
+        static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t) + 1] : nblocks);
+    std::fill(fx + kLanes * lo, fx + kLanes * hi, 0.0);
+    std::fill(fy + kLanes * lo, fy + kLanes * hi, 0.0);
+    std::fill(fz + kLanes * lo, fz + kLanes * hi, 0.0);
+    for (std::int64_t b = 0; b < L; ++b) {
+      const auto u = static_cast<std::size_t>(b);
+      const I32 count = block_count_[u];
+      if (count == 0) continue;
+      const I32* list = blocks_.data() + block_offset_[u];
+      if (list[0] >= hi || list[count - 1] < lo) continue;  // blocks are ascending
+      const I32* k = list[0] >= lo ? list : std::lower_bound(list, list + count, lo);
+      const I32* k_end = list[count - 1] < hi ? list + count : std::lower_bound(k, list + count, hi);
+      const Eigen::Vector3d& m = links[u].midpoint;
+      const V4 mx = splat(m.x()), my = splat(m.y()), mz = splat(m.z());
+      const V4 g0 = splat(gx_[u]), g1 = splat(gy_[u]), g2 = splat(gz_[u]);
+      for (; k < k_end; ++k) {
+        const std::size_t j = kLanes * static_cast<std::size_t>(*k);
+        // Same expression as in link_pass() (x_j − r_b): the same d² bit for bit.
+        const V4 dx = load4(px + j) - mx;
+        const V4 dy = load4(py + j) - my;
+        const V4 dz = load4(pz + j) - mz;
+        const V4 d2 = dx * dx + dy * dy + dz * dz;
+        const V4 w = select(d2 <= d2max, 1.0 / d2);  // Eq. (16)
+        store4(fx + j, load4(fx + j) + w * g0);
+        store4(fy + j, load4(fy + j) + w * g1);
+        store4(fz + j, load4(fz + j) + w * g2);
       }
     }
-    forces[3 * j] = fx;
-    forces[3 * j + 1] = fy;
-    forces[3 * j + 2] = fz;
+  }
+  // Back to the caller's order.
+  const std::int64_t n = n_;
+#pragma omp parallel for schedule(static) if (n > kParallelNodes)
+  for (std::int64_t j = 0; j < n; ++j) {
+    const auto u = static_cast<std::size_t>(j);
+    const std::int64_t c = order_[u];
+    forces[3 * c] = fx[u];
+    forces[3 * c + 1] = fy[u];
+    forces[3 * c + 2] = fz[u];
   }
 }
 

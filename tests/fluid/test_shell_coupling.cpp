@@ -512,27 +512,22 @@ TEST(ShellCoupling, VerletReuseIsBitIdenticalToRebuildingEveryStep) {
     for (std::size_t j = 0; j < offsets.size(); ++j)
       max_d = std::max(max_d, (at(x, j) - at(built, j)).norm());
     const CouplingStepReport& rep = reuse.reports[static_cast<std::size_t>(s)];
-    std::printf("[ verlet ] step %d: max displacement %.3f, rebuilt %d (for new links %d), new "
-                "links %lld of %lld\n",
-                s, max_d, int(rep.neighbour_lists_rebuilt), int(rep.rebuilt_for_new_links),
-                static_cast<long long>(rep.new_links), static_cast<long long>(rep.boundary_links));
-    // Rebuilt iff a node moved more than skin/2 = 0.5 since the last build, or (a policy of the
-    // reuse path) the links added since the build exceeded a quarter of the links then.
-    EXPECT_EQ(rep.neighbour_lists_rebuilt, max_d > 0.5 || rep.rebuilt_for_new_links)
+    std::printf("[ verlet ] step %d: max displacement %.3f, rebuilt %d, new links %lld of %lld\n",
+                s, max_d, int(rep.neighbour_lists_rebuilt), static_cast<long long>(rep.new_links),
+                static_cast<long long>(rep.boundary_links));
+    // Rebuilt iff a node moved more than skin/2 = 0.5 since the last build.
+    EXPECT_EQ(rep.neighbour_lists_rebuilt, max_d > 0.5)
         << "step " << s << ", max displacement " << max_d;
-    if (rep.rebuilt_for_new_links) {
-      EXPECT_LE(max_d, 0.5);
-    }
     if (rep.neighbour_lists_rebuilt) {
       built = x;
-      rebuilds += max_d > 0.5;
+      ++rebuilds;
     } else if (rep.new_links > 0) {
       ++reused_with_new_links;
     }
   }
   EXPECT_GE(rebuilds, 1);
   EXPECT_LE(rebuilds, 4);
-  EXPECT_GE(reused_with_new_links, 2);  // the incremental path (new links, extra lists) ran
+  EXPECT_GE(reused_with_new_links, 3);  // the incremental path (lists for new links only) ran
 }
 
 // ---- 6. mass and momentum balance -----------------------------------------------------------------
@@ -628,9 +623,12 @@ TEST(ShellCouplingPerformance, DISABLED_PaperGeometry) {
   auto t0 = Clock::now();
   coupling.initialize(x.data());
   auto t1 = Clock::now();
-  std::printf("threads %d, interface nodes %zu, fluid nodes %lld, links %zu, candidate pairs %lld\n",
-              omp_get_max_threads(), offsets.size(), static_cast<long long>(lattice.fluid_node_count()),
-              lattice.boundary_links().size(), static_cast<long long>(coupling.candidate_pairs()));
+  std::printf("threads %d, interface nodes %zu, fluid nodes %lld, links %zu, candidate pairs "
+              "%lld in %lld blocks of 4\n",
+              omp_get_max_threads(), offsets.size(),
+              static_cast<long long>(lattice.fluid_node_count()), lattice.boundary_links().size(),
+              static_cast<long long>(coupling.candidate_pairs()),
+              static_cast<long long>(coupling.candidate_blocks()));
   std::printf("initialize: %.3f s\n", seconds(t0, t1));
   // update_geometry on this geometry: full pass vs incremental (after one node flip).
   {
@@ -652,6 +650,7 @@ TEST(ShellCouplingPerformance, DISABLED_PaperGeometry) {
                 1e3 * median(full), 1e3 * median(incr));
   }
   std::vector<double> prep, prep_changed, prep_static, step, spread;
+  std::vector<double> part[5];
   Index created = 0, destroyed = 0, rebuilds = 0, changed_steps = 0;
   const double amplitude = 0.2 / 45.0, w = 2 * M_PI / 100.0;
   for (int s = 0; s < steps; ++s) {
@@ -667,6 +666,11 @@ TEST(ShellCouplingPerformance, DISABLED_PaperGeometry) {
     coupling.spread_forces(f.data());
     auto t3 = Clock::now();
     prep.push_back(seconds(t0, t1));
+    part[0].push_back(r.seconds_input);
+    part[1].push_back(r.seconds_classify);
+    part[2].push_back(r.seconds_geometry);
+    part[3].push_back(r.seconds_lists);
+    part[4].push_back(r.seconds_wall_velocity);
     (r.geometry_changed ? prep_changed : prep_static).push_back(seconds(t0, t1));
     step.push_back(seconds(t1, t2));
     spread.push_back(seconds(t2, t3));
@@ -682,6 +686,10 @@ TEST(ShellCouplingPerformance, DISABLED_PaperGeometry) {
               1e3 * median(prep), prep_changed.empty() ? 0.0 : 1e3 * median(prep_changed),
               prep_changed.size(), prep_static.empty() ? 0.0 : 1e3 * median(prep_static),
               prep_static.size());
+  std::printf("  parts (medians): input + Verlet check %.2f ms, classification %.2f ms, "
+              "update_geometry %.2f ms, lists %.2f ms, Eq. 13 %.2f ms\n",
+              1e3 * median(part[0]), 1e3 * median(part[1]), 1e3 * median(part[2]),
+              1e3 * median(part[3]), 1e3 * median(part[4]));
   std::printf("median lattice.step %.2f ms, spread_forces %.2f ms\n", 1e3 * median(step),
               1e3 * median(spread));
   // A forced full list rebuild, for reference.

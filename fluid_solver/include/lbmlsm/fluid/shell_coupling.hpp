@@ -38,9 +38,6 @@ struct CouplingStepReport {
   Index inactivated = 0;  ///< freed SOLID nodes that touch no fluid and became INACTIVE
   Index new_links = 0;    ///< links that needed a new candidate list (0 when rebuilt)
   int creation_layers = 0;  ///< layers of the creation (2+ when freed nodes formed chains)
-  /// The lists were rebuilt although no node moved more than skin/2, because the links added
-  /// since the last build exceeded a quarter of the links then.
-  bool rebuilt_for_new_links = false;
   bool geometry_changed = false;  ///< some node changed type (update_geometry() was called)
   /// Σ_b −2 ρ_0 a_i e_i·v_b / c_f² over the links: the mass that the bounce-back of the coming
   /// step adds to the fluid (Eq. 12).
@@ -50,6 +47,11 @@ struct CouplingStepReport {
   /// zero (every interior pair r, r + e_i is counted once with e_i and once with −e_i), so it is
   /// round-off only; it is reported for the balance.
   Eigen::Vector3d rest_momentum = Eigen::Vector3d::Zero();
+  /// Wall-clock seconds of the parts of prepare_step(): reading the input and the Verlet
+  /// criterion; coverage and node creation/destruction; update_geometry(); list maintenance
+  /// (rebuild or new links); Eq. (13).
+  double seconds_input = 0.0, seconds_classify = 0.0, seconds_geometry = 0.0,
+         seconds_lists = 0.0, seconds_wall_velocity = 0.0;
 };
 
 /// Couples a FluidLattice to a set of interface LSM nodes (paper Sec. II C).
@@ -65,20 +67,25 @@ struct CouplingStepReport {
 ///
 /// Neighbour searches: the coverage test (√3/2) marks the ≤ 8 lattice nodes around each LSM node
 /// directly, with a per-node coverage count updated only for LSM nodes whose marked set changed
-/// (O(n) per step, no box pass). Eq. (13) and (16) use Verlet lists built with a cell list of the
-/// LSM nodes (cell edge ≥ D + skin):
-///  - per link, the LSM nodes within D + skin/2 of its midpoint at the build (r_b is fixed,
-///    so an LSM node within D of r_b now moved less than skin/2 and was within D + skin/2);
-///  - per LSM node, the transposed list (node → links), for the node-parallel gather of Eq. 16.
-/// The lists are reused until some LSM node moved more than skin/2 since the build. When the
-/// link set changes without a rebuild, only new links get candidate lists, and the links that
-/// are new since the build enter Eq. (16) through a small extra transposed list; a full rebuild
-/// happens when these extras exceed a quarter of the links of the build. The weights 1/d² are
-/// computed from the current positions every step; only the candidate lists are reused.
+/// (O(n) per step, no box pass). Eqs. (13) and (16) use one Verlet list per link, built with a
+/// cell list of the LSM nodes (cell edge ≥ D + skin): the LSM nodes within D + skin/2 of the
+/// link's midpoint at the build (r_b is fixed, so an LSM node within D of r_b now has moved less
+/// than skin/2 since the build and was within D + skin/2). The LSM nodes are kept in a spatial
+/// order internally, so a list is stored as the aligned blocks of 4 consecutive indices that
+/// hold a candidate and evaluated with contiguous vector loads (the other nodes of a block are
+/// beyond D and contribute +0). The lists are reused until some LSM node moved more than skin/2
+/// since the build; when the link set changes, surviving links keep their lists and only new
+/// links are searched. The weights 1/d² are computed from the current positions every step.
 ///
-/// Determinism: every sum runs over its terms in one canonical order (Eq. 13: ascending LSM node
-/// index; Eq. 16: ascending link (node, direction)), whatever the lists or the thread count, so
-/// results are bit-identical for any number of OpenMP threads and with or without list reuse.
+/// Eq. (13) is a link-parallel pass. Eq. (16) is a scatter in ascending link order, parallel
+/// over disjoint ranges of LSM nodes (each thread adds the contributions of every link to its
+/// own nodes only), so no transposed list is needed and each node's force is summed in
+/// ascending link (node, direction) order.
+///
+/// Determinism: every sum runs over its terms in a canonical order: Eq. (13) in four lanes by
+/// (internal LSM index mod 4), each ascending, combined in a fixed order; Eq. (16) per node in
+/// ascending link order. Terms beyond D contribute exactly +0. Results are
+/// therefore bit-identical for any number of OpenMP threads and with or without list reuse.
 ///
 /// Not thread-safe (one object is used by one thread; OpenMP is used inside).
 class ShellCoupling {
@@ -143,6 +150,9 @@ class ShellCoupling {
   std::int64_t list_rebuilds() const { return list_rebuilds_; }
   /// Total number of candidate (link, LSM node) pairs in the link lists (memory, cost).
   std::int64_t candidate_pairs() const;
+  /// Number of (link, block of 4 LSM nodes) entries the candidate lists are stored as: the
+  /// vector evaluations per pass of Eq. (13) or (16).
+  std::int64_t candidate_blocks() const;
 
  private:
   using I32 = std::int32_t;
@@ -155,14 +165,20 @@ class ShellCoupling {
   /// Eq. (13) at a point over the cell list (current positions; build positions for the search).
   Eigen::Vector3d eq13_at(double x, double y, double z, bool* found) const;
   void build_cell_list();
-  /// Full rebuild of slots, link candidate lists and transposed lists (build positions = current).
-  void rebuild_lists();
-  /// Link set changed without a rebuild: carry the slots over, give new links new slots.
-  /// Returns false if a full rebuild is needed instead.
-  bool update_lists_for_new_links(std::int64_t& new_links);
-  /// Candidate LSM nodes within D + skin/2 of (x, y, z) at the build positions, ascending.
+  /// Candidate LSM nodes (internal indices) within `radius` of (x, y, z) at the build
+  /// positions, ascending.
   void query_candidates(double x, double y, double z, double radius, std::vector<I32>& out) const;
-  void build_extra_transpose();
+  /// Appends the aligned 4-node blocks of a sorted candidate list; returns their number.
+  I32 append_blocks(const std::vector<I32>& candidates, std::vector<I32>& blocks) const;
+  /// Full rebuild of the link candidate lists (build positions = current).
+  void rebuild_lists();
+  /// Link set changed without a rebuild: carry the surviving links' lists over, give new links
+  /// new lists. Returns the number of new links.
+  std::int64_t update_lists_for_new_links();
+  /// Drops the lists of removed links from blocks_ (no change to any list).
+  void compact_lists();
+  /// Block ranges of the Eq. (16) threads, balanced by (link, block) evaluations.
+  void partition_nodes();
   void link_pass(CouplingStepReport& report);
 
   FluidLattice& lattice_;
@@ -176,7 +192,12 @@ class ShellCoupling {
   bool rebuild_every_step_ = false;
   std::int64_t list_rebuilds_ = 0;
 
-  // LSM node data (structure of arrays): current positions / velocities, build positions.
+  // LSM nodes are kept internally in a spatial order (sorted by the rounded z, y, then x of the
+  // reference positions), so that the nodes near a point form runs of consecutive indices.
+  // order_[internal] = the caller's index.
+  std::vector<I32> order_;
+  // Structure of arrays in internal order, padded to a multiple of 4 with nodes at +inf, at rest:
+  // current positions / velocities, build positions.
   std::vector<double> px_, py_, pz_, vx_, vy_, vz_, bx_, by_, bz_;
 
   // Coverage (√3/2 test): per LSM node, the lattice cell corner (x, y, z) and the 8-bit mask of
@@ -197,32 +218,26 @@ class ShellCoupling {
   std::array<int, 3> cell_dims_{1, 1, 1};
   std::vector<I32> cell_start_, cell_nodes_;
 
-  // Links. A slot is a link's stable identity between rebuilds: slot data is indexed by slot,
-  // and at a rebuild slot = link index (so ascending slot = ascending (node, direction)).
-  std::vector<I32> link_slot_;                 // per current link
-  std::vector<std::int64_t> slot_key_;         // node·19 + direction
-  std::vector<double> smx_, smy_, smz_;        // midpoint (+inf once the link is gone)
-  std::vector<std::int64_t> slot_offset_;      // candidate list of the slot in pool_
-  std::vector<I32> slot_count_;
-  std::vector<I32> pool_;                      // candidate LSM nodes, ascending per slot
-  I32 base_slots_ = 0;                         // slots of the last rebuild
-  mutable std::vector<double> sgx_, sgy_, sgz_;  // F̄_b / Σ(1/d²) per slot (spread_forces)
-  std::vector<double> weight_sum_;             // Σ 1/d² per current link
+  // Link candidate lists: per current link, the aligned blocks of 4 internal LSM indices that
+  // hold a node within D + skin/2 of its midpoint at the build, ascending, in blocks_.
+  std::vector<std::int64_t> block_offset_;  // per current link, into blocks_
+  std::vector<I32> block_count_;            // per current link
+  std::vector<I32> candidate_count_;        // per current link: candidates (statistics)
+  std::vector<I32> blocks_;
+  std::int64_t live_blocks_ = 0;
+  std::vector<std::int64_t> old_block_offset_;
+  std::vector<I32> old_block_count_, old_candidate_count_;
+  std::vector<double> weight_sum_;  // Σ 1/d² per current link
   std::vector<Index> unmapped_;
-  std::vector<I32> old_link_slot_;
   Index prepared_links_ = -1;
 
-  // Transposed lists: LSM node → slots (base: ascending slot = canonical order; extra: slots
-  // new since the rebuild, sorted by key).
-  std::vector<std::int64_t> tbase_start_;
-  std::vector<I32> tbase_;
-  std::vector<std::int64_t> textra_start_;
-  std::vector<I32> textra_;
+  // Eq. (16): per link F̄_b / Σ 1/d², node accumulators, thread ranges of blocks.
+  mutable std::vector<double> gx_, gy_, gz_, fx_, fy_, fz_;
+  std::vector<std::int64_t> node_split_;
 
   // Scratch.
-  std::vector<std::vector<I32>> thread_pool_;
+  std::vector<std::vector<I32>> thread_blocks_;
   std::vector<I32> query_;
-  std::vector<std::int64_t> cursor_;
 };
 
 }  // namespace lbmlsm::fluid
