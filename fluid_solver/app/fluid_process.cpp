@@ -1,5 +1,8 @@
 #include "fluid_process.hpp"
 
+#include <omp.h>
+
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -168,17 +171,40 @@ void FluidModel::step(const double* positions, const double* velocities, double*
 }
 
 proto::FluidObservables FluidModel::observables() const {
-  proto::FluidObservables o;
-  o.set_fluid_mass(lattice_->total_mass());
-  set_vec3(o.mutable_fluid_momentum(), lattice_->total_momentum());
-  double kinetic = 0;
+  // Mass, momentum and kinetic energy in one pass over the fluid nodes. Per-thread partial sums
+  // over fixed static chunks, combined in thread order: the result does not depend on timing.
   const Index size = lattice_->grid().size();
-  for (Index node = 0; node < size; ++node) {
-    if (lattice_->node_type(node) != NodeType::FLUID) continue;
-    const double rho = lattice_->density(node);
-    kinetic += 0.5 * lattice_->momentum(node).squaredNorm() / rho;
+  const auto& types = lattice_->node_types();
+  const int threads = omp_get_max_threads();
+  std::vector<std::array<double, 5>> partial(static_cast<std::size_t>(threads), {0, 0, 0, 0, 0});
+#pragma omp parallel num_threads(threads)
+  {
+    std::array<double, 5> sum{0, 0, 0, 0, 0};
+    double f[19];
+    const int t = omp_get_thread_num(), nt = omp_get_num_threads();
+    const Index begin = size * t / nt, end = size * (t + 1) / nt;
+    for (Index node = begin; node < end; ++node) {
+      if (types[static_cast<std::size_t>(node)] != NodeType::FLUID) continue;
+      lattice_->get_distributions(node, f);
+      double rho = 0, jx = 0, jy = 0, jz = 0;
+      for (int i = 0; i < 19; ++i) {
+        rho += f[i];
+        jx += f[i] * D3Q19::e[i][0];
+        jy += f[i] * D3Q19::e[i][1];
+        jz += f[i] * D3Q19::e[i][2];
+      }
+      sum[0] += rho, sum[1] += jx, sum[2] += jy, sum[3] += jz;
+      sum[4] += 0.5 * (jx * jx + jy * jy + jz * jz) / rho;
+    }
+    partial[static_cast<std::size_t>(t)] = sum;
   }
-  o.set_kinetic_energy(kinetic);
+  std::array<double, 5> total{0, 0, 0, 0, 0};
+  for (const auto& p : partial)
+    for (int k = 0; k < 5; ++k) total[k] += p[k];
+  proto::FluidObservables o;
+  o.set_fluid_mass(total[0]);
+  set_vec3(o.mutable_fluid_momentum(), {total[1], total[2], total[3]});
+  o.set_kinetic_energy(total[4]);
   o.set_fluid_nodes(lattice_->fluid_node_count());
   o.set_created_nodes(last_report_.created);
   o.set_destroyed_nodes(last_report_.destroyed);
