@@ -392,29 +392,26 @@ ShellCoupling::I32 ShellCoupling::append_blocks(const std::vector<I32>& candidat
   return count;
 }
 
-void ShellCoupling::rebuild_lists() {
-  // Build positions and the cell list are current (the caller copied them). Links of one fluid
-  // node form a contiguous group: one cell-list query per group (radius + √2/2 around the
-  // node), then a filter per link. Groups are split into contiguous blocks, one per thread, and
-  // the threads' blocks concatenated in order: blocks_ is the same for any thread count.
+void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
+  // Lists for the links `which` (ascending), appended to blocks_. Consecutive links of one fluid
+  // node form a group: one cell-list query per group (radius + √2/2 around the node), then a
+  // filter per link. Groups are split into contiguous blocks, one per thread, and the threads'
+  // blocks appended in order: blocks_ is the same for any thread count.
   const std::vector<BoundaryLink>& links = lattice_.boundary_links();
-  const auto L = static_cast<std::int64_t>(links.size());
-  block_offset_.resize(static_cast<std::size_t>(L));
-  block_count_.resize(static_cast<std::size_t>(L));
-  candidate_count_.resize(static_cast<std::size_t>(L));
-  std::vector<std::int64_t> group_begin;
-  for (std::int64_t b = 0; b < L; ++b) {
-    if (b == 0 || links[static_cast<std::size_t>(b)].node !=
-                      links[static_cast<std::size_t>(b - 1)].node)
-      group_begin.push_back(b);
+  group_begin_.clear();
+  for (std::size_t k = 0; k < which.size(); ++k) {
+    if (k == 0 || links[static_cast<std::size_t>(which[k])].node !=
+                      links[static_cast<std::size_t>(which[k - 1])].node)
+      group_begin_.push_back(static_cast<std::int64_t>(k));
   }
-  group_begin.push_back(L);
-  const auto groups = static_cast<std::int64_t>(group_begin.size()) - 1;
+  group_begin_.push_back(static_cast<std::int64_t>(which.size()));
+  const auto groups = static_cast<std::int64_t>(group_begin_.size()) - 1;
   const double radius = cutoff_ + 0.5 * skin_;
   const double r2 = radius * radius;
-  const int threads = L > kParallelLinks ? std::max(1, omp_get_max_threads()) : 1;
+  const int threads = groups > 64 ? std::max(1, omp_get_max_threads()) : 1;
   if (static_cast<int>(thread_blocks_.size()) < threads)
     thread_blocks_.resize(static_cast<std::size_t>(threads));
+  const std::size_t start = blocks_.size();
 #pragma omp parallel num_threads(threads)
   {
     const int t = omp_get_thread_num(), nt = omp_get_num_threads();
@@ -423,12 +420,13 @@ void ShellCoupling::rebuild_lists() {
     blocks.clear();
     std::vector<I32> candidates, kept;
     for (std::int64_t g = g0; g < g1; ++g) {
-      const std::int64_t b0 = group_begin[static_cast<std::size_t>(g)];
-      const std::int64_t b1 = group_begin[static_cast<std::size_t>(g + 1)];
-      const Eigen::Vector3d r = grid_.position(links[static_cast<std::size_t>(b0)].node);
+      const std::int64_t k0 = group_begin_[static_cast<std::size_t>(g)];
+      const std::int64_t k1 = group_begin_[static_cast<std::size_t>(g + 1)];
+      const Eigen::Vector3d r =
+          grid_.position(links[static_cast<std::size_t>(which[static_cast<std::size_t>(k0)])].node);
       query_candidates(r.x(), r.y(), r.z(), radius + kHalfDiagonal, candidates);
-      for (std::int64_t b = b0; b < b1; ++b) {
-        const auto u = static_cast<std::size_t>(b);
+      for (std::int64_t k = k0; k < k1; ++k) {
+        const auto u = static_cast<std::size_t>(which[static_cast<std::size_t>(k)]);
         const Eigen::Vector3d& m = links[u].midpoint;
         kept.clear();
         for (const I32 jj : candidates) {
@@ -444,36 +442,46 @@ void ShellCoupling::rebuild_lists() {
 #pragma omp barrier
 #pragma omp single
     {
-      std::size_t total = 0;
+      std::size_t total = start;
       for (int k = 0; k < nt; ++k) total += thread_blocks_[static_cast<std::size_t>(k)].size();
       blocks_.resize(total);
     }
-    std::size_t base = 0;
+    std::size_t base = start;
     for (int k = 0; k < t; ++k) base += thread_blocks_[static_cast<std::size_t>(k)].size();
     std::copy(blocks.begin(), blocks.end(), blocks_.begin() + static_cast<std::ptrdiff_t>(base));
-    const std::int64_t b0 = group_begin[static_cast<std::size_t>(g0)];
-    const std::int64_t b1 = group_begin[static_cast<std::size_t>(g1)];
-    for (std::int64_t b = b0; b < b1; ++b)
-      block_offset_[static_cast<std::size_t>(b)] += static_cast<std::int64_t>(base);
+    const std::int64_t k0 = group_begin_[static_cast<std::size_t>(g0)];
+    const std::int64_t k1 = group_begin_[static_cast<std::size_t>(g1)];
+    for (std::int64_t k = k0; k < k1; ++k)
+      block_offset_[static_cast<std::size_t>(which[static_cast<std::size_t>(k)])] +=
+          static_cast<std::int64_t>(base);
   }
+}
+
+void ShellCoupling::rebuild_lists() {
+  // Build positions and the cell list are current (the caller copied them).
+  const auto L = static_cast<std::int64_t>(lattice_.boundary_links().size());
+  block_offset_.resize(static_cast<std::size_t>(L));
+  block_count_.resize(static_cast<std::size_t>(L));
+  candidate_count_.resize(static_cast<std::size_t>(L));
+  which_.resize(static_cast<std::size_t>(L));
+  std::iota(which_.begin(), which_.end(), std::int64_t{0});
+  blocks_.clear();
+  append_lists(which_);
   live_blocks_ = static_cast<std::int64_t>(blocks_.size());
   partition_nodes();
   ++list_rebuilds_;
 }
 
 std::int64_t ShellCoupling::update_lists_for_new_links() {
-  const std::vector<BoundaryLink>& links = lattice_.boundary_links();
   const std::vector<Index>& origins = lattice_.link_origins();
   std::swap(old_block_offset_, block_offset_);
   std::swap(old_block_count_, block_count_);
   std::swap(old_candidate_count_, candidate_count_);
-  const auto L = static_cast<std::int64_t>(links.size());
+  const auto L = static_cast<std::int64_t>(origins.size());
   block_offset_.resize(static_cast<std::size_t>(L));
   block_count_.resize(static_cast<std::size_t>(L));
   candidate_count_.resize(static_cast<std::size_t>(L));
-  const double radius = cutoff_ + 0.5 * skin_;
-  std::int64_t new_links = 0;
-  live_blocks_ = 0;
+  which_.clear();
   for (std::int64_t b = 0; b < L; ++b) {
     const auto u = static_cast<std::size_t>(b);
     const Index origin = origins[u];
@@ -483,18 +491,14 @@ std::int64_t ShellCoupling::update_lists_for_new_links() {
       block_count_[u] = old_block_count_[o];
       candidate_count_[u] = old_candidate_count_[o];
     } else {
-      const Eigen::Vector3d& m = links[u].midpoint;
-      query_candidates(m.x(), m.y(), m.z(), radius, query_);
-      block_offset_[u] = static_cast<std::int64_t>(blocks_.size());
-      block_count_[u] = append_blocks(query_, blocks_);
-      candidate_count_[u] = static_cast<I32>(query_.size());
-      ++new_links;
+      which_.push_back(b);
     }
-    live_blocks_ += block_count_[u];
   }
+  append_lists(which_);
+  live_blocks_ = std::accumulate(block_count_.begin(), block_count_.end(), std::int64_t{0});
   // Lists of removed links are garbage in blocks_: compact when they are the majority.
   if (static_cast<std::int64_t>(blocks_.size()) > 2 * live_blocks_ + 4096) compact_lists();
-  return new_links;
+  return static_cast<std::int64_t>(which_.size());
 }
 
 void ShellCoupling::compact_lists() {
@@ -509,7 +513,7 @@ void ShellCoupling::compact_lists() {
   blocks_.swap(next);
 }
 
-void ShellCoupling::partition_nodes() {
+void ShellCoupling::partition_nodes() const {
   // Contiguous ranges of blocks (so that no vector block straddles two threads) with equal
   // numbers of (link, block) evaluations.
   const int threads = std::max(1, omp_get_max_threads());
@@ -779,6 +783,10 @@ void ShellCoupling::spread_forces(double* forces) const {
   double* fy = fy_.data();
   double* fz = fz_.data();
   const V4 d2max = splat(cutoff2_);
+  // The ranges follow the current OpenMP thread count (recomputed if it changed since the
+  // build; the result does not depend on it).
+  if (static_cast<int>(node_split_.size()) - 1 != std::max(1, omp_get_max_threads()))
+    partition_nodes();
   const int threads = static_cast<int>(node_split_.size()) - 1;
   const bool parallel = threads > 1 && n_ > kParallelNodes && L > kParallelLinks;
 #pragma omp parallel num_threads(parallel ? threads : 1)

@@ -607,7 +607,7 @@ TEST(ShellCouplingPerformance, DISABLED_PaperGeometry) {
   // The paper's breathing-mode set-up: 110³ box, interface LSM nodes at integer offsets X from
   // the centre with 45 ≤ |X| < 52 (b = 45 to b + D + 2, D = 5), radial oscillation of amplitude
   // 0.2 Δx at r = 45 (period 100 steps), fast kernel, λ = λ_B = −1.
-  const int steps = std::getenv("LBMLSM_BENCH_STEPS") ? std::atoi(std::getenv("LBMLSM_BENCH_STEPS")) : 40;
+  const int steps = std::getenv("LBMLSM_BENCH_STEPS") ? std::atoi(std::getenv("LBMLSM_BENCH_STEPS")) : 100;
   const Grid grid(110, 110, 110);
   FastFluidLattice lattice(grid, 1.0, kRelax);
   const double D = 5.0;
@@ -650,7 +650,10 @@ TEST(ShellCouplingPerformance, DISABLED_PaperGeometry) {
                 1e3 * median(full), 1e3 * median(incr));
   }
   std::vector<double> prep, prep_changed, prep_static, step, spread;
-  std::vector<double> part[5];
+  std::vector<double> part[5], part_changed[5];
+  std::vector<double> new_links;
+  CouplingStepReport busiest;
+  double busiest_seconds = 0;
   Index created = 0, destroyed = 0, rebuilds = 0, changed_steps = 0;
   const double amplitude = 0.2 / 45.0, w = 2 * M_PI / 100.0;
   for (int s = 0; s < steps; ++s) {
@@ -666,11 +669,17 @@ TEST(ShellCouplingPerformance, DISABLED_PaperGeometry) {
     coupling.spread_forces(f.data());
     auto t3 = Clock::now();
     prep.push_back(seconds(t0, t1));
-    part[0].push_back(r.seconds_input);
-    part[1].push_back(r.seconds_classify);
-    part[2].push_back(r.seconds_geometry);
-    part[3].push_back(r.seconds_lists);
-    part[4].push_back(r.seconds_wall_velocity);
+    auto* into = r.geometry_changed ? part_changed : part;
+    into[0].push_back(r.seconds_input);
+    into[1].push_back(r.seconds_classify);
+    into[2].push_back(r.seconds_geometry);
+    into[3].push_back(r.seconds_lists);
+    into[4].push_back(r.seconds_wall_velocity);
+    if (r.geometry_changed) new_links.push_back(static_cast<double>(r.new_links));
+    if (r.created + r.destroyed > busiest.created + busiest.destroyed) {
+      busiest = r;
+      busiest_seconds = seconds(t0, t1);
+    }
     (r.geometry_changed ? prep_changed : prep_static).push_back(seconds(t0, t1));
     step.push_back(seconds(t1, t2));
     spread.push_back(seconds(t2, t3));
@@ -686,10 +695,20 @@ TEST(ShellCouplingPerformance, DISABLED_PaperGeometry) {
               1e3 * median(prep), prep_changed.empty() ? 0.0 : 1e3 * median(prep_changed),
               prep_changed.size(), prep_static.empty() ? 0.0 : 1e3 * median(prep_static),
               prep_static.size());
-  std::printf("  parts (medians): input + Verlet check %.2f ms, classification %.2f ms, "
-              "update_geometry %.2f ms, lists %.2f ms, Eq. 13 %.2f ms\n",
-              1e3 * median(part[0]), 1e3 * median(part[1]), 1e3 * median(part[2]),
-              1e3 * median(part[3]), 1e3 * median(part[4]));
+  for (auto* p : {part, part_changed}) {
+    if (p[0].empty()) continue;
+    std::printf("  parts (medians, steps %s geometry change): input + Verlet check %.2f ms, "
+                "classification %.2f ms, update_geometry %.2f ms, lists %.2f ms, Eq. 13 %.2f ms\n",
+                p == part ? "without" : "with", 1e3 * median(p[0]), 1e3 * median(p[1]),
+                1e3 * median(p[2]), 1e3 * median(p[3]), 1e3 * median(p[4]));
+  }
+  if (!new_links.empty()) std::printf("  median new links per changed step: %.0f\n", median(new_links));
+  std::printf("  busiest step: created %lld, destroyed %lld, new links %lld: prepare_step %.2f ms "
+              "(classification %.2f, update_geometry %.2f, lists %.2f, Eq. 13 %.2f)\n",
+              static_cast<long long>(busiest.created), static_cast<long long>(busiest.destroyed),
+              static_cast<long long>(busiest.new_links), 1e3 * busiest_seconds,
+              1e3 * busiest.seconds_classify, 1e3 * busiest.seconds_geometry,
+              1e3 * busiest.seconds_lists, 1e3 * busiest.seconds_wall_velocity);
   std::printf("median lattice.step %.2f ms, spread_forces %.2f ms\n", 1e3 * median(step),
               1e3 * median(spread));
   // A forced full list rebuild, for reference.

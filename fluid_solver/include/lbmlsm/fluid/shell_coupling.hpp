@@ -170,6 +170,8 @@ class ShellCoupling {
   void query_candidates(double x, double y, double z, double radius, std::vector<I32>& out) const;
   /// Appends the aligned 4-node blocks of a sorted candidate list; returns their number.
   I32 append_blocks(const std::vector<I32>& candidates, std::vector<I32>& blocks) const;
+  /// Candidate lists of the links `which` (ascending indices), appended to blocks_.
+  void append_lists(const std::vector<std::int64_t>& which);
   /// Full rebuild of the link candidate lists (build positions = current).
   void rebuild_lists();
   /// Link set changed without a rebuild: carry the surviving links' lists over, give new links
@@ -178,7 +180,7 @@ class ShellCoupling {
   /// Drops the lists of removed links from blocks_ (no change to any list).
   void compact_lists();
   /// Block ranges of the Eq. (16) threads, balanced by (link, block) evaluations.
-  void partition_nodes();
+  void partition_nodes() const;
   void link_pass(CouplingStepReport& report);
 
   FluidLattice& lattice_;
@@ -233,10 +235,11 @@ class ShellCoupling {
 
   // Eq. (16): per link F̄_b / Σ 1/d², node accumulators, thread ranges of blocks.
   mutable std::vector<double> gx_, gy_, gz_, fx_, fy_, fz_;
-  std::vector<std::int64_t> node_split_;
+  mutable std::vector<std::int64_t> node_split_;
 
   // Scratch.
   std::vector<std::vector<I32>> thread_blocks_;
+  std::vector<std::int64_t> which_, group_begin_;
   std::vector<I32> query_;
 };
 
