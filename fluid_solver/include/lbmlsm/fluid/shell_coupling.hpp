@@ -65,6 +65,12 @@ struct CouplingStepReport {
 ///
 /// Per coupling step (Fig. 2): prepare_step(x, v) → lattice.step() → spread_forces(F).
 ///
+/// The coupling owns the node types of the whole lattice: after initialize() the caller must
+/// not change them (SOLID ⇔ within √3/2 of an LSM node is kept as an invariant). Uncovered
+/// INACTIVE nodes are never turned into fluid, so a void that opened inside the material (freed
+/// nodes with no fluid beside them) stays vacuum even if the fluid later reaches it; the fluid
+/// then bounces back off it like off a wall, with the Eq. (13) velocity of that link.
+///
 /// Neighbour searches: the coverage test (√3/2) marks the ≤ 8 lattice nodes around each LSM node
 /// directly, with a per-node coverage count updated only for LSM nodes whose marked set changed
 /// (O(n) per step, no box pass). Eqs. (13) and (16) use one Verlet list per link, built with a
@@ -137,7 +143,7 @@ class ShellCoupling {
   const std::vector<Index>& unmapped_links() const { return unmapped_; }
   /// Eq. (13) at an arbitrary point with the current positions and velocities (a brute-force
   /// cell-list query): the inverse-square average of the velocities of the LSM nodes within D,
-  /// summed in ascending node order. `found` (optional) tells whether any node was within D;
+  /// summed in a fixed node order. `found` (optional) tells whether any node was within D;
   /// if none, returns zero.
   Eigen::Vector3d wall_velocity_at(const Eigen::Vector3d& point, bool* found = nullptr) const;
   /// Σ 1/d² over the LSM nodes within D of link `link`'s midpoint (the Eq. 13/16 normalisation),
