@@ -202,6 +202,8 @@ TEST(ShellCoupling, ClassifiesStaticShellAndRefusesLeaks) {
   EXPECT_EQ(misplaced, 0);
   EXPECT_EQ(fluid, lattice->fluid_node_count());
   EXPECT_GT(fluid, 3000);  // ~ (4π/3)·9.3³
+  std::printf("[ classification ] fluid %lld, solid/inactive by brute force: 0 mismatches "
+              "asserted\n", static_cast<long long>(fluid));
   EXPECT_TRUE(coupling.unmapped_links().empty());
 
   // A hole (LSM nodes removed in a cylinder of radius 1.5 along +x) lets the fluid reach the box.
@@ -246,6 +248,8 @@ TEST(ShellCoupling, WallVelocityUniformExactRotationWithinBound) {
   for (const BoundaryLink& l : lattice->boundary_links())
     worst = std::max(worst, (l.wall_velocity - m.velocity).norm() / m.velocity.norm());
   EXPECT_LT(worst, 1e-14);  // round-off of sums of ~300 terms
+  std::printf("[ uniform ] max |v_b - U| / |U| = %.2e over %zu links\n", worst,
+              lattice->boundary_links().size());
   EXPECT_GT(lattice->boundary_links().size(), 4000u);
 
   // Rigid rotation ω × X: the inverse-square average of a linear field is the field at the
@@ -268,6 +272,7 @@ TEST(ShellCoupling, WallVelocityUniformExactRotationWithinBound) {
     centroid_offset = std::max(centroid_offset, (centroid - l.midpoint).norm());
   }
   EXPECT_LT(identity, 1e-15);  // |ω|·|r| ~ 3e-2: ~1e-14 relative
+  std::printf("[ rotation ] max |v_b - w x (xbar_b - c)|, |v_b - brute force| = %.2e\n", identity);
   EXPECT_LE(err_ratio, 1.0);
   EXPECT_LE(centroid_offset, D);
   std::printf("[ rotation ] max |v_b - w x (r_b - c)| / (|w| D) = %.4f; max |xbar_b - r_b| = %.4f\n",
