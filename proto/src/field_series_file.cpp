@@ -13,7 +13,12 @@ FieldSeriesFile::FieldSeriesFile(const std::string& directory, const std::string
     : directory_(directory), name_(name) {
   std::filesystem::create_directories(directory);
   const std::string path = (std::filesystem::path(directory) / (name + ".h5")).string();
-  file_ = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  // No HDF5 file lock: a user may open the file (h5py, ParaView) while the run goes on; every
+  // flush leaves it consistent.
+  hid_t access = H5Pcreate(H5P_FILE_ACCESS);
+  H5Pset_file_locking(access, false, true);
+  file_ = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access);
+  H5Pclose(access);
   LBMLSM_CHECK(file_ >= 0, "cannot create HDF5 file '" << path << "'");
 }
 

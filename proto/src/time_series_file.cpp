@@ -25,7 +25,12 @@ void write_string_attribute(hid_t object, const std::string& name, const std::st
 }  // namespace
 
 TimeSeriesFile::TimeSeriesFile(const std::string& path, const std::string& group) {
-  file_ = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  // No HDF5 file lock: a user may open the file (h5py, ParaView) while the run goes on; every
+  // flush leaves it consistent.
+  hid_t access = H5Pcreate(H5P_FILE_ACCESS);
+  H5Pset_file_locking(access, false, true);
+  file_ = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access);
+  H5Pclose(access);
   LBMLSM_CHECK(file_ >= 0, "cannot create HDF5 file '" << path << "'");
   group_ = H5Gcreate2(file_, group.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   LBMLSM_CHECK(group_ >= 0, "cannot create group /" << group << " in '" << path << "'");

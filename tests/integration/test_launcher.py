@@ -100,6 +100,9 @@ class Launcher(unittest.TestCase):
 
     def test_killed_solid_ends_the_run_promptly(self):
         process, out, pids = start_long_run("kill-solid")
+        # The observables can be read while the run goes on (the writer holds no file lock).
+        with h5py.File(os.path.join(out, "observables.h5"), "r") as f:
+            self.assertGreater(len(f["observables/step"][:]), 1)
         os.kill(pids["solid_solver"], signal.SIGKILL)
         start = time.monotonic()
         _, stderr = process.communicate(timeout=30)
