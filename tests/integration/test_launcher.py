@@ -82,6 +82,22 @@ class Launcher(unittest.TestCase):
         self.assertIn("--set fragment 1", r.stderr)
         self.assertIn("shell.thickness = 200", r.stderr)
 
+    def test_fluid_physics_refused_before_the_run(self):
+        filled = f"{SCENARIOS}/breathing_filled.textproto"
+        r = lbmlsm("check", filled, "--set", "fluid { shear_viscosity: -0.01 }")
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("fluid.shear_viscosity = -0.01", r.stderr)
+        self.assertIn("allowed shear_viscosity range (0, inf)", r.stderr)
+        r = lbmlsm("check", filled, "--set",
+                   "fluid { box { origin { x: -30 y: -30 z: -30 } nx: 60 ny: 60 nz: 60 } }")
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("does not fit in the fluid box", r.stderr)
+        self.assertIn("--set fragment 1", r.stderr)  # located: the box came from the fragment
+        r = lbmlsm("check", filled)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("processes: coupler, solid_solver, fluid_solver", r.stdout)
+        self.assertIn("lambda = -1, lambda_B = -1", r.stdout)
+
     def test_tcp_transport(self):
         out = scratch("tcp")
         r = lbmlsm("run", VACUO, "--out", out, "--transport", "tcp", "--quiet", "--set",
