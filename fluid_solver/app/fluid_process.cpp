@@ -254,68 +254,41 @@ proto::SolverPlan FluidModel::plan() const {
 }
 
 int run_fluid_participant(const std::string& endpoint, double connect_timeout_seconds) {
-  std::int64_t step = 0;
-  std::unique_ptr<Participant> link;
-  try {
-    link = std::make_unique<Participant>(proto::ROLE_FLUID, endpoint, "fluid_solver " LBMLSM_VERSION,
-                                         std::vector<std::string>{"d3q19", "ladd_mrt"});
-    const auto timeout = std::chrono::milliseconds(static_cast<long>(1000 * connect_timeout_seconds));
-    link->handshake(timeout);
-    const proto::Setup setup = link->receive_setup(timeout);
-    std::unique_ptr<FluidModel> model;
-    try {
-      model = std::make_unique<FluidModel>(setup.scenario(), setup.interface());
-    } catch (const std::exception& e) {
-      link->send_error(e.what(), 0);
-      std::fprintf(stderr, "fluid_solver: %s\n", e.what());
-      return kExitError;
-    }
-    proto::Ready ready;
-    *ready.mutable_plan() = model->plan();
-    *ready.mutable_fluid_observables() = model->observables();
-    link->send_ready(ready);
-    const int fields_every = setup.scenario().output().fields_every();
-    std::unique_ptr<FieldSeriesFile> fields;
-    if (fields_every > 0 && !setup.output_directory().empty()) {
-      fields = std::make_unique<FieldSeriesFile>(setup.output_directory(), "fields_fluid");
-      model->write_fields(0, *fields);
-    }
-    const int n3 = setup.interface().reference_positions_size();
-    std::vector<double> forces(static_cast<std::size_t>(n3));
-    while (true) {
-      proto::Envelope request = link->next_request();
-      if (request.body_case() == proto::Envelope::kShutdown) {
-        link->send_goodbye(step);
-        return kExitSuccess;
-      }
-      LBMLSM_CHECK(request.body_case() == proto::Envelope::kFluidStep,
-                   "protocol error: expected fluid_step or shutdown, got " << body_name(request.body_case()));
-      const proto::FluidStep& s = request.fluid_step();
-      LBMLSM_CHECK(s.step() == step + 1, "protocol error: expected step " << step + 1
-                                                                          << ", coupler sent step " << s.step());
-      LBMLSM_CHECK(s.positions_size() == n3 && s.velocities_size() == n3,
-                   "protocol error: " << s.positions_size() << " positions and " << s.velocities_size()
-                                      << " velocities for " << n3 / 3 << " interface nodes");
-      Stopwatch compute;
-      model->step(s.positions().data(), s.velocities().data(), forces.data());
-      step = s.step();
-      proto::Envelope reply;
-      proto::FluidForces* out = reply.mutable_fluid_forces();
-      out->set_step(step);
-      out->mutable_forces()->Add(forces.begin(), forces.end());
-      if (s.want_observables()) *out->mutable_observables() = model->observables();
-      link->send_reply(reply, out->mutable_timing(), compute.seconds());
-      if (fields && step % fields_every == 0) model->write_fields(step, *fields);
-    }
-  } catch (const PeerGone& e) {
-    std::fprintf(stderr, "fluid_solver: the coupler went away at step %lld: %s\n",
-                 static_cast<long long>(step), e.what());
-    return kExitPeerGone;
-  } catch (const std::exception& e) {
-    if (link) link->send_error(e.what(), step);
-    std::fprintf(stderr, "fluid_solver: error at step %lld: %s\n", static_cast<long long>(step), e.what());
-    return kExitError;
-  }
+  return run_participant(
+      "fluid_solver", proto::ROLE_FLUID, endpoint, {"d3q19", "ladd_mrt"}, connect_timeout_seconds,
+      [](Participant& link, const proto::Setup& setup, std::int64_t& step) {
+        FluidModel model(setup.scenario(), setup.interface());
+        proto::Ready ready;
+        *ready.mutable_plan() = model.plan();
+        *ready.mutable_fluid_observables() = model.observables();
+        link.send_ready(ready);
+        const int fields_every = setup.scenario().output().fields_every();
+        std::unique_ptr<FieldSeriesFile> fields;
+        if (fields_every > 0 && !setup.output_directory().empty()) {
+          fields = std::make_unique<FieldSeriesFile>(setup.output_directory(), "fields_fluid");
+          model.write_fields(0, *fields);
+        }
+        const int n3 = setup.interface().reference_positions_size();
+        std::vector<double> forces(static_cast<std::size_t>(n3));
+        while (auto request = link.next_step(proto::Envelope::kFluidStep, step)) {
+          const proto::FluidStep& s = request->fluid_step();
+          LBMLSM_CHECK(s.positions_size() == n3 && s.velocities_size() == n3,
+                       "protocol error: " << s.positions_size() << " positions and "
+                                          << s.velocities_size() << " velocities for " << n3 / 3
+                                          << " interface nodes");
+          Stopwatch compute;
+          model.step(s.positions().data(), s.velocities().data(), forces.data());
+          step = s.step();
+          proto::Envelope reply;
+          proto::FluidForces* out = reply.mutable_fluid_forces();
+          out->set_step(step);
+          out->mutable_forces()->Add(forces.begin(), forces.end());
+          if (s.want_observables()) *out->mutable_observables() = model.observables();
+          link.send_reply(reply, out->mutable_timing(), compute.seconds());
+          if (fields && step % fields_every == 0) model.write_fields(step, *fields);
+        }
+        return static_cast<int>(kExitSuccess);
+      });
 }
 
 }  // namespace lbmlsm::fluid

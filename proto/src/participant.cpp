@@ -2,6 +2,9 @@
 
 #include <unistd.h>
 
+#include <cstdio>
+#include <memory>
+
 namespace lbmlsm {
 
 Participant::Participant(proto::Role role, const std::string& endpoint, std::string implementation,
@@ -81,6 +84,46 @@ void Participant::send_goodbye(std::int64_t steps) noexcept {
     g.mutable_goodbye()->set_steps(steps);
     channel_.send(g);
   } catch (...) {
+  }
+}
+
+std::optional<proto::Envelope> Participant::next_step(proto::Envelope::BodyCase body,
+                                                     std::int64_t steps_done) {
+  proto::Envelope request = next_request();
+  if (request.body_case() == proto::Envelope::kShutdown) {
+    send_goodbye(steps_done);
+    return std::nullopt;
+  }
+  LBMLSM_CHECK(request.body_case() == body, "protocol error: expected " << body_name(body)
+                                                                         << " or shutdown, got "
+                                                                         << body_name(request.body_case()));
+  const std::int64_t step = body == proto::Envelope::kSolidStep ? request.solid_step().step()
+                                                                : request.fluid_step().step();
+  LBMLSM_CHECK(step == steps_done + 1, "protocol error: expected step " << steps_done + 1
+                                                                         << ", coupler sent step " << step);
+  return request;
+}
+
+int run_participant(const std::string& name, proto::Role role, const std::string& endpoint,
+                    const std::vector<std::string>& capabilities, double connect_timeout_seconds,
+                    const std::function<int(Participant&, const proto::Setup&, std::int64_t&)>& body) {
+  std::int64_t steps_done = 0;
+  std::unique_ptr<Participant> link;
+  try {
+    link = std::make_unique<Participant>(role, endpoint, name + " " LBMLSM_VERSION, capabilities);
+    const auto timeout = std::chrono::milliseconds(static_cast<long>(1000 * connect_timeout_seconds));
+    link->handshake(timeout);
+    const proto::Setup setup = link->receive_setup(timeout);
+    return body(*link, setup, steps_done);
+  } catch (const PeerGone& e) {
+    std::fprintf(stderr, "%s: the coupler went away at step %lld: %s\n", name.c_str(),
+                 static_cast<long long>(steps_done), e.what());
+    return kExitPeerGone;
+  } catch (const std::exception& e) {
+    if (link) link->send_error(e.what(), steps_done);
+    std::fprintf(stderr, "%s: error at step %lld: %s\n", name.c_str(),
+                 static_cast<long long>(steps_done), e.what());
+    return kExitError;
   }
 }
 

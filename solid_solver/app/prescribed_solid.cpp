@@ -155,60 +155,32 @@ class PrescribedShell {
 };
 
 int run(const std::string& endpoint, double connect_timeout_seconds) {
-  std::int64_t step = 0;
-  std::unique_ptr<Participant> link;
-  try {
-    link = std::make_unique<Participant>(proto::ROLE_SOLID, endpoint, "prescribed_solid " LBMLSM_VERSION,
-                                         std::vector<std::string>{"prescribed_motion"});
-    const auto timeout = std::chrono::milliseconds(static_cast<long>(1000 * connect_timeout_seconds));
-    link->handshake(timeout);
-    const proto::Setup setup = link->receive_setup(timeout);
-    std::unique_ptr<PrescribedShell> shell;
-    try {
-      shell = std::make_unique<PrescribedShell>(setup.scenario(), setup.fluid_present());
-    } catch (const std::exception& e) {
-      link->send_error(e.what(), 0);
-      std::fprintf(stderr, "prescribed_solid: %s\n", e.what());
-      return kExitError;
-    }
-    proto::Ready ready;
-    *ready.mutable_plan() = shell->plan();
-    *ready.mutable_interface() = shell->interface();
-    *ready.mutable_solid_observables() = shell->observables(0.0);
-    link->send_ready(ready);
-    while (true) {
-      proto::Envelope request = link->next_request();
-      if (request.body_case() == proto::Envelope::kShutdown) {
-        link->send_goodbye(step);
-        return kExitSuccess;
-      }
-      LBMLSM_CHECK(request.body_case() == proto::Envelope::kSolidStep,
-                   "protocol error: expected solid_step or shutdown, got " << body_name(request.body_case()));
-      LBMLSM_CHECK(request.solid_step().step() == step + 1,
-                   "protocol error: expected step " << step + 1 << ", got " << request.solid_step().step());
-      const auto& forces = request.solid_step().fluid_forces();
-      LBMLSM_CHECK(forces.empty() || forces.size() == static_cast<int>(3 * shell->interface_size()),
-                   "protocol error: " << forces.size() << " force values for " << shell->interface_size()
-                                      << " interface nodes");
-      Stopwatch compute;
-      step = request.solid_step().step();
-      proto::Envelope reply;
-      proto::SolidState* state = reply.mutable_solid_state();
-      state->set_step(step);
-      if (shell->interface_size() > 0) shell->fill_state(static_cast<double>(step), state);
-      if (request.solid_step().want_observables())
-        *state->mutable_observables() = shell->observables(static_cast<double>(step));
-      link->send_reply(reply, state->mutable_timing(), compute.seconds());
-    }
-  } catch (const PeerGone& e) {
-    std::fprintf(stderr, "prescribed_solid: the coupler went away at step %lld: %s\n",
-                 static_cast<long long>(step), e.what());
-    return kExitPeerGone;
-  } catch (const std::exception& e) {
-    if (link) link->send_error(e.what(), step);
-    std::fprintf(stderr, "prescribed_solid: error at step %lld: %s\n", static_cast<long long>(step), e.what());
-    return kExitError;
-  }
+  return run_participant(
+      "prescribed_solid", proto::ROLE_SOLID, endpoint, {"prescribed_motion"}, connect_timeout_seconds,
+      [](Participant& link, const proto::Setup& setup, std::int64_t& step) {
+        PrescribedShell shell(setup.scenario(), setup.fluid_present());
+        proto::Ready ready;
+        *ready.mutable_plan() = shell.plan();
+        *ready.mutable_interface() = shell.interface();
+        *ready.mutable_solid_observables() = shell.observables(0.0);
+        link.send_ready(ready);
+        while (auto request = link.next_step(proto::Envelope::kSolidStep, step)) {
+          const auto& forces = request->solid_step().fluid_forces();
+          LBMLSM_CHECK(forces.empty() || forces.size() == static_cast<int>(3 * shell.interface_size()),
+                       "protocol error: " << forces.size() << " force values for "
+                                          << shell.interface_size() << " interface nodes");
+          Stopwatch compute;
+          step = request->solid_step().step();
+          proto::Envelope reply;
+          proto::SolidState* state = reply.mutable_solid_state();
+          state->set_step(step);
+          if (shell.interface_size() > 0) shell.fill_state(static_cast<double>(step), state);
+          if (request->solid_step().want_observables())
+            *state->mutable_observables() = shell.observables(static_cast<double>(step));
+          link.send_reply(reply, state->mutable_timing(), compute.seconds());
+        }
+        return static_cast<int>(kExitSuccess);
+      });
 }
 
 }  // namespace

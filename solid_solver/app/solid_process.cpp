@@ -99,9 +99,6 @@ proto::SolidObservables solid_observables(const SolidModelSetup& model) {
 
 namespace {
 
-volatile std::sig_atomic_t g_stop_signal = 0;
-void on_signal(int signal) { g_stop_signal = signal; }
-
 /// Copies the interface nodes' positions and velocities into the reply.
 void fill_interface_state(const SolidModelSetup& model, proto::SolidState* state) {
   const auto& ids = model.interface_nodes;
@@ -143,101 +140,63 @@ void write_solid_fields(const SolidModelSetup& model, std::int64_t step, FieldSe
 }  // namespace
 
 int run_solid_participant(const std::string& endpoint, double connect_timeout_seconds) {
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
-  std::int64_t step = 0;
-  std::unique_ptr<Participant> link;
-  try {
-    link = std::make_unique<Participant>(proto::ROLE_SOLID, endpoint, "solid_solver " LBMLSM_VERSION,
-                                         std::vector<std::string>{"lattice_spring"});
-    const auto connect_timeout =
-        std::chrono::milliseconds(static_cast<long>(1000 * connect_timeout_seconds));
-    link->handshake(connect_timeout);
-    const proto::Setup setup = link->receive_setup(connect_timeout);
-    SolidModelSetup model;
-    try {
-      model = build_solid_model(setup.scenario(), setup.fluid_present());
-    } catch (const Error& e) {
-      link->send_error(e.what(), 0);
-      std::fprintf(stderr, "solid_solver: %s\n", e.what());
-      return kExitError;
-    }
-    proto::Ready ready;
-    *ready.mutable_plan() = solid_plan(model);
-    *ready.mutable_solid_observables() = solid_observables(model);
-    auto* interface = ready.mutable_interface();
-    interface->set_node_mass(model.solver->network().node_mass());
-    const NodeArrays& X = model.solver->network().reference_positions();
-    const NodeArrays& x0 = model.solver->positions();
-    const NodeArrays& v0 = model.solver->velocities();
-    for (auto id : model.interface_nodes) {
-      interface->add_node_ids(id);
-      const auto i = static_cast<std::size_t>(id);
-      for (double value : {X.x[i], X.y[i], X.z[i]}) interface->add_reference_positions(value);
-      for (double value : {x0.x[i], x0.y[i], x0.z[i]}) interface->add_initial_positions(value);
-      for (double value : {v0.x[i], v0.y[i], v0.z[i]}) interface->add_initial_velocities(value);
-    }
-    link->send_ready(ready);
-
-    const int fields_every = setup.scenario().output().fields_every();
-    std::unique_ptr<FieldSeriesFile> fields;
-    if (fields_every > 0 && !setup.output_directory().empty()) {
-      fields = std::make_unique<FieldSeriesFile>(setup.output_directory(), "fields_solid");
-      write_solid_fields(model, 0, *fields);
-    }
-
-    NodeArrays& external = model.solver->external_forces();
-    const auto& ids = model.interface_nodes;
-    while (true) {
-      if (g_stop_signal != 0) {
-        link->send_error("solid_solver interrupted by signal " + std::to_string(g_stop_signal), step);
-        return kExitInterrupted;
-      }
-      proto::Envelope request = link->next_request();
-      if (request.body_case() == proto::Envelope::kShutdown) {
-        link->send_goodbye(step);
-        return kExitSuccess;
-      }
-      LBMLSM_CHECK(request.body_case() == proto::Envelope::kSolidStep,
-                   "protocol error: expected solid_step or shutdown, got " << body_name(request.body_case()));
-      const proto::SolidStep& request_step = request.solid_step();
-      LBMLSM_CHECK(request_step.step() == step + 1, "protocol error: expected step "
-                                                        << step + 1 << ", coupler sent step "
-                                                        << request_step.step());
-      Stopwatch compute;
-      const auto& forces = request_step.fluid_forces();
-      if (forces.size() > 0) {
-        LBMLSM_CHECK(forces.size() == static_cast<int>(3 * ids.size()),
-                     "protocol error: " << forces.size() << " fluid force values for "
-                                        << ids.size() << " interface nodes (expected "
-                                        << 3 * ids.size() << ")");
-        for (std::size_t k = 0; k < ids.size(); ++k) {
-          const auto i = static_cast<std::size_t>(ids[k]);
-          external.x[i] = forces[3 * k];
-          external.y[i] = forces[3 * k + 1];
-          external.z[i] = forces[3 * k + 2];
+  return run_participant(
+      "solid_solver", proto::ROLE_SOLID, endpoint, {"lattice_spring"}, connect_timeout_seconds,
+      [](Participant& link, const proto::Setup& setup, std::int64_t& step) {
+        SolidModelSetup model = build_solid_model(setup.scenario(), setup.fluid_present());
+        proto::Ready ready;
+        *ready.mutable_plan() = solid_plan(model);
+        *ready.mutable_solid_observables() = solid_observables(model);
+        auto* interface = ready.mutable_interface();
+        interface->set_node_mass(model.solver->network().node_mass());
+        const NodeArrays& X = model.solver->network().reference_positions();
+        const NodeArrays& x0 = model.solver->positions();
+        const NodeArrays& v0 = model.solver->velocities();
+        for (auto id : model.interface_nodes) {
+          interface->add_node_ids(id);
+          const auto i = static_cast<std::size_t>(id);
+          for (double value : {X.x[i], X.y[i], X.z[i]}) interface->add_reference_positions(value);
+          for (double value : {x0.x[i], x0.y[i], x0.z[i]}) interface->add_initial_positions(value);
+          for (double value : {v0.x[i], v0.y[i], v0.z[i]}) interface->add_initial_velocities(value);
         }
-      }
-      model.solver->advance();  // Eq. (11), `substeps` times
-      step = request_step.step();
-      proto::Envelope reply;
-      proto::SolidState* state = reply.mutable_solid_state();
-      state->set_step(step);
-      if (!ids.empty()) fill_interface_state(model, state);
-      if (request_step.want_observables()) *state->mutable_observables() = solid_observables(model);
-      const double compute_seconds = compute.seconds();
-      link->send_reply(reply, state->mutable_timing(), compute_seconds);
-      if (fields && step % fields_every == 0) write_solid_fields(model, step, *fields);
-    }
-  } catch (const PeerGone& e) {
-    std::fprintf(stderr, "solid_solver: the coupler went away at step %lld: %s\n",
-                 static_cast<long long>(step), e.what());
-    return kExitPeerGone;
-  } catch (const std::exception& e) {
-    if (link) link->send_error(e.what(), step);
-    std::fprintf(stderr, "solid_solver: error at step %lld: %s\n", static_cast<long long>(step), e.what());
-    return kExitError;
-  }
+        link.send_ready(ready);
+
+        const int fields_every = setup.scenario().output().fields_every();
+        std::unique_ptr<FieldSeriesFile> fields;
+        if (fields_every > 0 && !setup.output_directory().empty()) {
+          fields = std::make_unique<FieldSeriesFile>(setup.output_directory(), "fields_solid");
+          write_solid_fields(model, 0, *fields);
+        }
+        NodeArrays& external = model.solver->external_forces();
+        const auto& ids = model.interface_nodes;
+        while (auto request = link.next_step(proto::Envelope::kSolidStep, step)) {
+          const proto::SolidStep& request_step = request->solid_step();
+          Stopwatch compute;
+          const auto& forces = request_step.fluid_forces();
+          if (forces.size() > 0) {
+            LBMLSM_CHECK(forces.size() == static_cast<int>(3 * ids.size()),
+                         "protocol error: " << forces.size() << " fluid force values for "
+                                            << ids.size() << " interface nodes (expected "
+                                            << 3 * ids.size() << ")");
+            for (std::size_t k = 0; k < ids.size(); ++k) {
+              const auto i = static_cast<std::size_t>(ids[k]);
+              external.x[i] = forces[3 * k];
+              external.y[i] = forces[3 * k + 1];
+              external.z[i] = forces[3 * k + 2];
+            }
+          }
+          model.solver->advance();  // Eq. (11), `substeps` times
+          step = request_step.step();
+          proto::Envelope reply;
+          proto::SolidState* state = reply.mutable_solid_state();
+          state->set_step(step);
+          if (!ids.empty()) fill_interface_state(model, state);
+          if (request_step.want_observables()) *state->mutable_observables() = solid_observables(model);
+          link.send_reply(reply, state->mutable_timing(), compute.seconds());
+          if (fields && step % fields_every == 0) write_solid_fields(model, step, *fields);
+        }
+        return static_cast<int>(kExitSuccess);
+      });
 }
 
 }  // namespace lbmlsm::solid

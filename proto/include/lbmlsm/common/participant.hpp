@@ -4,6 +4,8 @@
 /// fluid_solver: handshake, set-up, the request loop, error reporting and shutdown.
 /// A solver implements only what a step computes.
 #include <chrono>
+#include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -31,6 +33,11 @@ class Participant {
   /// accounted as this step's wait time.
   proto::Envelope next_request();
 
+  /// Waits for the request of step `steps_done + 1` of kind `body` (solid_step or fluid_step).
+  /// On Shutdown it answers Goodbye and returns std::nullopt; any other message, or a request
+  /// for another step, is a protocol error (throws lbmlsm::Error naming both).
+  std::optional<proto::Envelope> next_step(proto::Envelope::BodyCase body, std::int64_t steps_done);
+
   /// Sends a step reply. `timing` gets this step's wait and exchange seconds filled in, and
   /// the totals are accumulated.
   void send_reply(proto::Envelope& reply, proto::StepTiming* timing, double compute_seconds);
@@ -53,6 +60,16 @@ class Participant {
   double last_wait_ = 0;
   double last_exchange_ = 0;
 };
+
+/// The whole life of a participant process: connect as `role`, handshake, receive Setup, then
+/// `body(link, setup, steps_done)`, which builds the model (answering Ready or Error) and runs
+/// the step loop, returning the exit code. Failures are mapped alike for every participant:
+/// a vanished coupler gives kExitPeerGone and "NAME: the coupler went away at step N", any other
+/// error is reported to the coupler (best effort) and gives kExitError.
+int run_participant(const std::string& name, proto::Role role, const std::string& endpoint,
+                    const std::vector<std::string>& capabilities, double connect_timeout_seconds,
+                    const std::function<int(Participant& link, const proto::Setup& setup,
+                                            std::int64_t& steps_done)>& body);
 
 /// Copies a structure-of-arrays field into a packed node-major float64 array [x0,y0,z0,...].
 template <class Field>
