@@ -100,6 +100,11 @@ ShellCoupling::ShellCoupling(FluidLattice& lattice, std::vector<double> referenc
   const std::size_t padded = (n + kLanes - 1) / kLanes * kLanes;
   for (auto* v : {&px_, &py_, &pz_, &bx_, &by_, &bz_}) v->assign(padded, kInf);
   for (auto* v : {&vx_, &vy_, &vz_, &fx_, &fy_, &fz_}) v->assign(padded, 0.0);
+  // Blocked copies for the link passes: per block of 4, x[4] y[4] z[4] (+inf padding) and
+  // vx[4] vy[4] vz[4]; forces likewise.
+  pos4_.assign(3 * padded, kInf);
+  vel4_.assign(3 * padded, 0.0);
+  force4_.assign(3 * padded, 0.0);
   cover_base_.assign(3 * n, kNoBase);
   cover_mask_.assign(n, 0);
   new_base_.assign(3 * n, kNoBase);
@@ -128,6 +133,13 @@ void ShellCoupling::load(const double* positions, const double* velocities) {
     } else {
       vx_[u] = vy_[u] = vz_[u] = 0.0;
     }
+    const std::size_t q = 3 * kLanes * (u / kLanes) + u % kLanes;
+    pos4_[q] = px_[u];
+    pos4_[q + kLanes] = py_[u];
+    pos4_[q + 2 * kLanes] = pz_[u];
+    vel4_[q] = vx_[u];
+    vel4_[q + kLanes] = vy_[u];
+    vel4_[q + 2 * kLanes] = vz_[u];
   }
   LBMLSM_CHECK(bad == 0, "ShellCoupling: " << bad
                                            << " interface nodes have non-finite positions or "
@@ -557,12 +569,8 @@ void ShellCoupling::link_pass(CouplingStepReport& report) {
   std::vector<BoundaryLink>& links = lattice_.boundary_links();
   const auto L = static_cast<std::int64_t>(links.size());
   weight_sum_.resize(static_cast<std::size_t>(L));
-  const double* px = px_.data();
-  const double* py = py_.data();
-  const double* pz = pz_.data();
-  const double* vx = vx_.data();
-  const double* vy = vy_.data();
-  const double* vz = vz_.data();
+  const double* pos = pos4_.data();
+  const double* vel = vel4_.data();
   const V4 d2max = splat(cutoff2_);
 #pragma omp parallel for schedule(static) if (L > kParallelLinks)
   for (std::int64_t b = 0; b < L; ++b) {
@@ -573,20 +581,23 @@ void ShellCoupling::link_pass(CouplingStepReport& report) {
     const I32 count = block_count_[u];
     V4 sum = splat(0.0), sx = splat(0.0), sy = splat(0.0), sz = splat(0.0);
     for (I32 k = 0; k < count; ++k) {
-      const std::size_t j = kLanes * static_cast<std::size_t>(list[k]);
+      const std::size_t j = 3 * kLanes * static_cast<std::size_t>(list[k]);
       if (k + kAhead < count) {
-        const std::size_t a = kLanes * static_cast<std::size_t>(list[k + kAhead]);
-        for (const double* p : {px, py, pz, vx, vy, vz}) __builtin_prefetch(p + a, 0, 3);
+        const std::size_t a = 3 * kLanes * static_cast<std::size_t>(list[k + kAhead]);
+        __builtin_prefetch(pos + a, 0, 3);
+        __builtin_prefetch(pos + a + 11, 0, 3);
+        __builtin_prefetch(vel + a, 0, 3);
+        __builtin_prefetch(vel + a + 11, 0, 3);
       }
-      const V4 dx = load4(px + j) - mx;
-      const V4 dy = load4(py + j) - my;
-      const V4 dz = load4(pz + j) - mz;
+      const V4 dx = load4(pos + j) - mx;
+      const V4 dy = load4(pos + j + kLanes) - my;
+      const V4 dz = load4(pos + j + 2 * kLanes) - mz;
       const V4 d2 = dx * dx + dy * dy + dz * dz;
       const V4 w = select(d2 <= d2max, 1.0 / d2);  // Eq. (13): 1/d² within D, else +0
       sum += w;
-      sx += w * load4(vx + j);
-      sy += w * load4(vy + j);
-      sz += w * load4(vz + j);
+      sx += w * load4(vel + j);
+      sy += w * load4(vel + j + kLanes);
+      sz += w * load4(vel + j + 2 * kLanes);
     }
     const double total = reduce(sum);
     weight_sum_[u] = total;
@@ -776,12 +787,8 @@ void ShellCoupling::spread_forces(double* forces) const {
   // Scatter in ascending link order; thread t adds only to its range of blocks
   // [split_t, split_t+1), so every node receives its terms in ascending link order whatever the
   // thread count. Terms beyond D are +0 (no change).
-  const double* px = px_.data();
-  const double* py = py_.data();
-  const double* pz = pz_.data();
-  double* fx = fx_.data();
-  double* fy = fy_.data();
-  double* fz = fz_.data();
+  const double* pos = pos4_.data();
+  double* f4 = force4_.data();
   const V4 d2max = splat(cutoff2_);
   // The ranges follow the current OpenMP thread count (recomputed if it changed since the
   // build; the result does not depend on it).
@@ -797,9 +804,7 @@ void ShellCoupling::spread_forces(double* forces) const {
     const auto lo = static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t)] : 0);
     const auto hi =
         static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t) + 1] : nblocks);
-    std::fill(fx + kLanes * lo, fx + kLanes * hi, 0.0);
-    std::fill(fy + kLanes * lo, fy + kLanes * hi, 0.0);
-    std::fill(fz + kLanes * lo, fz + kLanes * hi, 0.0);
+    std::fill(f4 + 3 * kLanes * lo, f4 + 3 * kLanes * hi, 0.0);
     for (std::int64_t b = 0; b < L; ++b) {
       const auto u = static_cast<std::size_t>(b);
       const I32 count = block_count_[u];
@@ -812,16 +817,17 @@ void ShellCoupling::spread_forces(double* forces) const {
       const V4 mx = splat(m.x()), my = splat(m.y()), mz = splat(m.z());
       const V4 g0 = splat(gx_[u]), g1 = splat(gy_[u]), g2 = splat(gz_[u]);
       for (; k < k_end; ++k) {
-        const std::size_t j = kLanes * static_cast<std::size_t>(*k);
+        const std::size_t j = 3 * kLanes * static_cast<std::size_t>(*k);
         // Same expression as in link_pass() (x_j − r_b): the same d² bit for bit.
-        const V4 dx = load4(px + j) - mx;
-        const V4 dy = load4(py + j) - my;
-        const V4 dz = load4(pz + j) - mz;
+        const V4 dx = load4(pos + j) - mx;
+        const V4 dy = load4(pos + j + kLanes) - my;
+        const V4 dz = load4(pos + j + 2 * kLanes) - mz;
         const V4 d2 = dx * dx + dy * dy + dz * dz;
         const V4 w = select(d2 <= d2max, 1.0 / d2);  // Eq. (16)
-        store4(fx + j, load4(fx + j) + w * g0);
-        store4(fy + j, load4(fy + j) + w * g1);
-        store4(fz + j, load4(fz + j) + w * g2);
+        double* f = f4 + j;
+        store4(f, load4(f) + w * g0);
+        store4(f + kLanes, load4(f + kLanes) + w * g1);
+        store4(f + 2 * kLanes, load4(f + 2 * kLanes) + w * g2);
       }
     }
   }
@@ -831,9 +837,10 @@ void ShellCoupling::spread_forces(double* forces) const {
   for (std::int64_t j = 0; j < n; ++j) {
     const auto u = static_cast<std::size_t>(j);
     const std::int64_t c = order_[u];
-    forces[3 * c] = fx[u];
-    forces[3 * c + 1] = fy[u];
-    forces[3 * c + 2] = fz[u];
+    const std::size_t q = 3 * kLanes * (u / kLanes) + u % kLanes;
+    forces[3 * c] = f4[q];
+    forces[3 * c + 1] = f4[q + kLanes];
+    forces[3 * c + 2] = f4[q + 2 * kLanes];
   }
 }
 

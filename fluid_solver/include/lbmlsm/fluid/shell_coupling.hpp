@@ -207,6 +207,10 @@ class ShellCoupling {
   // Structure of arrays in internal order, padded to a multiple of 4 with nodes at +inf, at rest:
   // current positions / velocities, build positions.
   std::vector<double> px_, py_, pz_, vx_, vy_, vz_, bx_, by_, bz_;
+  // The same current positions and velocities blocked by 4 for the link passes (Eqs. 13, 16):
+  // block k holds x, y, z (then vx, vy, vz) of nodes 4k..4k+3, so one candidate block is 96
+  // contiguous bytes instead of six scattered 32-byte pieces.
+  std::vector<double> pos4_, vel4_;
 
   // Coverage (√3/2 test): per LSM node, the lattice cell corner (x, y, z) and the 8-bit mask of
   // covered corners; per lattice node, the number of LSM nodes covering it.
@@ -241,6 +245,7 @@ class ShellCoupling {
 
   // Eq. (16): per link F̄_b / Σ 1/d², node accumulators, thread ranges of blocks.
   mutable std::vector<double> gx_, gy_, gz_, fx_, fy_, fz_;
+  mutable std::vector<double> force4_;  // node accumulators, blocked like pos4_
   mutable std::vector<std::int64_t> node_split_;
 
   // Scratch.
