@@ -28,6 +28,8 @@ ObservablesRecorder::ObservablesRecorder(const std::string& path, bool fluid_pre
     center_density_ = file_.add_column("center_density", 1, "rho", "fluid density at the node nearest the shell centre");
     links_ = file_.add_column("boundary_links", 1, "1", "fluid-wall links (Eq. 12)", true);
     link_radius_ = file_.add_column("mean_link_radius", 1, "dx", "mean distance of link midpoints from the shell centre");
+    created_momentum_ = file_.add_column("created_momentum", 3, "rho dx^4/dt", "momentum of the nodes created this step");
+    destroyed_momentum_ = file_.add_column("destroyed_momentum", 3, "rho dx^4/dt", "momentum of the nodes destroyed this step");
     force_on_solid_ = file_.add_column("force_on_solid", 3, "rho dx^4/dt^2", "total fluid force on the interface nodes (Eq. 16)");
   }
 }
@@ -59,6 +61,10 @@ void ObservablesRecorder::record(std::int64_t step, double time, const proto::So
     file_.set(link_radius_, f->mean_link_radius());
     const double F[3] = {f->force_on_solid().x(), f->force_on_solid().y(), f->force_on_solid().z()};
     file_.set(force_on_solid_, F);
+    const double pc[3] = {f->created_momentum().x(), f->created_momentum().y(), f->created_momentum().z()};
+    const double pd[3] = {f->destroyed_momentum().x(), f->destroyed_momentum().y(), f->destroyed_momentum().z()};
+    file_.set(created_momentum_, pc);
+    file_.set(destroyed_momentum_, pd);
     if (center_density_series_.empty()) {
       first_link_radius_ = f->mean_link_radius();
       first_fluid_nodes_ = static_cast<double>(f->fluid_nodes());

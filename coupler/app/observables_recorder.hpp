@@ -39,7 +39,8 @@ class ObservablesRecorder {
   int step_, time_, mrd_, mean_velocity_, center_of_mass_, kinetic_, elastic_, solid_energy_;
   int fluid_mass_ = -1, fluid_momentum_ = -1, fluid_kinetic_ = -1, fluid_nodes_ = -1,
       created_ = -1, destroyed_ = -1, created_mass_ = -1, destroyed_mass_ = -1,
-      center_density_ = -1, links_ = -1, link_radius_ = -1, force_on_solid_ = -1;
+      center_density_ = -1, links_ = -1, link_radius_ = -1, force_on_solid_ = -1,
+      created_momentum_ = -1, destroyed_momentum_ = -1;
   std::vector<double> times_, mean_radial_displacement_, center_density_series_;
   double first_link_radius_ = 0;
   double first_fluid_nodes_ = 0;

@@ -210,6 +210,8 @@ proto::FluidObservables FluidModel::observables() const {
   o.set_destroyed_nodes(last_report_.destroyed);
   o.set_created_mass(last_report_.created_total.mass);
   o.set_destroyed_mass(last_report_.destroyed_total.mass);
+  set_vec3(o.mutable_created_momentum(), last_report_.created_total.momentum);
+  set_vec3(o.mutable_destroyed_momentum(), last_report_.destroyed_total.momentum);
   o.set_center_density(lattice_->node_type(center_node_) == NodeType::FLUID
                            ? lattice_->density(center_node_)
                            : NAN);

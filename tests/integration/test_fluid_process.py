@@ -74,5 +74,31 @@ class PrescribedOscillation(unittest.TestCase):
         self.assertLess(np.max(np.abs(force)), 1e-8)
 
 
+class MomentumBalance(unittest.TestCase):
+    """A translating shell drags the fluid: nodes are created behind it and destroyed ahead.
+    Each step the fluid's momentum change equals the momentum it received from the walls (minus
+    the force it put on the solid, Eqs. 14-16) plus the momentum of the created nodes minus that
+    of the destroyed ones, to round-off: the coupling neither makes nor loses momentum."""
+
+    def test_force_on_solid_balances_fluid_momentum_change(self):
+        out = scratch("translation")
+        r = lbmlsm("run", f"{SCENARIOS}/prescribed_oscillation.textproto", "--out", out, "--quiet",
+                   "--set", "steps: 200 shell { middle_radius: 12 thickness: 4 prescribed { "
+                            "kind: TRANSLATION velocity { x: 0.01 } } }")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        o = observables(out)
+        self.assertGreater(int(np.sum(o["created_nodes"])), 0)
+        self.assertGreater(int(np.sum(o["destroyed_nodes"])), 0)
+        p = o["fluid_momentum"]
+        dp = p[1:] - p[:-1]
+        expected = (-o["force_on_solid"][1:] + o["created_momentum"][1:]
+                    - o["destroyed_momentum"][1:])
+        scale = np.max(np.abs(o["force_on_solid"][1:]))
+        self.assertGreater(scale, 1e-4)  # the shell really pushes the fluid
+        np.testing.assert_allclose(dp, expected, rtol=0, atol=1e-9 * scale)
+        # The fluid is dragged along +x.
+        self.assertGreater(p[-1, 0], 0)
+
+
 if __name__ == "__main__":
     unittest.main()
