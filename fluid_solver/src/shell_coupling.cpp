@@ -31,7 +31,7 @@ constexpr int kNoBase = std::numeric_limits<int>::min();
 
 // Four-lane double vectors (GCC vector extensions; AVX2/AVX-512 with -march=native).
 constexpr std::size_t kLanes = 4;
-constexpr int kAhead = 8;  // blocks prefetched ahead in the Eq. (13) loop
+constexpr int kAhead = 8;  // blocks prefetched ahead in the Eq. (13) and (16) loops
 typedef double V4 __attribute__((vector_size(32)));
 typedef long long M4 __attribute__((vector_size(32)));
 inline V4 splat(double v) {
@@ -818,6 +818,13 @@ void ShellCoupling::spread_forces(double* forces) const {
       const V4 g0 = splat(gx_[u]), g1 = splat(gy_[u]), g2 = splat(gz_[u]);
       for (; k < k_end; ++k) {
         const std::size_t j = 3 * kLanes * static_cast<std::size_t>(*k);
+        if (k + kAhead < k_end) {
+          const std::size_t a = 3 * kLanes * static_cast<std::size_t>(k[kAhead]);
+          __builtin_prefetch(pos + a, 0, 3);
+          __builtin_prefetch(pos + a + 11, 0, 3);
+          __builtin_prefetch(f4 + a, 1, 3);
+          __builtin_prefetch(f4 + a + 11, 1, 3);
+        }
         // Same expression as in link_pass() (x_j − r_b): the same d² bit for bit.
         const V4 dx = load4(pos + j) - mx;
         const V4 dy = load4(pos + j + kLanes) - my;
