@@ -15,7 +15,12 @@ using namespace lbmlsm;
 
 namespace {
 std::vector<double> read_doubles(const std::string& path, const std::string& dataset) {
-  hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  // Same locking flags as the writer: HDF5 refuses to open one file twice in a process with
+  // different flags (other processes may use the default; see the launcher test).
+  hid_t access = H5Pcreate(H5P_FILE_ACCESS);
+  H5Pset_file_locking(access, false, true);
+  hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, access);
+  H5Pclose(access);
   EXPECT_GE(file, 0);
   hid_t d = H5Dopen2(file, dataset.c_str(), H5P_DEFAULT);
   hid_t space = H5Dget_space(d);
