@@ -85,7 +85,9 @@ def main():
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6, 4.5))
     x = [float(c["cs_over_cf"]) for c in curves]
-    for key in ("vacuo_1", "vacuo_2", "filled_1", "filled_2", "rigid_cavity_1"):
+    # vacuo_2, the thickness mode (proportional to R/h, omega R/c_f > 7), is off this scale; its
+    # measured points are in the table.
+    for key in ("vacuo_1", "filled_1", "filled_2", "rigid_cavity_1"):
         style = {"vacuo": "--", "filled": "-", "rigid": ":"}[key.split("_")[0]]
         ax.plot(x, [float(c[key]) if c[key] not in ("", "nan") else float("nan") for c in curves], style,
                 lw=1, label=key)
@@ -94,6 +96,7 @@ def main():
             q["amplitude"] for q in rows if q["kind"] == kind and q["cs_over_cf"] == r["cs_over_cf"])]
         ax.plot([r["cs_over_cf"] for r in pts], [r["omega_R_over_cf_measured"] for r in pts], marker,
                 mfc="none", label=f"lbmlsm, {kind}")
+    ax.set_ylim(0, 8)
     ax.set_xlabel("c_s / c_f")
     ax.set_ylabel("ω R / c_f")
     ax.set_title(f"Breathing-mode spectrum, R = {args.radius:g}, h = {args.thickness:g}")
