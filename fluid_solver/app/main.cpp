@@ -16,11 +16,7 @@ int main(int argc, char** argv) {
                   "Boltzmann with Ladd's collision, coupled to the shell by moving link bounce-back\n"
                   "(Sec. II C). Normally started by `scripts/lbmlsm run`. With --check, validates the\n"
                   "scene's fluid (viscosity range, box) and prints the plan as JSON.");
-  cli.add_option("coupler", "ENDPOINT", "coupler endpoint to connect to (ipc://... or tcp://...)");
-  cli.add_option("check", "SCENE", "validate SCENE's fluid and print the plan as JSON, then exit");
-  cli.add_option("set", "FRAGMENT", "textproto fragment merged over the scene (with --check)",
-                 std::nullopt, true);
-  cli.add_option("connect-timeout", "SECONDS", "give up if the coupler does not answer", "60");
+  add_participant_options(cli, "fluid");
   cli.add_option("threads", "N", "OpenMP threads (default: OMP_NUM_THREADS or all cores)", "");
   try {
     if (!cli.parse(argc, argv)) return kExitSuccess;

@@ -104,6 +104,14 @@ std::optional<proto::Envelope> Participant::next_step(proto::Envelope::BodyCase 
   return request;
 }
 
+void add_participant_options(CommandLine& cli, const std::string& what) {
+  cli.add_option("coupler", "ENDPOINT", "coupler endpoint to connect to (ipc://... or tcp://...)");
+  cli.add_option("check", "SCENE", "validate SCENE's " + what + " and print the plan as JSON, then exit");
+  cli.add_option("set", "FRAGMENT", "textproto fragment merged over the scene (with --check)",
+                 std::nullopt, true);
+  cli.add_option("connect-timeout", "SECONDS", "give up if the coupler does not answer", "60");
+}
+
 int run_participant(const std::string& name, proto::Role role, const std::string& endpoint,
                     const std::vector<std::string>& capabilities, double connect_timeout_seconds,
                     const std::function<int(Participant&, const proto::Setup&, std::int64_t&)>& body) {

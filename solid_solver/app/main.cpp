@@ -16,12 +16,8 @@ int main(int argc, char** argv) {
                   "the coupler and advances the shell one coupling step per request. Normally started\n"
                   "by `scripts/lbmlsm run`. With --check, builds the shell of a scene, checks its time\n"
                   "step and prints the plan as JSON without connecting to anything.");
-  cli.add_option("coupler", "ENDPOINT", "coupler endpoint to connect to (ipc://... or tcp://...)");
-  cli.add_option("check", "SCENE", "validate SCENE's solid and print the plan as JSON, then exit");
-  cli.add_option("set", "FRAGMENT", "textproto fragment merged over the scene (with --check)",
-                 std::nullopt, true);
+  add_participant_options(cli, "solid");
   cli.add_flag("fluid", "with --check: plan as if a fluid were present (interface nodes)");
-  cli.add_option("connect-timeout", "SECONDS", "give up if the coupler does not answer", "60");
   cli.add_option("threads", "N", "OpenMP threads (default: OMP_NUM_THREADS or all cores)", "");
   try {
     if (!cli.parse(argc, argv)) return kExitSuccess;

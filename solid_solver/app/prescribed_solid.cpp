@@ -191,11 +191,7 @@ int main(int argc, char** argv) {
                   "(shell { model: PRESCRIBED prescribed { kind: REST|TRANSLATION|RADIAL_OSCILLATION } }).\n"
                   "Used to test the fluid alone inside the real process set-up. Normally started by\n"
                   "`scripts/lbmlsm run`.");
-  cli.add_option("coupler", "ENDPOINT", "coupler endpoint to connect to");
-  cli.add_option("check", "SCENE", "validate SCENE's prescribed shell, print the plan as JSON, exit");
-  cli.add_option("set", "FRAGMENT", "textproto fragment merged over the scene (with --check)",
-                 std::nullopt, true);
-  cli.add_option("connect-timeout", "SECONDS", "give up if the coupler does not answer", "60");
+  add_participant_options(cli, "prescribed shell");
   try {
     if (!cli.parse(argc, argv)) return kExitSuccess;
     if (cli.has("check")) {

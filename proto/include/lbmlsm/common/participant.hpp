@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "lbmlsm/common/channel.hpp"
+#include "lbmlsm/common/command_line.hpp"
 #include "lbmlsm/common/stopwatch.hpp"
 
 namespace lbmlsm {
@@ -60,6 +61,11 @@ class Participant {
   double last_wait_ = 0;
   double last_exchange_ = 0;
 };
+
+/// The command-line contract every participant executable honours, because the launcher relies
+/// on it: `--coupler ENDPOINT` (run), `--check SCENE [--set FRAGMENT]...` (validate `what` and
+/// print the plan as JSON), `--connect-timeout SECONDS`.
+void add_participant_options(CommandLine& cli, const std::string& what);
 
 /// The whole life of a participant process: connect as `role`, handshake, receive Setup, then
 /// `body(link, setup, steps_done)`, which builds the model (answering Ready or Error) and runs
