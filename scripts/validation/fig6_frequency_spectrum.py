@@ -26,7 +26,9 @@ def main():
     p.add_argument("--out", default="runs/fig6")
     p.add_argument("--ratios", type=float, nargs="+",
                    default=[0.5, 0.7071, 1.0, 1.5, 2.0, 2.45, 3.0, 3.87])
-    p.add_argument("--steps", type=int, default=2000)
+    p.add_argument("--steps", type=int, default=2000, help="minimum steps per run")
+    p.add_argument("--steps-at-unit-ratio", type=float, default=2400,
+                   help="steps scale as this / (c_s/c_f): ~6 in-vacuo periods at the default")
     p.add_argument("--radius", type=float, default=50)
     p.add_argument("--thickness", type=float, default=10)
     p.add_argument("--png", default=os.path.join(REPO, "docs", "figures", "fig6_spectrum.png"))
@@ -40,7 +42,7 @@ def main():
     for gamma in args.ratios:
         E = 5.0 / 6.0 * rho_s * (gamma * CF) ** 2
         # At least ~6 periods of the in-vacuo mode (omega ~ 0.0173 gamma at R = 50, h = 10).
-        steps = max(args.steps, int(2400 / gamma * args.radius / 50))
+        steps = max(args.steps, int(args.steps_at_unit_ratio / gamma * args.radius / 50))
         for kind in (["vacuo"] if args.vacuo_only else ["vacuo", "filled"]):
             out = os.path.join(args.out, f"{kind}_g{gamma:g}")
             scene = "breathing_vacuo" if kind == "vacuo" else "breathing_filled"
