@@ -6,6 +6,7 @@ add_library(lbmlsm_coupling
   scenario.proto
   src/channel.cpp
   src/check.cpp
+  src/checkpoint_file.cpp
   src/command_line.cpp
   src/field_series_file.cpp
   src/json_object.cpp

@@ -10,7 +10,11 @@
 #include <filesystem>
 #include <sstream>
 
+#include <google/protobuf/text_format.h>
+#include <google/protobuf/util/message_differencer.h>
+
 #include "breathing_report.hpp"
+#include "lbmlsm/common/checkpoint_file.hpp"
 #include "lbmlsm/common/participant.hpp"
 #include "lbmlsm/common/stopwatch.hpp"
 #include "observables_recorder.hpp"
@@ -34,11 +38,69 @@ std::string format_duration(double seconds) {
   return buffer;
 }
 
-/// Refuses non-finite observables: a NaN means the run is garbage from here on.
-void check_finite(double value, const char* name, std::int64_t step, const std::string& who) {
-  LBMLSM_CHECK(std::isfinite(value), who << " reported a non-finite " << name << " (" << value
-                                         << ") at step " << step
-                                         << "; the run is numerically unstable");
+
+/// The first non-finite floating-point field of `message` (recursively), as "path = value", or
+/// "" when all are finite. Observables are checked with it, so a field added to the protocol
+/// is checked without anyone remembering to.
+std::string first_non_finite(const google::protobuf::Message& message, const std::string& prefix = "") {
+  using google::protobuf::FieldDescriptor;
+  const auto* reflection = message.GetReflection();
+  std::vector<const FieldDescriptor*> fields;
+  reflection->ListFields(message, &fields);
+  for (const FieldDescriptor* field : fields) {
+    const std::string name = prefix + field->name();
+    if (field->cpp_type() == FieldDescriptor::CPPTYPE_DOUBLE) {
+      if (field->is_repeated()) {
+        for (int i = 0; i < reflection->FieldSize(message, field); ++i) {
+          const double v = reflection->GetRepeatedDouble(message, field, i);
+          if (!std::isfinite(v)) return name + "[" + std::to_string(i) + "] = " + std::to_string(v);
+        }
+      } else if (const double v = reflection->GetDouble(message, field); !std::isfinite(v)) {
+        return name + " = " + std::to_string(v);
+      }
+    } else if (field->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE && !field->is_repeated()) {
+      const std::string inner = first_non_finite(reflection->GetMessage(message, field), name + ".");
+      if (!inner.empty()) return inner;
+    }
+  }
+  return "";
+}
+
+/// A scene with the fields a restart may change (the step count, the outputs) cleared.
+proto::Scenario restart_invariant(proto::Scenario scenario) {
+  scenario.clear_steps();
+  scenario.clear_output();
+  return scenario;
+}
+
+constexpr const char* kCheckpointFormat = "lbmlsm checkpoint 1";
+
+/// Stops the run at `step` if an observable message holds a NaN or an infinity.
+void check_finite_message(const google::protobuf::Message& message, const std::string& process,
+                          std::int64_t step, const std::string& what) {
+  const std::string bad = first_non_finite(message);
+  LBMLSM_CHECK(bad.empty(), process << " reported a non-finite value in its " << what << " at step "
+                                    << step << ": " << bad
+                                    << "; the run is numerically unstable, stopped at this step");
+}
+
+/// Stops the run at `step` if an exchanged array holds a NaN or an infinity, naming the
+/// interface node (the solid's id) and the component.
+void check_finite_array(const google::protobuf::RepeatedField<double>& values, const char* field,
+                        const std::string& process, std::int64_t step,
+                        const google::protobuf::RepeatedField<std::int64_t>& node_ids) {
+  const double* v = values.data();
+  const int n = values.size();
+  for (int k = 0; k < n; ++k) {
+    if (std::isfinite(v[k])) continue;
+    const int node = k / 3;
+    std::ostringstream s;
+    s << process << " sent a non-finite " << field << " value (" << v[k] << ") at step " << step
+      << " for interface node " << (node < node_ids.size() ? node_ids[node] : node) << " (index "
+      << node << "), component " << "xyz"[k % 3]
+      << "; the run is numerically unstable, stopped at this step";
+    throw Error(s.str());
+  }
 }
 
 }  // namespace
@@ -53,7 +115,39 @@ struct CoSimulation::Peer {
   bool said_goodbye = false;
   bool alive = true;
   std::string implementation;
+  std::vector<std::string> capabilities;
   double coupler_wait_seconds = 0;  // coupler blocked on this peer's replies
+  std::string last_message = "none";  // for failure reports: what it last sent, and when
+  Stopwatch since_last_message;
+
+  bool has_capability(const std::string& name) const {
+    return std::find(capabilities.begin(), capabilities.end(), name) != capabilities.end();
+  }
+
+  /// Receives the reply `body` within `timeout`. A vanished or silent peer is reported with
+  /// the last message it sent, so the user sees how far it got.
+  proto::Envelope receive(proto::Envelope::BodyCase body, std::chrono::milliseconds timeout) {
+    proto::Envelope message;
+    const auto context = [&] {
+      char ago[64];
+      std::snprintf(ago, sizeof ago, "%.1f s before", since_last_message.seconds());
+      return "; the last message from " + process + " was " + last_message + ", " + ago;
+    };
+    try {
+      message = channel->expect(body, timeout);
+    } catch (const PeerGone& e) {
+      throw PeerGone(e.what() + context());
+    } catch (const PeerTimeout& e) {
+      throw PeerTimeout(e.what() + context());
+    }
+    last_message = body_name(message.body_case());
+    std::int64_t step = 0;
+    if (message.has_solid_state()) step = message.solid_state().step();
+    if (message.has_fluid_forces()) step = message.fluid_forces().step();
+    if (step > 0) last_message += " of step " + std::to_string(step);
+    since_last_message.restart();
+    return message;
+  }
 };
 
 std::vector<std::string> required_processes(const proto::Scenario& scenario) {
@@ -98,6 +192,9 @@ void CoSimulation::handshake(Peer& peer) {
            proto::Role_Name(h.role()));
   }
   peer.implementation = h.implementation();
+  peer.capabilities.assign(h.capabilities().begin(), h.capabilities().end());
+  peer.last_message = "hello";
+  peer.since_last_message.restart();
   if (!h.implementation().empty()) peer.process = h.implementation().substr(0, h.implementation().find(' '));
   proto::Envelope welcome;
   welcome.mutable_welcome()->set_protocol_version(proto::PROTOCOL_VERSION_CURRENT);
@@ -112,8 +209,12 @@ void CoSimulation::setup_participants() {
     *setup.mutable_setup()->mutable_scenario() = scenario;
     setup.mutable_setup()->set_fluid_present(fluid_ != nullptr);
     setup.mutable_setup()->set_output_directory(options_.output_directory);
+    if (restart_step_ > 0) {
+      setup.mutable_setup()->set_restart_file(restart_solid_file_);
+      setup.mutable_setup()->set_restart_step(restart_step_);
+    }
     solid_->channel->send(setup);
-    solid_->ready = solid_->channel->expect(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).ready();
+    solid_->ready = solid_->receive(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).ready();
     const auto& interface = solid_->ready.interface();
     LBMLSM_CHECK(interface.reference_positions_size() == 3 * interface.node_ids_size(),
                  "protocol error: solid interface has " << interface.node_ids_size() << " ids but "
@@ -128,13 +229,32 @@ void CoSimulation::setup_participants() {
     setup.mutable_setup()->set_fluid_present(true);
     *setup.mutable_setup()->mutable_interface() = solid_->ready.interface();
     setup.mutable_setup()->set_output_directory(options_.output_directory);
+    if (restart_step_ > 0) {
+      setup.mutable_setup()->set_restart_file(restart_fluid_file_);
+      setup.mutable_setup()->set_restart_step(restart_step_);
+    }
     fluid_->channel->send(setup);
-    fluid_->ready = fluid_->channel->expect(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).ready();
-    forces_.assign(3 * static_cast<std::size_t>(solid_->ready.interface().node_ids_size()), 0.0);
+    fluid_->ready = fluid_->receive(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).ready();
+    const std::size_t n3 = 3 * static_cast<std::size_t>(solid_->ready.interface().node_ids_size());
+    if (restart_step_ > 0) {
+      LBMLSM_CHECK(forces_.size() == n3, "the checkpoint '" << options_.restart_file << "' holds "
+                                                            << forces_.size() / 3 << " interface forces, the solid has "
+                                                            << n3 / 3 << " interface nodes");
+    } else {
+      forces_.assign(n3, 0.0);
+    }
+  }
+  for (Peer* peer : {solid_.get(), fluid_.get()}) {
+    if (peer == nullptr) continue;
+    const char* what = peer->role == proto::ROLE_SOLID ? "solid" : "fluid";
+    check_finite_message(peer->role == proto::ROLE_SOLID
+                             ? static_cast<const google::protobuf::Message&>(peer->ready.solid_observables())
+                             : peer->ready.fluid_observables(),
+                         peer->process, restart_step_, std::string(what) + " observables of the initial state");
   }
 }
 
-void CoSimulation::advance(std::int64_t step, bool want_observables) {
+void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkpoint) {
   const auto reply_timeout = seconds_to_ms(options_.step_timeout_seconds);
   // 1. LSM iteration (Fig. 2): elastic + fluid forces, velocity Verlet.
   proto::Envelope request;
@@ -142,9 +262,10 @@ void CoSimulation::advance(std::int64_t step, bool want_observables) {
   solid_step->set_step(step);
   solid_step->set_want_observables(want_observables);
   if (fluid_) solid_step->mutable_fluid_forces()->Add(forces_.begin(), forces_.end());
+  if (checkpoint) solid_step->set_checkpoint_file(participant_checkpoint(step, "solid"));
   solid_->channel->send(request);
   Stopwatch waited;
-  proto::Envelope state_message = solid_->channel->expect(proto::Envelope::kSolidState, reply_timeout);
+  proto::Envelope state_message = solid_->receive(proto::Envelope::kSolidState, reply_timeout);
   solid_->coupler_wait_seconds += waited.seconds();
   const proto::SolidState& state = state_message.solid_state();
   LBMLSM_CHECK(state.step() == step, "protocol error: solid answered step " << state.step()
@@ -163,21 +284,26 @@ void CoSimulation::advance(std::int64_t step, bool want_observables) {
                  "protocol error: solid sent " << state.positions_size() << " positions and "
                                                << state.velocities_size() << " velocities for "
                                                << n3 / 3 << " interface nodes at step " << step);
+    const auto& ids = solid_->ready.interface().node_ids();
+    check_finite_array(state.positions(), "position", solid_->process, step, ids);
+    check_finite_array(state.velocities(), "velocity", solid_->process, step, ids);
     proto::Envelope fluid_request;
     proto::FluidStep* fluid_step = fluid_request.mutable_fluid_step();
     fluid_step->set_step(step);
     fluid_step->set_want_observables(want_observables);
     *fluid_step->mutable_positions() = state.positions();
     *fluid_step->mutable_velocities() = state.velocities();
+    if (checkpoint) fluid_step->set_checkpoint_file(participant_checkpoint(step, "fluid"));
     fluid_->channel->send(fluid_request);
     waited.restart();
-    forces_message = fluid_->channel->expect(proto::Envelope::kFluidForces, reply_timeout);
+    forces_message = fluid_->receive(proto::Envelope::kFluidForces, reply_timeout);
     fluid_->coupler_wait_seconds += waited.seconds();
     const proto::FluidForces& forces = forces_message.fluid_forces();
     LBMLSM_CHECK(forces.step() == step, "protocol error: fluid answered step " << forces.step()
                                                                               << " to a request for step " << step);
     LBMLSM_CHECK(forces.forces_size() == n3, "protocol error: fluid sent " << forces.forces_size()
                                                                            << " force values, expected " << n3);
+    check_finite_array(forces.forces(), "force", fluid_->process, step, ids);
     // 3. Forces on the interface nodes go to the next LSM iteration.
     std::copy(forces.forces().begin(), forces.forces().end(), forces_.begin());
     const auto& ft = forces.timing();
@@ -187,12 +313,90 @@ void CoSimulation::advance(std::int64_t step, bool want_observables) {
     fluid_observables = &forces.observables();
   }
   if (want_observables) {
-    const auto& o = state.observables();
-    check_finite(o.mean_radial_displacement(), "mean_radial_displacement", step, solid_->process);
-    check_finite(o.kinetic_energy(), "kinetic_energy", step, solid_->process);
-    check_finite(o.elastic_energy(), "elastic_energy", step, solid_->process);
-    if (fluid_observables) check_finite(fluid_observables->fluid_mass(), "fluid_mass", step, fluid_->process);
-    recorder_->record(step, static_cast<double>(step), o, fluid_observables);
+    check_finite_message(state.observables(), solid_->process, step, "observables");
+    if (fluid_observables) check_finite_message(*fluid_observables, fluid_->process, step, "observables");
+    record_observables(step, state.observables(), fluid_observables);
+  }
+}
+
+void CoSimulation::record_observables(std::int64_t step, const proto::SolidObservables& solid,
+                                      const proto::FluidObservables* fluid) {
+  recorder_->record(step, static_cast<double>(step), solid, fluid);
+  if (scene_.scenario().output().checkpoint_every() <= 0) return;
+  proto::ObservablesRow* row = history_.add_rows();
+  row->set_step(step);
+  row->set_time(static_cast<double>(step));
+  *row->mutable_solid() = solid;
+  if (fluid) *row->mutable_fluid() = *fluid;
+}
+
+std::string CoSimulation::participant_checkpoint(std::int64_t step, const std::string& role) const {
+  return std::filesystem::absolute(std::filesystem::path(options_.output_directory) /
+                                   ("checkpoint_" + std::to_string(step) + "." + role + ".h5"))
+      .string();
+}
+
+void CoSimulation::write_checkpoint(std::int64_t step) {
+  const std::string path = (std::filesystem::path(options_.output_directory) /
+                            ("checkpoint_" + std::to_string(step) + ".h5")).string();
+  CheckpointFile file(path, CheckpointFile::Mode::kCreate);
+  file.set_attribute("format", kCheckpointFormat);
+  file.set_attribute("step", step);
+  file.set_attribute("protocol_version", static_cast<std::int64_t>(proto::PROTOCOL_VERSION_CURRENT));
+  file.set_attribute("scene", scene_to_text(scene_.scenario()));
+  file.write_bytes("coupler/scenario", scene_.scenario().SerializeAsString());
+  file.write("coupler/forces", forces_, 3);
+  file.write_bytes("coupler/observables_history", history_.SerializeAsString());
+  // The participants wrote their files before replying to this step; link them by relative
+  // name, so that the checkpoint directory can be moved as a whole.
+  const std::string solid_file = std::filesystem::path(participant_checkpoint(step, "solid")).filename();
+  file.set_attribute("solid_file", solid_file);
+  file.set_attribute("solid_process", solid_->process);
+  file.link_external("solid", solid_file, "/solid");
+  if (fluid_) {
+    const std::string fluid_file = std::filesystem::path(participant_checkpoint(step, "fluid")).filename();
+    file.set_attribute("fluid_file", fluid_file);
+    file.set_attribute("fluid_process", fluid_->process);
+    file.link_external("fluid", fluid_file, "/fluid");
+  }
+  file.close();
+  checkpoints_.push_back(path);
+}
+
+void CoSimulation::read_restart() {
+  const std::string& path = options_.restart_file;
+  const CheckpointFile file(path, CheckpointFile::Mode::kRead);
+  LBMLSM_CHECK(file.string_attribute("format") == kCheckpointFormat,
+               "'" << path << "' is not a lbmlsm checkpoint (format '" << file.string_attribute("format")
+                   << "'); restart from DIR/checkpoint_K.h5");
+  restart_step_ = file.int_attribute("step");
+  proto::Scenario saved;
+  LBMLSM_CHECK(saved.ParseFromString(file.read_bytes("coupler/scenario")),
+               "the checkpoint '" << path << "' holds an unreadable scene");
+  google::protobuf::util::MessageDifferencer differ;
+  std::string differences;
+  differ.ReportDifferencesToString(&differences);
+  LBMLSM_CHECK(differ.Compare(restart_invariant(saved), restart_invariant(scene_.scenario())),
+               "the checkpoint '" << path << "' was written for another scene: only steps and output "
+                                  << "may change on a restart; differences (checkpoint vs this scene):\n"
+                                  << differences);
+  LBMLSM_CHECK(scene_.scenario().steps() > restart_step_,
+               "the scene asks for steps: " << scene_.scenario().steps() << ", but the checkpoint '"
+                                            << path << "' is at step " << restart_step_
+                                            << "; set steps beyond it to continue the run");
+  forces_ = file.read_doubles("coupler/forces");
+  LBMLSM_CHECK(history_.ParseFromString(file.read_bytes("coupler/observables_history")),
+               "the checkpoint '" << path << "' holds an unreadable observables history");
+  const auto directory = std::filesystem::absolute(path).parent_path();
+  restart_solid_file_ = (directory / file.string_attribute("solid_file")).string();
+  LBMLSM_CHECK(std::filesystem::exists(restart_solid_file_),
+               "the checkpoint '" << path << "' refers to the solid's file '" << restart_solid_file_
+                                  << "', which does not exist");
+  if (scene_.scenario().has_fluid()) {
+    restart_fluid_file_ = (directory / file.string_attribute("fluid_file")).string();
+    LBMLSM_CHECK(std::filesystem::exists(restart_fluid_file_),
+                 "the checkpoint '" << path << "' refers to the fluid's file '" << restart_fluid_file_
+                                    << "', which does not exist");
   }
 }
 
@@ -229,7 +433,7 @@ void CoSimulation::report_progress(std::int64_t step, bool final_line) {
   if (!final_line && wall_seconds_ - last_progress_ < period) return;
   last_progress_ = wall_seconds_;
   const std::int64_t total = scene_.scenario().steps();
-  const double rate = wall_seconds_ > 0 ? static_cast<double>(step) / wall_seconds_ : 0.0;
+  const double rate = wall_seconds_ > 0 ? static_cast<double>(step - restart_step_) / wall_seconds_ : 0.0;
   const double eta = rate > 0 ? static_cast<double>(total - step) / rate : NAN;
   std::fprintf(stderr, "coupler: step %lld/%lld (%5.1f %%)  %.1f steps/s  elapsed %s  ETA %s\n",
                static_cast<long long>(step), static_cast<long long>(total),
@@ -252,7 +456,18 @@ JsonObject CoSimulation::summary(const std::string& status, const std::string& e
   s.set("steps", static_cast<long long>(steps_done_));
   s.set("steps_requested", static_cast<long long>(scenario.steps()));
   s.set("wall_seconds", wall_seconds_);
-  s.set("steps_per_second", wall_seconds_ > 0 ? static_cast<double>(steps_done_) / wall_seconds_ : 0.0);
+  s.set("steps_per_second",
+        wall_seconds_ > 0 ? static_cast<double>(steps_done_ - restart_step_) / wall_seconds_ : 0.0);
+  if (restart_step_ > 0) {
+    JsonObject restart;
+    restart.set("file", options_.restart_file).set("step", static_cast<long long>(restart_step_));
+    s.set("restart", restart);
+  }
+  s.set("checkpoints", checkpoints_);
+  JsonObject last_messages;
+  for (const Peer* peer : {solid_.get(), fluid_.get()})
+    if (peer && status != "completed") last_messages.set(peer->process, peer->last_message);
+  if (status != "completed") s.set("last_messages", last_messages);
   JsonObject timing;
   for (const Peer* peer : {solid_.get(), fluid_.get()}) {
     if (!peer) continue;
@@ -334,8 +549,20 @@ int CoSimulation::run() {
       fluid_->channel = std::make_unique<Channel>(Channel::Side::kCoupler, options_.fluid_endpoint,
                                                   "fluid_solver", heartbeat);
     }
+    if (!options_.restart_file.empty()) read_restart();
     handshake(*solid_);
     if (fluid_) handshake(*fluid_);
+    const bool checkpointing = scenario.output().checkpoint_every() > 0;
+    for (const Peer* peer : {solid_.get(), fluid_.get()}) {
+      if (peer == nullptr || peer->has_capability("checkpoint")) continue;
+      LBMLSM_CHECK(!checkpointing, "output.checkpoint_every = " << scenario.output().checkpoint_every()
+                                                                << ", but " << peer->process
+                                                                << " cannot write checkpoints (its Hello does not list "
+                                                                   "the \"checkpoint\" capability)");
+      LBMLSM_CHECK(restart_step_ == 0, "cannot restart: " << peer->process
+                                                          << " cannot restore checkpoints (its Hello does not list "
+                                                             "the \"checkpoint\" capability)");
+    }
     setup_participants();
     if (!options_.quiet) {
       for (const Peer* peer : {solid_.get(), fluid_.get()})
@@ -343,15 +570,30 @@ int CoSimulation::run() {
     }
     recorder_ = std::make_unique<ObservablesRecorder>(out("observables.h5"), fluid_ != nullptr,
                                                       scene_to_text(scenario));
-    recorder_->record(0, 0.0, solid_->ready.solid_observables(),
-                      fluid_ ? &fluid_->ready.fluid_observables() : nullptr);
+    if (restart_step_ > 0) {
+      // The rows of the run up to the checkpoint, exactly as that run recorded them.
+      const proto::ObservablesHistory saved = std::move(history_);
+      history_.Clear();
+      for (const auto& row : saved.rows())
+        record_observables(row.step(), row.solid(), row.has_fluid() ? &row.fluid() : nullptr);
+      steps_done_ = restart_step_;
+      if (!options_.quiet)
+        std::fprintf(stderr, "coupler: restarting from %s at step %lld\n", options_.restart_file.c_str(),
+                     static_cast<long long>(restart_step_));
+    } else {
+      record_observables(0, solid_->ready.solid_observables(),
+                         fluid_ ? &fluid_->ready.fluid_observables() : nullptr);
+    }
     const int every = scenario.output().observables_every();
-    for (std::int64_t step = 1; step <= scenario.steps(); ++step) {
+    const int checkpoint_every = scenario.output().checkpoint_every();
+    for (std::int64_t step = restart_step_ + 1; step <= scenario.steps(); ++step) {
       if (g_stop_signal != 0) {
         throw Error("interrupted by signal " + std::to_string(g_stop_signal) + " after step " +
                     std::to_string(steps_done_));
       }
-      advance(step, step % every == 0 || step == scenario.steps());
+      const bool checkpoint = checkpoint_every > 0 && step % checkpoint_every == 0;
+      advance(step, step % every == 0 || step == scenario.steps(), checkpoint);
+      if (checkpoint) write_checkpoint(step);
       steps_done_ = step;
       wall_seconds_ = wall.seconds();
       report_progress(step, false);

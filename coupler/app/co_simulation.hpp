@@ -24,6 +24,7 @@ struct CouplerOptions {
   double step_timeout_seconds = 0;       // 0 = wait for a step reply as long as the peer lives
   double heartbeat_timeout_seconds = 5;  // a silent peer is declared dead after this
   bool quiet = false;                    // no progress line
+  std::string restart_file;              // DIR/checkpoint_K.h5 of an earlier run: continue it
 };
 
 /// The solver processes a scene needs, in start order: {"solid_solver"} or
@@ -42,8 +43,20 @@ class CoSimulation {
   struct Peer;
   void handshake(Peer& peer);
   void setup_participants();
-  void advance(std::int64_t step, bool want_observables);
+  void advance(std::int64_t step, bool want_observables, bool checkpoint);
   void shutdown_participants(bool success, const std::string& reason);
+  /// Records the observables of `step` in observables.h5 (and in the history a checkpoint
+  /// keeps).
+  void record_observables(std::int64_t step, const proto::SolidObservables& solid,
+                          const proto::FluidObservables* fluid);
+  /// DIR/checkpoint_K.h5: the coupler's state after step K (the forces for step K+1 and the
+  /// observables so far) with external links to the participants' files of the same step.
+  void write_checkpoint(std::int64_t step);
+  /// Reads options_.restart_file: sets steps_done_, forces_ and the observables history, and
+  /// checks that the checkpoint was written for this scene.
+  void read_restart();
+  /// The checkpoint file name a participant writes for step K.
+  std::string participant_checkpoint(std::int64_t step, const std::string& role) const;
   void report_progress(std::int64_t step, bool final_line);
   JsonObject summary(const std::string& status, const std::string& error) const;
 
@@ -55,6 +68,10 @@ class CoSimulation {
   std::int64_t steps_done_ = 0;
   double wall_seconds_ = 0;
   std::vector<double> forces_;  // last FluidForces, fed to the next SolidStep
+  proto::ObservablesHistory history_;  // kept only when checkpointing
+  std::int64_t restart_step_ = 0;
+  std::vector<std::string> checkpoints_;  // written so far
+  std::string restart_solid_file_, restart_fluid_file_;
   double last_progress_ = 0;
 };
 

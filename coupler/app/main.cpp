@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   cli.add_option("connect-timeout", "SECONDS", "participants must connect within this", "60");
   cli.add_option("step-timeout", "SECONDS", "fail if a step reply takes longer (0 = no limit)", "0");
   cli.add_option("heartbeat-timeout", "SECONDS", "declare a silent peer dead after this", "5");
+  cli.add_option("restart", "FILE", "continue the run of DIR/checkpoint_K.h5 (same scene; steps and output may change)", "");
   cli.add_flag("plan", "validate the scene, print the processes it needs as JSON, and exit");
   cli.add_flag("quiet", "no progress line");
   try {
@@ -51,6 +52,7 @@ int main(int argc, char** argv) {
     options.step_timeout_seconds = cli.get_double("step-timeout");
     options.heartbeat_timeout_seconds = cli.get_double("heartbeat-timeout");
     options.quiet = cli.flag("quiet");
+    options.restart_file = cli.get("restart");
     coupler::CoSimulation co_simulation(std::move(scene), options);
     return co_simulation.run();
   } catch (const SceneFieldError& e) {

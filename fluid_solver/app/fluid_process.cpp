@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "lbmlsm/common/checkpoint_file.hpp"
 #include "lbmlsm/common/field_series_file.hpp"
 #include "lbmlsm/common/participant.hpp"
 #include "lbmlsm/common/scene.hpp"
@@ -255,11 +256,92 @@ proto::SolverPlan FluidModel::plan() const {
   return plan;
 }
 
+namespace {
+constexpr const char* kCheckpointFormat = "lbmlsm fluid_solver checkpoint 1";
+}
+
+void FluidModel::write_checkpoint(std::int64_t step, const std::string& path, const double* positions,
+                                  const double* velocities, const double* forces) const {
+  const auto& types = lattice_->node_types();
+  std::vector<std::uint8_t> type_bytes(types.size());
+  std::vector<double> distributions;
+  distributions.reserve(19 * static_cast<std::size_t>(lattice_->fluid_node_count()));
+  double f[19];
+  for (std::size_t node = 0; node < types.size(); ++node) {
+    type_bytes[node] = static_cast<std::uint8_t>(types[node]);
+    if (types[node] != NodeType::FLUID) continue;
+    lattice_->get_distributions(static_cast<Index>(node), f);
+    distributions.insert(distributions.end(), f, f + 19);
+  }
+  const auto n3 = static_cast<std::size_t>(3 * coupling_->interface_node_count());
+  CheckpointFile file(path, CheckpointFile::Mode::kCreate);
+  file.set_attribute("format", kCheckpointFormat);
+  file.set_attribute("step", step);
+  file.set_attribute("lattice_time", lattice_->time());
+  file.set_attribute("kernel", lattice_->kernel_name());
+  file.write("fluid/node_types", type_bytes);
+  file.write("fluid/distributions", distributions, 19);
+  file.write("fluid/interface_positions", std::vector<double>(positions, positions + n3), 3);
+  file.write("fluid/interface_velocities", std::vector<double>(velocities, velocities + n3), 3);
+  file.write("fluid/forces", std::vector<double>(forces, forces + n3), 3);
+  file.close();
+}
+
+std::vector<double> FluidModel::restore_checkpoint(const std::string& path, std::int64_t step) {
+  const CheckpointFile file(path, CheckpointFile::Mode::kRead);
+  LBMLSM_CHECK(file.string_attribute("format") == kCheckpointFormat,
+               "'" << path << "' is not a fluid_solver checkpoint (format '"
+                   << file.string_attribute("format") << "')");
+  LBMLSM_CHECK(file.int_attribute("step") == step, "the fluid checkpoint '"
+                                                       << path << "' holds step " << file.int_attribute("step")
+                                                       << ", the coupler restarts from step " << step);
+  const auto n3 = static_cast<std::int64_t>(3 * coupling_->interface_node_count());
+  const auto size = static_cast<std::int64_t>(lattice_->grid().size());
+  const std::vector<double> positions = file.read_doubles("fluid/interface_positions", n3);
+  const std::vector<double> velocities = file.read_doubles("fluid/interface_velocities", n3);
+  std::vector<double> forces = file.read_doubles("fluid/forces", n3);
+  const std::vector<std::uint8_t> types = file.read_uint8s("fluid/node_types", size);
+  // The node classification is a function of the LSM node positions (Sec. II C), so
+  // reclassifying from the initial state with the checkpoint's positions gives the node types
+  // the run had; checked, because node creation in layers could in principle depend on history.
+  last_report_ = coupling_->prepare_step(positions.data(), velocities.data());
+  last_report_.created = last_report_.destroyed = 0;
+  last_report_.created_total = last_report_.destroyed_total = MassMomentum{};
+  const auto& now = lattice_->node_types();
+  for (std::size_t node = 0; node < now.size(); ++node) {
+    LBMLSM_CHECK(static_cast<std::uint8_t>(now[node]) == types[node],
+                 "cannot restore '" << path << "': lattice node " << node << " is "
+                                    << static_cast<int>(now[node])
+                                    << " after reclassification but was "
+                                    << static_cast<int>(types[node]) << " in the checkpoint");
+  }
+  const std::vector<double> distributions =
+      file.read_doubles("fluid/distributions", 19 * static_cast<std::int64_t>(lattice_->fluid_node_count()));
+  lattice_->restore_time(file.int_attribute("lattice_time"));
+  std::size_t k = 0;
+  for (std::size_t node = 0; node < now.size(); ++node) {
+    if (now[node] != NodeType::FLUID) continue;
+    lattice_->set_distributions(static_cast<Index>(node), distributions.data() + 19 * k);
+    ++k;
+  }
+  last_force_.setZero();
+  for (std::size_t i = 0; i < forces.size(); i += 3)
+    last_force_ += Eigen::Vector3d(forces[i], forces[i + 1], forces[i + 2]);
+  return forces;
+}
+
 int run_fluid_participant(const std::string& endpoint, double connect_timeout_seconds) {
   return run_participant(
-      "fluid_solver", proto::ROLE_FLUID, endpoint, {"d3q19", "ladd_mrt"}, connect_timeout_seconds,
+      "fluid_solver", proto::ROLE_FLUID, endpoint, {"d3q19", "ladd_mrt", "checkpoint"},
+      connect_timeout_seconds,
       [](Participant& link, const proto::Setup& setup, std::int64_t& step) {
         FluidModel model(setup.scenario(), setup.interface());
+        const int n3 = setup.interface().reference_positions_size();
+        std::vector<double> forces(static_cast<std::size_t>(n3));
+        if (!setup.restart_file().empty()) {
+          forces = model.restore_checkpoint(setup.restart_file(), setup.restart_step());
+          step = setup.restart_step();
+        }
         proto::Ready ready;
         *ready.mutable_plan() = model.plan();
         *ready.mutable_fluid_observables() = model.observables();
@@ -268,10 +350,8 @@ int run_fluid_participant(const std::string& endpoint, double connect_timeout_se
         std::unique_ptr<FieldSeriesFile> fields;
         if (fields_every > 0 && !setup.output_directory().empty()) {
           fields = std::make_unique<FieldSeriesFile>(setup.output_directory(), "fields_fluid");
-          model.write_fields(0, *fields);
+          model.write_fields(step, *fields);  // step 0, or the restart step
         }
-        const int n3 = setup.interface().reference_positions_size();
-        std::vector<double> forces(static_cast<std::size_t>(n3));
         while (auto request = link.next_step(proto::Envelope::kFluidStep, step)) {
           const proto::FluidStep& s = request->fluid_step();
           LBMLSM_CHECK(s.positions_size() == n3 && s.velocities_size() == n3,
@@ -286,6 +366,9 @@ int run_fluid_participant(const std::string& endpoint, double connect_timeout_se
           out->set_step(step);
           out->mutable_forces()->Add(forces.begin(), forces.end());
           if (s.want_observables()) *out->mutable_observables() = model.observables();
+          if (!s.checkpoint_file().empty())
+            model.write_checkpoint(step, s.checkpoint_file(), s.positions().data(),
+                                   s.velocities().data(), forces.data());
           link.send_reply(reply, out->mutable_timing(), compute.seconds());
           if (fields && step % fields_every == 0) model.write_fields(step, *fields);
         }

@@ -44,6 +44,18 @@ class FluidModel {
   proto::SolverPlan plan() const;
   FluidLattice& lattice() { return *lattice_; }
 
+  /// Writes the full state after coupling step `step` to `path` (docs/output.md,
+  /// "Checkpoints"): the node types, the distributions of every fluid node, the lattice time,
+  /// and the interface positions, velocities and forces of that step (3n each).
+  void write_checkpoint(std::int64_t step, const std::string& path, const double* positions,
+                        const double* velocities, const double* forces) const;
+  /// Restores a state written by write_checkpoint() into a model freshly built from the same
+  /// scene and interface. The geometry is reclassified from the checkpoint's interface
+  /// positions and must reproduce the checkpoint's node types exactly (checked), then the
+  /// distributions are overwritten. Returns the forces of the checkpointed step.
+  /// @throws lbmlsm::Error naming the file for another scene, step, or a geometry mismatch.
+  std::vector<double> restore_checkpoint(const std::string& path, std::int64_t step);
+
  private:
   proto::Scenario scenario_;
   Eigen::Vector3d center_;

@@ -305,6 +305,12 @@ Eigen::Vector3d FluidLattice::total_momentum() const {
   return sum;
 }
 
+void FluidLattice::restore_time(std::int64_t time) {
+  LBMLSM_CHECK(time >= 0, "restore_time(" << time << "): the time must be >= 0");
+  time_ = time;
+  on_time_restored();
+}
+
 void FluidLattice::step() {
   LBMLSM_CHECK(geometry_up_to_date_,
                "step(): node types changed since the last update_geometry(); call it first");

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "lbmlsm/common/checkpoint_file.hpp"
 #include "lbmlsm/common/field_series_file.hpp"
 #include "lbmlsm/common/participant.hpp"
 #include "lbmlsm/common/scene.hpp"
@@ -137,16 +138,63 @@ void write_solid_fields(const SolidModelSetup& model, std::int64_t step, FieldSe
   file.end_snapshot();
 }
 
+NodeArrays interleaved_to_arrays(const std::vector<double>& xyz) {
+  NodeArrays a;
+  a.resize(xyz.size() / 3);
+  for (std::size_t i = 0; i < a.size(); ++i)
+    a.x[i] = xyz[3 * i], a.y[i] = xyz[3 * i + 1], a.z[i] = xyz[3 * i + 2];
+  return a;
+}
+
+std::vector<double> arrays_to_interleaved(const NodeArrays& a) {
+  std::vector<double> xyz(3 * a.size());
+  for (std::size_t i = 0; i < a.size(); ++i)
+    xyz[3 * i] = a.x[i], xyz[3 * i + 1] = a.y[i], xyz[3 * i + 2] = a.z[i];
+  return xyz;
+}
+
+constexpr const char* kCheckpointFormat = "lbmlsm solid_solver checkpoint 1";
+
 }  // namespace
+
+void write_solid_checkpoint(const SolidModelSetup& model, std::int64_t step, const std::string& path) {
+  const LatticeSpringSolver& solver = *model.solver;
+  CheckpointFile file(path, CheckpointFile::Mode::kCreate);
+  file.set_attribute("format", kCheckpointFormat);
+  file.set_attribute("step", step);
+  file.set_attribute("node_count", static_cast<std::int64_t>(solver.network().node_count()));
+  file.set_attribute("lsm_steps", static_cast<std::int64_t>(solver.lsm_steps()));
+  file.write("solid/positions", arrays_to_interleaved(solver.positions()), 3);
+  file.write("solid/velocities", arrays_to_interleaved(solver.velocities()), 3);
+  file.write("solid/external_forces", arrays_to_interleaved(solver.external_forces()), 3);
+  file.close();
+}
+
+void restore_solid_checkpoint(SolidModelSetup& model, const std::string& path, std::int64_t step) {
+  const CheckpointFile file(path, CheckpointFile::Mode::kRead);
+  LBMLSM_CHECK(file.string_attribute("format") == kCheckpointFormat,
+               "'" << path << "' is not a solid_solver checkpoint (format '"
+                   << file.string_attribute("format") << "')");
+  LBMLSM_CHECK(file.int_attribute("step") == step, "the solid checkpoint '"
+                                                       << path << "' holds step " << file.int_attribute("step")
+                                                       << ", the coupler restarts from step " << step);
+  const auto n3 = static_cast<std::int64_t>(3 * model.solver->network().node_count());
+  model.solver->restore_state(interleaved_to_arrays(file.read_doubles("solid/positions", n3)),
+                              interleaved_to_arrays(file.read_doubles("solid/velocities", n3)),
+                              interleaved_to_arrays(file.read_doubles("solid/external_forces", n3)),
+                              file.int_attribute("lsm_steps"));
+}
 
 int run_solid_participant(const std::string& endpoint, double connect_timeout_seconds) {
   return run_participant(
-      "solid_solver", proto::ROLE_SOLID, endpoint, {"lattice_spring"}, connect_timeout_seconds,
+      "solid_solver", proto::ROLE_SOLID, endpoint, {"lattice_spring", "checkpoint"},
+      connect_timeout_seconds,
       [](Participant& link, const proto::Setup& setup, std::int64_t& step) {
         SolidModelSetup model = build_solid_model(setup.scenario(), setup.fluid_present());
         proto::Ready ready;
         *ready.mutable_plan() = solid_plan(model);
-        *ready.mutable_solid_observables() = solid_observables(model);
+        // The interface always describes the initial state of the scene (also on a restart):
+        // the fluid builds its model from it exactly as in the first run, then restores.
         auto* interface = ready.mutable_interface();
         interface->set_node_mass(model.solver->network().node_mass());
         const NodeArrays& X = model.solver->network().reference_positions();
@@ -159,13 +207,18 @@ int run_solid_participant(const std::string& endpoint, double connect_timeout_se
           for (double value : {x0.x[i], x0.y[i], x0.z[i]}) interface->add_initial_positions(value);
           for (double value : {v0.x[i], v0.y[i], v0.z[i]}) interface->add_initial_velocities(value);
         }
+        if (!setup.restart_file().empty()) {
+          restore_solid_checkpoint(model, setup.restart_file(), setup.restart_step());
+          step = setup.restart_step();
+        }
+        *ready.mutable_solid_observables() = solid_observables(model);
         link.send_ready(ready);
 
         const int fields_every = setup.scenario().output().fields_every();
         std::unique_ptr<FieldSeriesFile> fields;
         if (fields_every > 0 && !setup.output_directory().empty()) {
           fields = std::make_unique<FieldSeriesFile>(setup.output_directory(), "fields_solid");
-          write_solid_fields(model, 0, *fields);
+          write_solid_fields(model, step, *fields);  // step 0, or the restart step
         }
         NodeArrays& external = model.solver->external_forces();
         const auto& ids = model.interface_nodes;
@@ -192,6 +245,10 @@ int run_solid_participant(const std::string& endpoint, double connect_timeout_se
           state->set_step(step);
           if (!ids.empty()) fill_interface_state(model, state);
           if (request_step.want_observables()) *state->mutable_observables() = solid_observables(model);
+          // The state is written before the reply: when the coupler has the reply, the file is
+          // complete.
+          if (!request_step.checkpoint_file().empty())
+            write_solid_checkpoint(model, step, request_step.checkpoint_file());
           link.send_reply(reply, state->mutable_timing(), compute.seconds());
           if (fields && step % fields_every == 0) write_solid_fields(model, step, *fields);
         }

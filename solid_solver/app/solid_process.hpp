@@ -36,6 +36,14 @@ proto::SolverPlan solid_plan(const SolidModelSetup& model);
 /// Observables in protocol form.
 proto::SolidObservables solid_observables(const SolidModelSetup& model);
 
+/// Writes the full dynamical state after `step` (positions, velocities, external forces of
+/// every node, the LSM step count) to `path` (docs/output.md, "Checkpoints").
+void write_solid_checkpoint(const SolidModelSetup& model, std::int64_t step, const std::string& path);
+
+/// Restores a state written by write_solid_checkpoint() into a model built from the same
+/// scene. Throws lbmlsm::Error (naming the file) for another scene, step or file format.
+void restore_solid_checkpoint(SolidModelSetup& model, const std::string& path, std::int64_t step);
+
 /// Runs the participant loop against the coupler at `endpoint`; returns the process exit code.
 int run_solid_participant(const std::string& endpoint, double connect_timeout_seconds);
 

@@ -59,6 +59,9 @@ class FastFluidLattice final : public FluidLattice {
   void do_step() override;
   void on_geometry_changed() override;
   void on_geometry_changed_incremental(const std::vector<Index>& changed_nodes) override;
+  /// The AA layout after an even number of steps is the plain one, after an odd number the
+  /// swapped one (do_step() alternates them from time 0).
+  void on_time_restored() override { swapped_ = (time() % 2) != 0; }
 
  private:
   /// Consecutive FLUID nodes [begin, end) of one x-row, all with the same periodic neighbour

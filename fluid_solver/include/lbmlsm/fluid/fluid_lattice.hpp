@@ -64,6 +64,10 @@ class FluidLattice {
   const RelaxationParameters& relaxation() const { return relaxation_; }
   /// Number of completed steps.
   std::int64_t time() const { return time_; }
+  /// Restart from a checkpoint: sets the number of completed steps (the fast kernel's AA
+  /// layout alternates with it). Call it before set_distributions() of the restored state:
+  /// distributions set before it are not preserved.
+  void restore_time(std::int64_t time);
 
   // ---- node states ---------------------------------------------------------------------------
   NodeType node_type(Index node) const { return node_types_[static_cast<std::size_t>(node)]; }
@@ -149,6 +153,10 @@ class FluidLattice {
   /// sorted, unique nodes whose type changed since the previous update. The default does the
   /// full on_geometry_changed().
   virtual void on_geometry_changed_incremental(const std::vector<Index>& changed_nodes);
+
+  /// Called by restore_time() after time() changed; a kernel whose layout depends on the step
+  /// parity adopts the layout of the new time. The default does nothing.
+  virtual void on_time_restored() {}
 
   /// Throws unless the node exists and is FLUID.
   void check_fluid(Index node, const char* what) const;

@@ -38,6 +38,12 @@ class LatticeSpringSolver {
   /// Sets positions and velocities (node_count() each) and recomputes the accelerations
   /// a = (F_spring + F_external)/M.
   void set_state(const NodeArrays& positions, const NodeArrays& velocities);
+  /// Restart from a checkpoint: positions, velocities and external forces (node_count() each)
+  /// and the number of LSM steps taken. Accelerations are recomputed, exactly as the cached
+  /// ones of the run that wrote the state (Eq. 9 is a function of the positions alone), so the
+  /// continued run is bit-identical to the uninterrupted one.
+  void restore_state(const NodeArrays& positions, const NodeArrays& velocities,
+                     const NodeArrays& external_forces, long long lsm_steps);
   /// Sets x_i = C + (1 + ε)(X_i − C) from the reference positions X_i (the paper's initial
   /// radial expansion, Sec. III A); velocities are unchanged, accelerations recomputed.
   void apply_radial_strain(const Eigen::Vector3d& center, double strain);
@@ -66,6 +72,8 @@ class LatticeSpringSolver {
   double time_step() const { return time_step_; }  ///< the LSM (velocity Verlet) Δt
   /// Simulated time: number of LSM steps taken × time_step().
   double time() const { return static_cast<double>(lsm_steps_) * time_step_; }
+  /// LSM (velocity Verlet) steps taken since the start of the run.
+  long long lsm_steps() const { return lsm_steps_; }
 
   /// Σ ½ M v_i².
   double kinetic_energy() const;
