@@ -124,21 +124,31 @@ struct CoSimulation::Peer {
     return std::find(capabilities.begin(), capabilities.end(), name) != capabilities.end();
   }
 
+  /// Sends a request; a vanished peer is reported with the last message it sent.
+  void send(const proto::Envelope& message) {
+    try {
+      channel->send(message);
+    } catch (const PeerGone& e) {
+      throw PeerGone(e.what() + last_message_context());
+    }
+  }
+
+  std::string last_message_context() const {
+    char ago[64];
+    std::snprintf(ago, sizeof ago, "%.1f s before", since_last_message.seconds());
+    return "; the last message from " + process + " was " + last_message + ", " + ago;
+  }
+
   /// Receives the reply `body` within `timeout`. A vanished or silent peer is reported with
   /// the last message it sent, so the user sees how far it got.
   proto::Envelope receive(proto::Envelope::BodyCase body, std::chrono::milliseconds timeout) {
     proto::Envelope message;
-    const auto context = [&] {
-      char ago[64];
-      std::snprintf(ago, sizeof ago, "%.1f s before", since_last_message.seconds());
-      return "; the last message from " + process + " was " + last_message + ", " + ago;
-    };
     try {
       message = channel->expect(body, timeout);
     } catch (const PeerGone& e) {
-      throw PeerGone(e.what() + context());
+      throw PeerGone(e.what() + last_message_context());
     } catch (const PeerTimeout& e) {
-      throw PeerTimeout(e.what() + context());
+      throw PeerTimeout(e.what() + last_message_context());
     }
     last_message = body_name(message.body_case());
     std::int64_t step = 0;
@@ -196,6 +206,7 @@ void CoSimulation::handshake(Peer& peer) {
   peer.last_message = "hello";
   peer.since_last_message.restart();
   if (!h.implementation().empty()) peer.process = h.implementation().substr(0, h.implementation().find(' '));
+  peer.channel->set_peer_name(peer.process);
   proto::Envelope welcome;
   welcome.mutable_welcome()->set_protocol_version(proto::PROTOCOL_VERSION_CURRENT);
   welcome.mutable_welcome()->set_run_id(std::to_string(::getpid()));
@@ -255,7 +266,14 @@ void CoSimulation::setup_participants() {
 }
 
 void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkpoint) {
-  const auto reply_timeout = seconds_to_ms(options_.step_timeout_seconds);
+  // A hung participant whose I/O thread still answers heartbeats (a deadlock, an endless
+  // loop) is caught by the step timeout; "auto" (< 0) allows 20 times the slowest reply so far,
+  // at least kMinimumAutoStepTimeout seconds.
+  const double timeout_seconds =
+      options_.step_timeout_seconds >= 0
+          ? options_.step_timeout_seconds
+          : std::max(kMinimumAutoStepTimeout, 20.0 * slowest_reply_seconds_);
+  const auto reply_timeout = seconds_to_ms(timeout_seconds);
   // 1. LSM iteration (Fig. 2): elastic + fluid forces, velocity Verlet.
   proto::Envelope request;
   proto::SolidStep* solid_step = request.mutable_solid_step();
@@ -263,10 +281,11 @@ void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkp
   solid_step->set_want_observables(want_observables);
   if (fluid_) solid_step->mutable_fluid_forces()->Add(forces_.begin(), forces_.end());
   if (checkpoint) solid_step->set_checkpoint_file(participant_checkpoint(step, "solid"));
-  solid_->channel->send(request);
+  solid_->send(request);
   Stopwatch waited;
   proto::Envelope state_message = solid_->receive(proto::Envelope::kSolidState, reply_timeout);
   solid_->coupler_wait_seconds += waited.seconds();
+  slowest_reply_seconds_ = std::max(slowest_reply_seconds_, waited.seconds());
   const proto::SolidState& state = state_message.solid_state();
   LBMLSM_CHECK(state.step() == step, "protocol error: solid answered step " << state.step()
                                                                            << " to a request for step " << step);
@@ -294,10 +313,11 @@ void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkp
     *fluid_step->mutable_positions() = state.positions();
     *fluid_step->mutable_velocities() = state.velocities();
     if (checkpoint) fluid_step->set_checkpoint_file(participant_checkpoint(step, "fluid"));
-    fluid_->channel->send(fluid_request);
+    fluid_->send(fluid_request);
     waited.restart();
     forces_message = fluid_->receive(proto::Envelope::kFluidForces, reply_timeout);
     fluid_->coupler_wait_seconds += waited.seconds();
+    slowest_reply_seconds_ = std::max(slowest_reply_seconds_, waited.seconds());
     const proto::FluidForces& forces = forces_message.fluid_forces();
     LBMLSM_CHECK(forces.step() == step, "protocol error: fluid answered step " << forces.step()
                                                                               << " to a request for step " << step);
@@ -441,7 +461,8 @@ void CoSimulation::report_progress(std::int64_t step, bool final_line) {
                format_duration(wall_seconds_).c_str(), format_duration(eta).c_str());
 }
 
-JsonObject CoSimulation::summary(const std::string& status, const std::string& error) const {
+JsonObject CoSimulation::summary(const std::string& status, const std::string& error,
+                                 bool with_analysis) const {
   const proto::Scenario& scenario = scene_.scenario();
   JsonObject s;
   s.set("scene", scenario.name());
@@ -510,6 +531,7 @@ JsonObject CoSimulation::summary(const std::string& status, const std::string& e
     plans.set(peer->process, plan);
   }
   s.set("plan", plans);
+  if (!with_analysis) return s;
   if (is_breathing_scene(scenario) && recorder_) {
     add_breathing_report(scenario, recorder_->times(), recorder_->mean_radial_displacement(), s);
   }
@@ -568,6 +590,7 @@ int CoSimulation::run() {
       for (const Peer* peer : {solid_.get(), fluid_.get()})
         if (peer) std::fprintf(stderr, "coupler: %s: %s\n", peer->process.c_str(), peer->ready.plan().description().c_str());
     }
+    summary("running", "", false).write(out("summary.json"));
     recorder_ = std::make_unique<ObservablesRecorder>(out("observables.h5"), fluid_ != nullptr,
                                                       scene_to_text(scenario));
     if (restart_step_ > 0) {
@@ -597,6 +620,11 @@ int CoSimulation::run() {
       steps_done_ = step;
       wall_seconds_ = wall.seconds();
       report_progress(step, false);
+      // A running summary (no analysis), so that a killed coupler leaves one behind too.
+      if (wall_seconds_ - last_summary_ >= kRunningSummarySeconds) {
+        last_summary_ = wall_seconds_;
+        summary("running", "", false).write(out("summary.json"));
+      }
     }
     wall_seconds_ = wall.seconds();
     report_progress(steps_done_, true);

@@ -21,7 +21,8 @@ struct CouplerOptions {
   std::string solid_endpoint;
   std::string fluid_endpoint;
   double connect_timeout_seconds = 60;   // participants must say Hello within this
-  double step_timeout_seconds = 0;       // 0 = wait for a step reply as long as the peer lives
+  double step_timeout_seconds = -1;      // < 0: auto (20 x the slowest reply so far, at least
+                                         // 30 s); 0 = wait as long as the peer lives
   double heartbeat_timeout_seconds = 5;  // a silent peer is declared dead after this
   bool quiet = false;                    // no progress line
   std::string restart_file;              // DIR/checkpoint_K.h5 of an earlier run: continue it
@@ -58,7 +59,10 @@ class CoSimulation {
   /// The checkpoint file name a participant writes for step K.
   std::string participant_checkpoint(std::int64_t step, const std::string& role) const;
   void report_progress(std::int64_t step, bool final_line);
-  JsonObject summary(const std::string& status, const std::string& error) const;
+  /// summary.json. with_analysis = false skips the frequency analysis (for the running
+  /// summary written every kRunningSummarySeconds during the run).
+  JsonObject summary(const std::string& status, const std::string& error, bool with_analysis = true) const;
+  static constexpr double kRunningSummarySeconds = 1.0;
 
   LoadedScene scene_;
   CouplerOptions options_;
@@ -73,6 +77,9 @@ class CoSimulation {
   std::vector<std::string> checkpoints_;  // written so far
   std::string restart_solid_file_, restart_fluid_file_;
   double last_progress_ = 0;
+  double last_summary_ = 0;
+  double slowest_reply_seconds_ = 0;
+  static constexpr double kMinimumAutoStepTimeout = 30.0;
 };
 
 }  // namespace lbmlsm::coupler

@@ -22,7 +22,9 @@ int main(int argc, char** argv) {
   cli.add_option("solid-endpoint", "ENDPOINT", "endpoint to bind for the solid (ipc:// or tcp://)", "");
   cli.add_option("fluid-endpoint", "ENDPOINT", "endpoint to bind for the fluid", "");
   cli.add_option("connect-timeout", "SECONDS", "participants must connect within this", "60");
-  cli.add_option("step-timeout", "SECONDS", "fail if a step reply takes longer (0 = no limit)", "0");
+  cli.add_option("step-timeout", "SECONDS|auto",
+                 "fail if a step reply takes longer: auto = 20 x the slowest reply so far, at least 30 s; "
+                 "0 = no limit", "auto");
   cli.add_option("heartbeat-timeout", "SECONDS", "declare a silent peer dead after this", "5");
   cli.add_option("restart", "FILE", "continue the run of DIR/checkpoint_K.h5 (same scene; steps and output may change)", "");
   cli.add_flag("plan", "validate the scene, print the processes it needs as JSON, and exit");
@@ -49,7 +51,10 @@ int main(int argc, char** argv) {
     options.solid_endpoint = cli.get("solid-endpoint");
     options.fluid_endpoint = cli.get("fluid-endpoint");
     options.connect_timeout_seconds = cli.get_double("connect-timeout");
-    options.step_timeout_seconds = cli.get_double("step-timeout");
+    options.step_timeout_seconds =
+        cli.get("step-timeout") == "auto" ? -1.0 : cli.get_double("step-timeout");
+    LBMLSM_CHECK(cli.get("step-timeout") == "auto" || options.step_timeout_seconds >= 0,
+                 "coupler: --step-timeout must be auto, 0 or a positive number of seconds");
     options.heartbeat_timeout_seconds = cli.get_double("heartbeat-timeout");
     options.quiet = cli.flag("quiet");
     options.restart_file = cli.get("restart");

@@ -53,6 +53,9 @@ class Channel {
   Channel(const Channel&) = delete;
   Channel& operator=(const Channel&) = delete;
 
+  /// Renames the peer in error messages (the coupler learns the implementation from Hello).
+  void set_peer_name(std::string name) { peer_name_ = std::move(name); }
+
   /// Sends one envelope. On the coupler side a peer must have sent a message first.
   void send(const proto::Envelope& message);
 
