@@ -27,3 +27,18 @@ target_include_directories(lbmlsm_coupling PUBLIC
 # HDF5 is public: time_series_file.hpp exposes hid_t.
 target_link_libraries(lbmlsm_coupling PUBLIC protobuf::libprotobuf cppzmq Eigen3::Eigen HDF5::HDF5)
 target_compile_definitions(lbmlsm_coupling PUBLIC LBMLSM_VERSION="${PROJECT_VERSION}")
+
+# Python modules for Python participants and tools (clients/python, scripts/lbmlsm conformance):
+# generated at build time into <build>/python, which clients find through LBMLSM_BUILD_DIR
+# (or LBMLSM_PYTHON_PATH). coupling_pb2 imports scenario_pb2 as a top-level module, so both go
+# into the same directory.
+set(LBMLSM_PYTHON_OUT ${CMAKE_BINARY_DIR}/python)
+add_custom_command(
+  OUTPUT ${LBMLSM_PYTHON_OUT}/coupling_pb2.py ${LBMLSM_PYTHON_OUT}/scenario_pb2.py
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${LBMLSM_PYTHON_OUT}
+  COMMAND ${Protobuf_PROTOC_EXECUTABLE} --proto_path=${CMAKE_CURRENT_SOURCE_DIR}
+          --python_out=${LBMLSM_PYTHON_OUT} coupling.proto scenario.proto
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/coupling.proto ${CMAKE_CURRENT_SOURCE_DIR}/scenario.proto
+  COMMENT "Generating Python protocol modules in ${LBMLSM_PYTHON_OUT}")
+add_custom_target(lbmlsm_python_proto ALL
+  DEPENDS ${LBMLSM_PYTHON_OUT}/coupling_pb2.py ${LBMLSM_PYTHON_OUT}/scenario_pb2.py)

@@ -26,3 +26,10 @@ target_link_libraries(solid_solver PRIVATE lbmlsm::solid lbmlsm::coupling OpenMP
 # The first alternative solid participant: prescribed rigid motion, no springs (app/).
 add_executable(prescribed_solid app/prescribed_solid.cpp)
 target_link_libraries(prescribed_solid PRIVATE lbmlsm::solid lbmlsm::coupling)
+# The motion law is a reference: clients/python/prescribed_solid.py computes the same formulas
+# and the CI compares the exchanged arrays bit for bit. GCC contracts a*b + c into one fused
+# multiply-add under -march=native (one rounding instead of two), which numpy never does; with
+# contraction off both round every operation, on any machine and compiler.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(prescribed_solid PRIVATE -ffp-contract=off)
+endif()

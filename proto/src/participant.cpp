@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <memory>
 
@@ -101,7 +102,29 @@ std::optional<proto::Envelope> Participant::next_step(proto::Envelope::BodyCase 
                                                                 : request.fluid_step().step();
   LBMLSM_CHECK(step == steps_done + 1, "protocol error: expected step " << steps_done + 1
                                                                          << ", coupler sent step " << step);
+  // A NaN/Inf input would silently turn the solver's state into garbage: refuse it here, once
+  // for every participant, naming the value. (Array sizes are each solver's check: only it
+  // knows its interface.)
+  if (body == proto::Envelope::kSolidStep) {
+    check_finite_input("solid_step.fluid_forces", request.solid_step().fluid_forces(), step);
+  } else {
+    check_finite_input("fluid_step.positions", request.fluid_step().positions(), step);
+    check_finite_input("fluid_step.velocities", request.fluid_step().velocities(), step);
+  }
   return request;
+}
+
+void check_finite_input(const char* field, const google::protobuf::RepeatedField<double>& values,
+                        std::int64_t step) {
+  const double* v = values.data();
+  for (int i = 0; i < values.size(); ++i) {
+    if (!std::isfinite(v[i])) {
+      LBMLSM_CHECK(false, "protocol error: non-finite input " << field << "[" << i << "] = " << v[i]
+                                                              << " (interface node " << i / 3
+                                                              << ", component " << "xyz"[i % 3]
+                                                              << ") at step " << step);
+    }
+  }
 }
 
 void add_participant_options(CommandLine& cli, const std::string& what) {

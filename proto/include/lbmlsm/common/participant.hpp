@@ -35,8 +35,9 @@ class Participant {
   proto::Envelope next_request();
 
   /// Waits for the request of step `steps_done + 1` of kind `body` (solid_step or fluid_step).
-  /// On Shutdown it answers Goodbye and returns std::nullopt; any other message, or a request
-  /// for another step, is a protocol error (throws lbmlsm::Error naming both).
+  /// On Shutdown it answers Goodbye and returns std::nullopt; any other message, a request
+  /// for another step, or a non-finite value in the request's arrays is a protocol error
+  /// (throws lbmlsm::Error naming both steps, or the field, index and node).
   std::optional<proto::Envelope> next_step(proto::Envelope::BodyCase body, std::int64_t steps_done);
 
   /// Sends a step reply. `timing` gets this step's wait and exchange seconds filled in, and
@@ -76,6 +77,11 @@ int run_participant(const std::string& name, proto::Role role, const std::string
                     const std::vector<std::string>& capabilities, double connect_timeout_seconds,
                     const std::function<int(Participant& link, const proto::Setup& setup,
                                             std::int64_t& steps_done)>& body);
+
+/// Throws lbmlsm::Error naming `field`, the index, interface node and component of the first
+/// NaN/Inf in a node-major 3n array received at `step`.
+void check_finite_input(const char* field, const google::protobuf::RepeatedField<double>& values,
+                        std::int64_t step);
 
 /// Copies a structure-of-arrays field into a packed node-major float64 array [x0,y0,z0,...].
 template <class Field>
