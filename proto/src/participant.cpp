@@ -32,8 +32,19 @@ void Participant::handshake(std::chrono::milliseconds timeout) {
   }
 }
 
-proto::Setup Participant::receive_setup(std::chrono::milliseconds timeout) {
-  return channel_.expect(proto::Envelope::kSetup, timeout).setup();
+std::optional<proto::Setup> Participant::receive_setup(std::chrono::milliseconds timeout) {
+  proto::Envelope message = channel_.receive(timeout);
+  // The coupler shuts everyone down when the other participant fails its handshake.
+  if (message.body_case() == proto::Envelope::kShutdown) {
+    send_goodbye(0);
+    return std::nullopt;
+  }
+  if (message.body_case() == proto::Envelope::kError)
+    throw Error("coupler reported an error: " + message.error().message());
+  LBMLSM_CHECK(message.body_case() == proto::Envelope::kSetup,
+               "protocol error: expected setup or shutdown from the coupler, got "
+                   << body_name(message.body_case()));
+  return message.setup();
 }
 
 void Participant::send_ready(const proto::Ready& ready) {
@@ -144,8 +155,9 @@ int run_participant(const std::string& name, proto::Role role, const std::string
     link = std::make_unique<Participant>(role, endpoint, name + " " LBMLSM_VERSION, capabilities);
     const auto timeout = std::chrono::milliseconds(static_cast<long>(1000 * connect_timeout_seconds));
     link->handshake(timeout);
-    const proto::Setup setup = link->receive_setup(timeout);
-    return body(*link, setup, steps_done);
+    const std::optional<proto::Setup> setup = link->receive_setup(timeout);
+    if (!setup) return kExitSuccess;  // shut down before set-up; Goodbye has been sent
+    return body(*link, *setup, steps_done);
   } catch (const PeerGone& e) {
     std::fprintf(stderr, "%s: the coupler went away at step %lld: %s\n", name.c_str(),
                  static_cast<long long>(steps_done), e.what());

@@ -18,7 +18,7 @@ BUILD = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(REPO, "build"))
 PRESCRIBED = ["--scene", f"{SCENARIOS}/prescribed_oscillation.textproto"]
 BROKEN = [sys.executable, os.path.join(REPO, "tests", "integration", "broken_participant.py")]
 CASES = ["handshake", "version-refusal", "setup", "step-order", "array-size", "non-finite",
-         "shutdown", "coupler-gone"]
+         "shutdown", "early-shutdown", "coupler-gone"]
 
 
 def conformance(role, command, scene_args=()):
@@ -42,7 +42,7 @@ class OurParticipantsConform(unittest.TestCase):
         v = verdicts(r.stdout)
         self.assertEqual(sorted(v), sorted(CASES), r.stdout)
         self.assertTrue(all(status == "PASS" for status, _ in v.values()), r.stdout)
-        self.assertIn("PASSED all 8 cases", r.stdout)
+        self.assertIn("PASSED all 9 cases", r.stdout)
 
     def test_solid_solver(self):
         self.check_passes("solid", [os.path.join(BUILD, "bin", "solid_solver")])
@@ -60,27 +60,29 @@ class OurParticipantsConform(unittest.TestCase):
 
 
 class BrokenParticipantsFail(unittest.TestCase):
-    """bug -> (the case that must fail, words its reason must contain)."""
+    """bug -> (the cases that must fail, words their reasons must contain)."""
     EXPECTED = {
-        "wrong-version": ("handshake", "protocol_version is 2"),
-        "ignores-step-order": ("step-order", "instead of Error"),
-        "wrong-array-size": ("array-size", "instead of Error"),
-        "accepts-nan": ("non-finite", "NaN"),
-        "no-goodbye": ("shutdown", "Goodbye"),
-        "hangs-on-coupler-loss": ("coupler-gone", "still running"),
+        "wrong-version": (["handshake"], "protocol_version is 2"),
+        "ignores-step-order": (["step-order"], "instead of Error"),
+        "wrong-array-size": (["array-size"], "instead of Error"),
+        "accepts-nan": (["non-finite"], "NaN"),
+        "no-goodbye": (["shutdown", "early-shutdown"], "Goodbye"),
+        "hangs-on-coupler-loss": (["coupler-gone"], "still running"),
     }
 
     def test_each_broken_variant_fails_its_case(self):
-        for bug, (case, reason) in self.EXPECTED.items():
+        for bug, (cases, reason) in self.EXPECTED.items():
             with self.subTest(bug=bug):
                 r = conformance("solid", BROKEN + ["--bug", bug], PRESCRIBED)
                 self.assertEqual(r.returncode, 1, r.stdout + r.stderr)
                 v = verdicts(r.stdout)
-                self.assertEqual(v.get(case, ("missing",))[0], "FAIL", r.stdout)
-                self.assertIn(reason, v[case][1])
-                others = {c: s for c, (s, _) in v.items() if c != case}
-                self.assertTrue(all(s == "PASS" for s in others.values()), r.stdout)
-                self.assertIn(f"FAILED 1 of 8 cases ({case})", r.stdout)
+                self.assertEqual(sorted(v), sorted(CASES), r.stdout)
+                failed = sorted(c for c, (status, _) in v.items() if status == "FAIL")
+                self.assertEqual(failed, sorted(cases), r.stdout)
+                for case in cases:
+                    self.assertIn(reason, v[case][1], r.stdout)
+                self.assertIn(f"FAILED {len(cases)} of {len(CASES)} cases ({', '.join(cases)})",
+                              r.stdout)
 
     def test_usage_errors(self):
         r = lbmlsm("conformance", "--role", "solid")

@@ -20,6 +20,8 @@ The cases (docs/protocol.md, "Conformance", is the normative list):
     array-size       a request with 3(n-1) values -> Error, exit non-zero
     non-finite       a request with a NaN -> Error, exit non-zero
     shutdown         Shutdown after two steps -> Goodbye{steps: 2}, exit 0 within 5 s
+    early-shutdown   Shutdown in place of Setup (the other side failed) -> Goodbye{steps: 0},
+                     exit 0 within 5 s
     coupler-gone     the coupler closes its socket while the participant waits for a step ->
                      exit 3 within the heartbeat timeout (5 s) + 5 s, with a message
 
@@ -365,6 +367,24 @@ def case_shutdown(session, ctx):
     return "Goodbye{steps: 2}, exit 0"
 
 
+def case_early_shutdown(session, ctx):
+    hello(session)
+    welcome(session)
+    # What the coupler does when the other participant fails its handshake.
+    session.send(shutdown=coupling_pb2.Shutdown(success=False, reason="conformance: the other "
+                                                                     "participant failed"))
+    goodbye = session.expect("goodbye", REACT_SECONDS, "Goodbye (answer to Shutdown in place "
+                                                       "of Setup)")
+    if goodbye.steps != 0:
+        raise CaseFailure(f"Goodbye.steps is {goodbye.steps} before any step")
+    code = session.wait_exit(REACT_SECONDS)
+    if code is None:
+        raise CaseFailure(f"said Goodbye but was still running {REACT_SECONDS} s later")
+    if code != 0:
+        raise CaseFailure(f"exited with code {code} after Shutdown{session.last_words()}")
+    return "Goodbye{steps: 0}, exit 0"
+
+
 def case_coupler_gone(session, ctx):
     _, _, interface = set_up(session, ctx)
     step(session, ctx, interface, 1)
@@ -393,6 +413,7 @@ CASES = [
     ("array-size", "a wrong-size array is refused", case_array_size),
     ("non-finite", "a NaN input is refused", case_non_finite),
     ("shutdown", "Shutdown -> Goodbye, exit 0", case_shutdown),
+    ("early-shutdown", "Shutdown in place of Setup -> Goodbye, exit 0", case_early_shutdown),
     ("coupler-gone", "a vanished coupler -> exit 3", case_coupler_gone),
 ]
 

@@ -220,7 +220,18 @@ class Participant:
                               f"{timeout_seconds:g} s (is it running?)") from None
 
     def receive_setup(self, timeout_seconds):
-        setup = self.channel.expect("setup", timeout_seconds).setup
+        """Setup, or None after a Shutdown in its place (the other participant failed its
+        handshake), which has been answered with Goodbye."""
+        message = self.channel.receive(timeout_seconds)
+        if body_name(message) == "shutdown":
+            self.send_goodbye(0)
+            return None
+        if body_name(message) == "error":
+            raise CouplerError(f"coupler reported an error: {message.error.message}")
+        if body_name(message) != "setup":
+            raise ProtocolError("protocol error: expected setup or shutdown from the coupler, "
+                                f"got {body_name(message)}")
+        setup = message.setup
         if self.role == ROLE_FLUID:
             self.value_count = len(setup.interface.reference_positions)
         return setup
@@ -337,6 +348,8 @@ def run_participant(solver, endpoint, connect_timeout, participant_class=None):
                                  solver.capabilities)
         link.handshake(connect_timeout)
         setup = link.receive_setup(connect_timeout)
+        if setup is None:
+            return ExitCode.SUCCESS
         if setup.restart_file:  # only sent when capabilities list "checkpoint"
             steps_done = setup.restart_step
         link.send_ready(solver.setup(setup))

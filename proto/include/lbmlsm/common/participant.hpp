@@ -24,8 +24,9 @@ class Participant {
   /// Hello -> Welcome. A refusal (e.g. protocol version mismatch) throws lbmlsm::Error.
   void handshake(std::chrono::milliseconds timeout);
 
-  /// Waits for Setup.
-  proto::Setup receive_setup(std::chrono::milliseconds timeout);
+  /// Waits for Setup. A Shutdown instead (the other participant failed its handshake) is
+  /// answered with Goodbye and gives std::nullopt.
+  std::optional<proto::Setup> receive_setup(std::chrono::milliseconds timeout);
 
   /// Sends Ready (after a successful set-up).
   void send_ready(const proto::Ready& ready);
