@@ -1,5 +1,6 @@
 """Protocol checks against the real coupler with a scripted participant written in Python
-(Debian python3-zmq + python3-protobuf, messages generated from proto/ by protoc at test time):
+(Debian python3-zmq + python3-protobuf, messages generated from proto/ at build time into
+BUILD/python, found through clients/python/lbmlsm_client):
 a version mismatch is refused with a clear error, a wrong role is refused, a participant that
 answers the wrong step is a protocol error naming both steps.
 """
@@ -15,11 +16,8 @@ import zmq
 from lbmlsm_testing import REPO, SCENARIOS, scratch
 
 BUILD = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(REPO, "build"))
-GENERATED = tempfile.mkdtemp(prefix="lbmlsm-pb-")
-subprocess.run(["protoc", f"--proto_path={REPO}/proto", f"--python_out={GENERATED}",
-                "coupling.proto", "scenario.proto"], check=True)
-sys.path.insert(0, GENERATED)
-import coupling_pb2  # noqa: E402
+sys.path.insert(0, os.path.join(REPO, "clients", "python"))
+from lbmlsm_client.protocol import coupling_pb2  # noqa: E402
 
 
 def start_coupler(name):

@@ -40,11 +40,12 @@ import time
 
 import numpy as np
 import zmq
+from google.protobuf import text_format
 
 from .participant import HEARTBEAT_INTERVAL_MS, HEARTBEAT_TIMEOUT_MS
 from .protocol import (PROTOCOL_VERSION, ROLE_FLUID, ROLE_SOLID, body_name, coupling_pb2,
                        envelope, role_name)
-from .scene import load_scene
+from .scene import SceneError, load_scene, merge_fragments
 from .shell import interface_node_ids, spherical_shell_sites
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
@@ -91,6 +92,9 @@ class Session:
             self.process = subprocess.Popen(self.command, stdout=self.log,
                                             stderr=subprocess.STDOUT, start_new_session=True)
         except OSError as e:
+            self.socket.close(linger=0)
+            self.context.term()
+            self.log.close()
             raise CaseFailure(f"cannot start {self.command[0]}: {e.strerror}") from None
 
     # --- messages ---------------------------------------------------------------------------
@@ -421,7 +425,14 @@ CASES = [
 def run_suite(role, command, scene=None, fragments=(), cases=None, logs=None):
     role_value = {"solid": ROLE_SOLID, "fluid": ROLE_FLUID}[role]
     scene = scene or DEFAULT_SCENES[role]
-    scenario = load_scene(scene, [DEFAULT_FRAGMENT] + list(fragments))
+    try:
+        scenario = load_scene(scene)
+        text_format.Merge(DEFAULT_FRAGMENT, scenario)  # the suite's small shell, then the user's
+        merge_fragments(scenario, fragments)
+        ctx = Context(role_value, scenario)
+    except (SceneError, ValueError) as e:
+        print(f"conformance: {e}")
+        return 2
     if role == "fluid" and not scenario.HasField("fluid"):
         print(f"conformance: the scene {scene} has no fluid block; a fluid needs one")
         return 2
@@ -435,7 +446,6 @@ def run_suite(role, command, scene=None, fragments=(), cases=None, logs=None):
     os.makedirs(logs, exist_ok=True)
     # ipc paths are limited to ~100 bytes: the sockets live in a short private directory.
     socket_dir = tempfile.mkdtemp(prefix="lbmlsm-cf-")
-    ctx = Context(role_value, scenario)
     shown = " ".join(shlex.quote(w) for w in command)
     print(f"conformance: {shown} as {role} (protocol version {PROTOCOL_VERSION}), scene "
           f"{os.path.basename(scene)}", flush=True)

@@ -5,6 +5,7 @@ Interface:
         Parses the file, then merges each `--set` fragment over it in order (text_format.Merge,
         the same merge semantics as the C++ loader: scalars are replaced, sub-messages merged).
     parse_scene(text, source_name, fragments=()) -> scenario_pb2.Scenario
+    merge_fragments(scenario, fragments) -> scenario   (merged in place)
     SceneError      a syntax error or unknown field, "SOURCE:LINE:COLUMN: message"
 
 A participant normally gets its scene inside Setup (already merged and validated by the
@@ -27,12 +28,17 @@ def _merge(text, source_name, scenario):
         raise SceneError(f"{source_name}:{e}") from None
 
 
-def parse_scene(text, source_name, fragments=()):
-    scenario = scenario_pb2.Scenario()
-    _merge(text, source_name, scenario)
+def merge_fragments(scenario, fragments):
+    """Merges `--set` fragments over a scenario in order (numbered from 1 in messages)."""
     for number, fragment in enumerate(fragments, start=1):
         _merge(fragment, f"--set fragment {number} ('{fragment}')", scenario)
     return scenario
+
+
+def parse_scene(text, source_name, fragments=()):
+    scenario = scenario_pb2.Scenario()
+    _merge(text, source_name, scenario)
+    return merge_fragments(scenario, fragments)
 
 
 def load_scene(path, fragments=()):
