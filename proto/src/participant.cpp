@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <memory>
 
@@ -31,8 +32,19 @@ void Participant::handshake(std::chrono::milliseconds timeout) {
   }
 }
 
-proto::Setup Participant::receive_setup(std::chrono::milliseconds timeout) {
-  return channel_.expect(proto::Envelope::kSetup, timeout).setup();
+std::optional<proto::Setup> Participant::receive_setup(std::chrono::milliseconds timeout) {
+  proto::Envelope message = channel_.receive(timeout);
+  // The coupler shuts everyone down when the other participant fails its handshake.
+  if (message.body_case() == proto::Envelope::kShutdown) {
+    send_goodbye(0);
+    return std::nullopt;
+  }
+  if (message.body_case() == proto::Envelope::kError)
+    throw Error("coupler reported an error: " + message.error().message());
+  LBMLSM_CHECK(message.body_case() == proto::Envelope::kSetup,
+               "protocol error: expected setup or shutdown from the coupler, got "
+                   << body_name(message.body_case()));
+  return message.setup();
 }
 
 void Participant::send_ready(const proto::Ready& ready) {
@@ -101,7 +113,29 @@ std::optional<proto::Envelope> Participant::next_step(proto::Envelope::BodyCase 
                                                                 : request.fluid_step().step();
   LBMLSM_CHECK(step == steps_done + 1, "protocol error: expected step " << steps_done + 1
                                                                          << ", coupler sent step " << step);
+  // A NaN/Inf input would silently turn the solver's state into garbage: refuse it here, once
+  // for every participant, naming the value. (Array sizes are each solver's check: only it
+  // knows its interface.)
+  if (body == proto::Envelope::kSolidStep) {
+    check_finite_input("solid_step.fluid_forces", request.solid_step().fluid_forces(), step);
+  } else {
+    check_finite_input("fluid_step.positions", request.fluid_step().positions(), step);
+    check_finite_input("fluid_step.velocities", request.fluid_step().velocities(), step);
+  }
   return request;
+}
+
+void check_finite_input(const char* field, const google::protobuf::RepeatedField<double>& values,
+                        std::int64_t step) {
+  const double* v = values.data();
+  for (int i = 0; i < values.size(); ++i) {
+    if (!std::isfinite(v[i])) {
+      LBMLSM_CHECK(false, "protocol error: non-finite input " << field << "[" << i << "] = " << v[i]
+                                                              << " (interface node " << i / 3
+                                                              << ", component " << "xyz"[i % 3]
+                                                              << ") at step " << step);
+    }
+  }
 }
 
 void add_participant_options(CommandLine& cli, const std::string& what) {
@@ -121,8 +155,9 @@ int run_participant(const std::string& name, proto::Role role, const std::string
     link = std::make_unique<Participant>(role, endpoint, name + " " LBMLSM_VERSION, capabilities);
     const auto timeout = std::chrono::milliseconds(static_cast<long>(1000 * connect_timeout_seconds));
     link->handshake(timeout);
-    const proto::Setup setup = link->receive_setup(timeout);
-    return body(*link, setup, steps_done);
+    const std::optional<proto::Setup> setup = link->receive_setup(timeout);
+    if (!setup) return kExitSuccess;  // shut down before set-up; Goodbye has been sent
+    return body(*link, *setup, steps_done);
   } catch (const PeerGone& e) {
     std::fprintf(stderr, "%s: the coupler went away at step %lld: %s\n", name.c_str(),
                  static_cast<long long>(steps_done), e.what());
