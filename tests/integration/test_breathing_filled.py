@@ -47,6 +47,16 @@ class BreathingFilled(unittest.TestCase):
         mass = o["fluid_mass"]
         self.assertLess(np.max(np.abs(mass - mass[0])) / mass[0], 0.06)
         self.assertLess(abs(mass[-1] - mass[0]) / mass[0], 0.02)
+        self.assertEqual(np.nansum(o["created_mass"]), 0.0)
+        # The drift that matters: the mass averaged over a breathing period. This build: the
+        # period means of periods 2..8 lie within 1.4e-4 of M(0) of each other (period 1 holds
+        # the start-up transient); the test allows 5e-4 (docs/validation.md, "Fluid mass").
+        period = 2 * np.pi / summary(self.out)["frequency_measured"]
+        step = o["step"]
+        means = [mass[(step >= k * period) & (step < (k + 1) * period)].mean() / mass[0]
+                 for k in range(1, int(step[-1] // period))]
+        self.assertGreaterEqual(len(means), 5)
+        self.assertLess(max(means) - min(means), 5e-4, means)
 
 
 if __name__ == "__main__":
