@@ -47,13 +47,13 @@ int main(int argc, char** argv) {
     coupler::CouplerOptions options;
     options.scene_path = cli.get("scene");
     options.output_directory = cli.get("out");
-    LBMLSM_CHECK(!options.output_directory.empty(), "coupler: --out DIR is required");
+    require_usage(!options.output_directory.empty(), "coupler: --out DIR is required");
     options.solid_endpoint = cli.get("solid-endpoint");
     options.fluid_endpoint = cli.get("fluid-endpoint");
     options.connect_timeout_seconds = cli.get_double("connect-timeout");
     options.step_timeout_seconds =
         cli.get("step-timeout") == "auto" ? -1.0 : cli.get_double("step-timeout");
-    LBMLSM_CHECK(cli.get("step-timeout") == "auto" || options.step_timeout_seconds >= 0,
+    require_usage(cli.get("step-timeout") == "auto" || options.step_timeout_seconds >= 0,
                  "coupler: --step-timeout must be auto, 0 or a positive number of seconds");
     options.heartbeat_timeout_seconds = cli.get_double("heartbeat-timeout");
     options.quiet = cli.flag("quiet");
@@ -63,6 +63,9 @@ int main(int argc, char** argv) {
   } catch (const SceneFieldError& e) {
     std::fprintf(stderr, "coupler: %s\n", e.what());
     return kExitError;
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+    return kExitUsage;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "coupler: %s\n", e.what());
     return kExitError;

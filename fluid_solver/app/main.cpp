@@ -45,8 +45,11 @@ int main(int argc, char** argv) {
       std::printf("%s\n", json.dump().c_str());
       return kExitSuccess;
     }
-    LBMLSM_CHECK(cli.has("coupler"), "fluid_solver: --coupler ENDPOINT or --check SCENE is required");
+    require_usage(cli.has("coupler"), "fluid_solver: --coupler ENDPOINT or --check SCENE is required");
     return fluid::run_fluid_participant(cli.get("coupler"), cli.get_double("connect-timeout"));
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+    return kExitUsage;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "fluid_solver: %s\n", e.what());
     return kExitError;

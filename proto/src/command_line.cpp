@@ -1,5 +1,17 @@
 #include "lbmlsm/common/command_line.hpp"
 
+#include <sstream>
+
+// Like LBMLSM_CHECK, but throws UsageError.
+#define LBMLSM_USAGE_CHECK(condition, message) \
+  do {                                         \
+    if (!(condition)) {                        \
+      std::ostringstream usage_message_;       \
+      usage_message_ << message;               \
+      throw ::lbmlsm::UsageError(usage_message_.str()); \
+    }                                          \
+  } while (false)
+
 #include <cstdio>
 #include <sstream>
 
@@ -33,7 +45,7 @@ bool CommandLine::parse(int argc, char** argv) {
       std::fputs(help().c_str(), stdout);
       return false;
     }
-    LBMLSM_CHECK(arg.rfind("--", 0) == 0,
+    LBMLSM_USAGE_CHECK(arg.rfind("--", 0) == 0,
                  program_ << ": unexpected argument '" << arg << "' (see " << program_ << " --help)");
     std::string name = arg.substr(2), value;
     bool has_value = false;
@@ -43,17 +55,17 @@ bool CommandLine::parse(int argc, char** argv) {
       has_value = true;
     }
     const Option* option = find(name);
-    LBMLSM_CHECK(option != nullptr,
+    LBMLSM_USAGE_CHECK(option != nullptr,
                  program_ << ": unknown option --" << name << " (see " << program_ << " --help)");
     if (option->takes_value && !has_value) {
-      LBMLSM_CHECK(i + 1 < argc, program_ << ": option --" << name << " needs a value ("
+      LBMLSM_USAGE_CHECK(i + 1 < argc, program_ << ": option --" << name << " needs a value ("
                                           << option->value_name << ")");
       value = argv[++i];
     }
-    LBMLSM_CHECK(option->takes_value || !has_value,
+    LBMLSM_USAGE_CHECK(option->takes_value || !has_value,
                  program_ << ": option --" << name << " takes no value");
     auto& stored = values_[name];
-    LBMLSM_CHECK(option->repeatable || stored.empty(),
+    LBMLSM_USAGE_CHECK(option->repeatable || stored.empty(),
                  program_ << ": option --" << name << " given more than once");
     stored.push_back(value);
   }
@@ -69,7 +81,7 @@ std::string CommandLine::get(const std::string& name) const {
   if (has(name)) return values_.at(name).back();
   const Option* option = find(name);
   LBMLSM_ASSERT(option != nullptr);
-  LBMLSM_CHECK(option->default_value.has_value(),
+  LBMLSM_USAGE_CHECK(option->default_value.has_value(),
                program_ << ": option --" << name << " " << option->value_name << " is required");
   return *option->default_value;
 }
@@ -86,7 +98,7 @@ double CommandLine::get_double(const std::string& name) const {
     if (used == text.size()) return v;
   } catch (...) {
   }
-  LBMLSM_CHECK(false, program_ << ": option --" << name << " expects a number, got '" << text << "'");
+  LBMLSM_USAGE_CHECK(false, program_ << ": option --" << name << " expects a number, got '" << text << "'");
 }
 
 long long CommandLine::get_int(const std::string& name) const {
@@ -97,7 +109,7 @@ long long CommandLine::get_int(const std::string& name) const {
     if (used == text.size()) return v;
   } catch (...) {
   }
-  LBMLSM_CHECK(false, program_ << ": option --" << name << " expects an integer, got '" << text << "'");
+  LBMLSM_USAGE_CHECK(false, program_ << ": option --" << name << " expects an integer, got '" << text << "'");
 }
 
 std::string CommandLine::help() const {

@@ -49,9 +49,12 @@ int main(int argc, char** argv) {
       std::printf("%s\n", json.dump().c_str());
       return kExitSuccess;
     }
-    LBMLSM_CHECK(cli.has("coupler"), "solid_solver: --coupler ENDPOINT or --check SCENE is required "
-                                     "(see solid_solver --help)");
+    require_usage(cli.has("coupler"), "solid_solver: --coupler ENDPOINT or --check SCENE is required "
+                                      "(see solid_solver --help)");
     return solid::run_solid_participant(cli.get("coupler"), cli.get_double("connect-timeout"));
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+    return kExitUsage;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "solid_solver: %s\n", e.what());
     return kExitError;

@@ -51,6 +51,17 @@ class Launcher(unittest.TestCase):
         self.assertEqual(r.returncode, 0)
         self.assertIn("run", r.stdout)
 
+    def test_bad_command_line_exits_with_usage_code(self):
+        # Exit code 2 (kExitUsage) for a bad command line, 1 is kept for failed runs.
+        build = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(os.path.dirname(LAUNCHER), "..", "build"))
+        for name in ("coupler", "solid_solver", "fluid_solver", "prescribed_solid"):
+            r = subprocess.run([os.path.join(build, "bin", name), "--no-such-option"], capture_output=True,
+                               text=True, timeout=30)
+            self.assertEqual(r.returncode, 2, f"{name}: {r.stderr}")
+            self.assertIn("unknown option --no-such-option", r.stderr)
+            r = subprocess.run([os.path.join(build, "bin", name)], capture_output=True, text=True, timeout=30)
+            self.assertEqual(r.returncode, 2, f"{name} without arguments: {r.stderr}")
+
     def test_check_prints_the_plan(self):
         r = lbmlsm("check", VACUO)
         self.assertEqual(r.returncode, 0, r.stderr)

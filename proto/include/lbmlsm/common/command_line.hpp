@@ -7,7 +7,21 @@
 #include <string>
 #include <vector>
 
+#include "lbmlsm/common/check.hpp"
+
 namespace lbmlsm {
+
+/// A bad command line (unknown option, missing or malformed value): the executables exit with
+/// kExitUsage (2) for it, not with the run-failure code.
+class UsageError : public Error {
+ public:
+  using Error::Error;
+};
+
+/// Throws UsageError(message) unless `condition` (for the executables' own option checks).
+inline void require_usage(bool condition, const std::string& message) {
+  if (!condition) throw UsageError(message);
+}
 
 class CommandLine {
  public:
