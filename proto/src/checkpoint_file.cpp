@@ -57,26 +57,25 @@ hid_t CheckpointFile::create_dataset(const std::string& name, hid_t type, int ra
 void CheckpointFile::write(const std::string& name, const std::vector<double>& values, int width) {
   LBMLSM_ASSERT(width >= 1 && values.size() % static_cast<std::size_t>(width) == 0);
   const hsize_t dims[2] = {values.size() / static_cast<hsize_t>(width), static_cast<hsize_t>(width)};
-  hid_t dataset = create_dataset(name, H5T_IEEE_F64LE, width > 1 ? 2 : 1, dims);
-  const herr_t status = values.empty() ? 0 : H5Dwrite(dataset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data());
+  write_raw(name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, values.data(), width > 1 ? 2 : 1, dims);
+}
+
+void CheckpointFile::write_raw(const std::string& name, hid_t file_type, hid_t memory_type,
+                               const void* data, int rank, const hsize_t* dims) {
+  hid_t dataset = create_dataset(name, file_type, rank, dims);
+  const herr_t status = dims[0] == 0 ? 0 : H5Dwrite(dataset, memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data);
   H5Dclose(dataset);
   LBMLSM_CHECK(status >= 0, "cannot write dataset " << name << " to '" << path_ << ".partial'");
 }
 
 void CheckpointFile::write(const std::string& name, const std::vector<std::int64_t>& values) {
   const hsize_t dims[1] = {values.size()};
-  hid_t dataset = create_dataset(name, H5T_STD_I64LE, 1, dims);
-  const herr_t status = values.empty() ? 0 : H5Dwrite(dataset, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data());
-  H5Dclose(dataset);
-  LBMLSM_CHECK(status >= 0, "cannot write dataset " << name << " to '" << path_ << ".partial'");
+  write_raw(name, H5T_STD_I64LE, H5T_NATIVE_INT64, values.data(), 1, dims);
 }
 
 void CheckpointFile::write(const std::string& name, const std::vector<std::uint8_t>& values) {
   const hsize_t dims[1] = {values.size()};
-  hid_t dataset = create_dataset(name, H5T_STD_U8LE, 1, dims);
-  const herr_t status = values.empty() ? 0 : H5Dwrite(dataset, H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data());
-  H5Dclose(dataset);
-  LBMLSM_CHECK(status >= 0, "cannot write dataset " << name << " to '" << path_ << ".partial'");
+  write_raw(name, H5T_STD_U8LE, H5T_NATIVE_UINT8, values.data(), 1, dims);
 }
 
 void CheckpointFile::write_bytes(const std::string& name, const std::string& bytes) {
@@ -158,34 +157,29 @@ hid_t CheckpointFile::open_dataset(const std::string& name, std::int64_t expecte
   return dataset;
 }
 
-std::vector<double> CheckpointFile::read_doubles(const std::string& name, std::int64_t expected_size) const {
+template <class T>
+std::vector<T> CheckpointFile::read_array(const std::string& name, std::int64_t expected_size,
+                                          hid_t memory_type) const {
   std::int64_t size = 0;
   hid_t dataset = open_dataset(name, expected_size, &size);
-  std::vector<double> values(static_cast<std::size_t>(size));
-  const herr_t status = size == 0 ? 0 : H5Dread(dataset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data());
+  std::vector<T> values(static_cast<std::size_t>(size));
+  const herr_t status =
+      size == 0 ? 0 : H5Dread(dataset, memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data());
   H5Dclose(dataset);
   LBMLSM_CHECK(status >= 0, "cannot read " << name << " from the checkpoint '" << path_ << "'");
   return values;
+}
+
+std::vector<double> CheckpointFile::read_doubles(const std::string& name, std::int64_t expected_size) const {
+  return read_array<double>(name, expected_size, H5T_NATIVE_DOUBLE);
 }
 
 std::vector<std::int64_t> CheckpointFile::read_int64s(const std::string& name, std::int64_t expected_size) const {
-  std::int64_t size = 0;
-  hid_t dataset = open_dataset(name, expected_size, &size);
-  std::vector<std::int64_t> values(static_cast<std::size_t>(size));
-  const herr_t status = size == 0 ? 0 : H5Dread(dataset, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data());
-  H5Dclose(dataset);
-  LBMLSM_CHECK(status >= 0, "cannot read " << name << " from the checkpoint '" << path_ << "'");
-  return values;
+  return read_array<std::int64_t>(name, expected_size, H5T_NATIVE_INT64);
 }
 
 std::vector<std::uint8_t> CheckpointFile::read_uint8s(const std::string& name, std::int64_t expected_size) const {
-  std::int64_t size = 0;
-  hid_t dataset = open_dataset(name, expected_size, &size);
-  std::vector<std::uint8_t> values(static_cast<std::size_t>(size));
-  const herr_t status = size == 0 ? 0 : H5Dread(dataset, H5T_NATIVE_UINT8, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data());
-  H5Dclose(dataset);
-  LBMLSM_CHECK(status >= 0, "cannot read " << name << " from the checkpoint '" << path_ << "'");
-  return values;
+  return read_array<std::uint8_t>(name, expected_size, H5T_NATIVE_UINT8);
 }
 
 std::string CheckpointFile::read_bytes(const std::string& name) const {

@@ -40,3 +40,26 @@ def observables(out):
     import numpy as np
     with h5py.File(os.path.join(out, "observables.h5"), "r") as f:
         return {k: np.array(v) for k, v in f["observables"].items()}
+
+
+def protocol_modules():
+    """The Python protocol modules generated at build time (clients/python/lbmlsm_client)."""
+    if os.path.join(REPO, "clients", "python") not in sys.path:
+        sys.path.insert(0, os.path.join(REPO, "clients", "python"))
+    from lbmlsm_client.protocol import coupling_pb2
+    return coupling_pb2
+
+
+def send(socket, **body):
+    """Sends one Envelope with the given body, e.g. send(s, hello=Hello(...))."""
+    envelope = protocol_modules().Envelope()
+    for name, message in body.items():
+        getattr(envelope, name).CopyFrom(message)
+    socket.send(envelope.SerializeToString())
+
+
+def receive(socket):
+    """Receives one Envelope."""
+    envelope = protocol_modules().Envelope()
+    envelope.ParseFromString(socket.recv())
+    return envelope

@@ -19,14 +19,10 @@ import unittest
 import h5py
 import zmq
 
-from lbmlsm_testing import LAUNCHER, REPO, SCENARIOS, scratch
+from lbmlsm_testing import LAUNCHER, REPO, SCENARIOS, protocol_modules, receive, scratch, send
 
 BUILD = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(REPO, "build"))
-GENERATED = tempfile.mkdtemp(prefix="lbmlsm-pb-")
-subprocess.run(["protoc", f"--proto_path={REPO}/proto", f"--python_out={GENERATED}",
-                "coupling.proto", "scenario.proto"], check=True)
-sys.path.insert(0, GENERATED)
-import coupling_pb2  # noqa: E402
+coupling_pb2 = protocol_modules()
 
 FILLED = f"{SCENARIOS}/breathing_filled.textproto"
 LONG_COUPLED = ("steps: 1000000 shell { middle_radius: 10 thickness: 4 } "
@@ -112,19 +108,6 @@ class KilledProcesses(unittest.TestCase):
         self.assertNotEqual(process.returncode, 0)
         s = self.assert_outputs_readable(out)
         self.assertIn("fluid_solver", s["error"])
-
-
-def send(socket, **body):
-    envelope = coupling_pb2.Envelope()
-    for name, message in body.items():
-        getattr(envelope, name).CopyFrom(message)
-    socket.send(envelope.SerializeToString())
-
-
-def receive(socket):
-    envelope = coupling_pb2.Envelope()
-    envelope.ParseFromString(socket.recv())
-    return envelope
 
 
 def connect(endpoint, role, name):

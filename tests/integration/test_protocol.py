@@ -13,7 +13,7 @@ import unittest
 
 import zmq
 
-from lbmlsm_testing import REPO, SCENARIOS, scratch
+from lbmlsm_testing import REPO, SCENARIOS, receive, scratch, send
 
 BUILD = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(REPO, "build"))
 sys.path.insert(0, os.path.join(REPO, "clients", "python"))
@@ -35,19 +35,6 @@ def start_coupler(name):
     socket.setsockopt(zmq.RCVTIMEO, 20000)
     socket.connect(endpoint)
     return coupler, socket
-
-
-def send(socket, **body):
-    envelope = coupling_pb2.Envelope()
-    for name, message in body.items():
-        getattr(envelope, name).CopyFrom(message)
-    socket.send(envelope.SerializeToString())
-
-
-def receive(socket):
-    envelope = coupling_pb2.Envelope()
-    envelope.ParseFromString(socket.recv())
-    return envelope
 
 
 class Protocol(unittest.TestCase):

@@ -58,6 +58,10 @@ class CheckpointFile {
  private:
   hid_t create_dataset(const std::string& name, hid_t type, int rank, const hsize_t* dims);
   hid_t open_dataset(const std::string& name, std::int64_t expected_size, std::int64_t* size) const;
+  void write_raw(const std::string& name, hid_t file_type, hid_t memory_type, const void* data,
+                 int rank, const hsize_t* dims);
+  template <class T>
+  std::vector<T> read_array(const std::string& name, std::int64_t expected_size, hid_t memory_type) const;
 
   std::string path_;
   Mode mode_;
