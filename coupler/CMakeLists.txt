@@ -3,6 +3,25 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/analysis.cmake)
   include(${CMAKE_CURRENT_SOURCE_DIR}/analysis.cmake)
 endif()
 
+# The coupling trace (--record) and its replay: coupler family, protocol library only.
+find_package(ZLIB REQUIRED)
+find_package(Threads REQUIRED)
+add_library(lbmlsm_trace STATIC
+  app/trace_format.cpp
+  app/chunk_compressor.cpp
+  app/trace_recorder.cpp
+  app/trace_reader.cpp
+  app/replay_comparison.cpp
+  app/replay.cpp
+)
+target_include_directories(lbmlsm_trace PUBLIC app)
+target_link_libraries(lbmlsm_trace PUBLIC lbmlsm::coupling PRIVATE ZLIB::ZLIB Threads::Threads)
+
+# `replay`: drives ONE real participant with the recorded inputs of the other side and compares
+# its replies with the recorded ones (scripts/lbmlsm replay).
+add_executable(replay app/replay_main.cpp)
+target_link_libraries(replay PRIVATE lbmlsm_trace)
+
 # The coupler process links only the shared protocol library and the analysis library:
 # it never includes a solver.
 if(TARGET lbmlsm_analysis)
@@ -12,5 +31,5 @@ if(TARGET lbmlsm_analysis)
     app/observables_recorder.cpp
     app/breathing_report.cpp
   )
-  target_link_libraries(coupler PRIVATE lbmlsm::coupling lbmlsm::analysis)
+  target_link_libraries(coupler PRIVATE lbmlsm::coupling lbmlsm::analysis lbmlsm_trace)
 endif()

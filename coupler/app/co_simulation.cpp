@@ -114,6 +114,7 @@ void CoSimulation::setup_participants() {
     setup.mutable_setup()->set_output_directory(options_.output_directory);
     solid_->channel->send(setup);
     solid_->ready = solid_->channel->expect(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).ready();
+    if (trace_) trace_->record_setup(proto::ROLE_SOLID, solid_->implementation, setup.setup(), solid_->ready);
     const auto& interface = solid_->ready.interface();
     LBMLSM_CHECK(interface.reference_positions_size() == 3 * interface.node_ids_size(),
                  "protocol error: solid interface has " << interface.node_ids_size() << " ids but "
@@ -130,6 +131,7 @@ void CoSimulation::setup_participants() {
     setup.mutable_setup()->set_output_directory(options_.output_directory);
     fluid_->channel->send(setup);
     fluid_->ready = fluid_->channel->expect(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).ready();
+    if (trace_) trace_->record_setup(proto::ROLE_FLUID, fluid_->implementation, setup.setup(), fluid_->ready);
     forces_.assign(3 * static_cast<std::size_t>(solid_->ready.interface().node_ids_size()), 0.0);
   }
 }
@@ -153,6 +155,7 @@ void CoSimulation::advance(std::int64_t step, bool want_observables) {
   solid_->reported.set_compute_seconds(solid_->reported.compute_seconds() + t.compute_seconds());
   solid_->reported.set_exchange_seconds(solid_->reported.exchange_seconds() + t.exchange_seconds());
   solid_->reported.set_wait_seconds(solid_->reported.wait_seconds() + t.wait_seconds());
+  if (trace_) trace_->record_solid(step, request.solid_step(), state, solid_->coupler_wait_seconds);
 
   const proto::FluidObservables* fluid_observables = nullptr;
   proto::Envelope forces_message;
@@ -184,6 +187,7 @@ void CoSimulation::advance(std::int64_t step, bool want_observables) {
     fluid_->reported.set_compute_seconds(fluid_->reported.compute_seconds() + ft.compute_seconds());
     fluid_->reported.set_exchange_seconds(fluid_->reported.exchange_seconds() + ft.exchange_seconds());
     fluid_->reported.set_wait_seconds(fluid_->reported.wait_seconds() + ft.wait_seconds());
+    if (trace_) trace_->record_fluid(step, *fluid_step, forces, fluid_->coupler_wait_seconds);
     fluid_observables = &forces.observables();
   }
   if (want_observables) {
@@ -336,6 +340,10 @@ int CoSimulation::run() {
     }
     handshake(*solid_);
     if (fluid_) handshake(*fluid_);
+    if (!options_.trace.path.empty()) {
+      trace_ = std::make_unique<TraceRecorder>(options_.trace, scene_to_text(scenario), scenario.steps(),
+                                               fluid_ != nullptr);
+    }
     setup_participants();
     if (!options_.quiet) {
       for (const Peer* peer : {solid_.get(), fluid_.get()})
@@ -376,6 +384,7 @@ int CoSimulation::run() {
   wall_seconds_ = wall.seconds();
   try {
     if (recorder_) recorder_->flush();
+    if (trace_) trace_->close(status, error);
     JsonObject s = summary(status, error);
     s.write(out("summary.json"));
     if (exit_code == kExitSuccess && !options_.quiet) {

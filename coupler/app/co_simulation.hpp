@@ -12,6 +12,7 @@
 #include "lbmlsm/common/channel.hpp"
 #include "lbmlsm/common/json_object.hpp"
 #include "lbmlsm/common/scene.hpp"
+#include "trace_recorder.hpp"
 
 namespace lbmlsm::coupler {
 
@@ -24,6 +25,7 @@ struct CouplerOptions {
   double step_timeout_seconds = 0;       // 0 = wait for a step reply as long as the peer lives
   double heartbeat_timeout_seconds = 5;  // a silent peer is declared dead after this
   bool quiet = false;                    // no progress line
+  TraceOptions trace;                    // --record: the coupling trace (off when path is empty)
 };
 
 /// The solver processes a scene needs, in start order: {"solid_solver"} or
@@ -52,6 +54,7 @@ class CoSimulation {
   std::unique_ptr<Peer> solid_;
   std::unique_ptr<Peer> fluid_;
   std::unique_ptr<class ObservablesRecorder> recorder_;
+  std::unique_ptr<TraceRecorder> trace_;  // null unless --record: the hooks cost one check
   std::int64_t steps_done_ = 0;
   double wall_seconds_ = 0;
   std::vector<double> forces_;  // last FluidForces, fed to the next SolidStep

@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "co_simulation.hpp"
+#include "trace_recorder.hpp"
 #include "lbmlsm/common/command_line.hpp"
 #include "lbmlsm/common/json_object.hpp"
 #include "lbmlsm/common/participant.hpp"
@@ -26,6 +27,7 @@ int main(int argc, char** argv) {
   cli.add_option("heartbeat-timeout", "SECONDS", "declare a silent peer dead after this", "5");
   cli.add_flag("plan", "validate the scene, print the processes it needs as JSON, and exit");
   cli.add_flag("quiet", "no progress line");
+  coupler::add_trace_options(cli);
   try {
     if (!cli.parse(argc, argv)) return kExitSuccess;
     LoadedScene scene = load_scene(cli.get("scene"), cli.get_all("set"));
@@ -51,6 +53,7 @@ int main(int argc, char** argv) {
     options.step_timeout_seconds = cli.get_double("step-timeout");
     options.heartbeat_timeout_seconds = cli.get_double("heartbeat-timeout");
     options.quiet = cli.flag("quiet");
+    options.trace = coupler::trace_options_from(cli);
     coupler::CoSimulation co_simulation(std::move(scene), options);
     return co_simulation.run();
   } catch (const SceneFieldError& e) {

@@ -1,0 +1,244 @@
+#include "replay.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+
+#include "lbmlsm/common/channel.hpp"
+#include "lbmlsm/common/participant.hpp"
+#include "lbmlsm/common/stopwatch.hpp"
+#include "replay_comparison.hpp"
+#include "trace_format.hpp"
+
+namespace lbmlsm::coupler {
+
+namespace {
+
+std::chrono::milliseconds seconds_to_ms(double seconds) {
+  return std::chrono::milliseconds(static_cast<long long>(1000.0 * seconds));
+}
+
+std::vector<double> to_vector(const google::protobuf::RepeatedField<double>& r) {
+  return std::vector<double>(r.begin(), r.end());
+}
+
+std::string process_of(const std::string& implementation, bool solid) {
+  if (implementation.empty()) return solid ? "solid_solver" : "fluid_solver";
+  return implementation.substr(0, implementation.find(' '));
+}
+
+}  // namespace
+
+Replay::Replay(ReplayOptions options) : options_(std::move(options)), trace_(options_.trace_path) {
+  LBMLSM_CHECK(options_.solid || trace_.fluid_present(),
+               "trace '" << trace_.path() << "' is of a run without a fluid: there is no fluid side to replay");
+  LBMLSM_CHECK(trace_.has_setup(options_.solid),
+               "trace '" << trace_.path() << "' holds no Setup/Ready of the " << side()
+                         << " (the run failed before its set-up finished)");
+  const std::string refusal = trace_.replay_refusal();
+  LBMLSM_CHECK(refusal.empty(), "cannot replay: " << refusal);
+}
+
+JsonObject Replay::plan() const {
+  const std::string implementation = trace_.string_attribute(side() + "_implementation");
+  JsonObject plan;
+  plan.set("trace", trace_.path())
+      .set("side", side())
+      .set("implementation", implementation)
+      .set("process", process_of(implementation, options_.solid))
+      .set("steps", static_cast<long long>(trace_.rows()))
+      .set("interface_nodes", static_cast<long long>(trace_.interface_nodes()))
+      .set("omp_num_threads", trace_.int_attribute("omp_num_threads"))
+      .set("omp_num_threads_env", trace_.string_attribute("omp_num_threads_env"))
+      .set("status", trace_.string_attribute("status"));
+  return plan;
+}
+
+int Replay::run() {
+  const bool solid = options_.solid;
+  const std::string recorded_implementation = trace_.string_attribute(side() + "_implementation");
+  const std::string process = process_of(recorded_implementation, solid);
+  const proto::Role role = solid ? proto::ROLE_SOLID : proto::ROLE_FLUID;
+  ReplayComparison comparison(options_.tolerance, trace_.node_ids());
+  std::int64_t steps_done = 0;
+  std::unique_ptr<Channel> channel;
+  Stopwatch wall;
+  auto finish = [&](bool success, const std::string& reason) {
+    // Like the coupler: Shutdown, then the Goodbye within seconds (best effort).
+    if (!channel) return;
+    try {
+      proto::Envelope shutdown;
+      shutdown.mutable_shutdown()->set_success(success);
+      shutdown.mutable_shutdown()->set_reason(reason);
+      channel->send(shutdown);
+      for (proto::Envelope bye = channel->receive(seconds_to_ms(5.0)); bye.body_case() != proto::Envelope::kGoodbye;)
+        bye = channel->receive(seconds_to_ms(5.0));
+    } catch (...) {
+    }
+  };
+  try {
+    channel = std::make_unique<Channel>(Channel::Side::kCoupler, options_.endpoint, process,
+                                        seconds_to_ms(options_.heartbeat_timeout_seconds));
+    // Handshake, as the coupler does it.
+    proto::Envelope hello;
+    try {
+      hello = channel->receive(seconds_to_ms(options_.connect_timeout_seconds));
+    } catch (const PeerTimeout&) {
+      throw PeerTimeout(process + " did not connect to " + options_.endpoint + " within " +
+                        std::to_string(options_.connect_timeout_seconds) + " s (was it started?)");
+    }
+    LBMLSM_CHECK(hello.body_case() == proto::Envelope::kHello,
+                 "protocol error: the first message must be hello, got " << body_name(hello.body_case()));
+    LBMLSM_CHECK(hello.hello().protocol_version() == proto::PROTOCOL_VERSION_CURRENT,
+                 "the replayed participant speaks protocol version " << hello.hello().protocol_version()
+                                                                     << ", the trace version "
+                                                                     << proto::PROTOCOL_VERSION_CURRENT);
+    LBMLSM_CHECK(hello.hello().role() == role, "the replayed participant announced role "
+                                                   << proto::Role_Name(hello.hello().role()) << ", expected "
+                                                   << proto::Role_Name(role));
+    proto::Envelope welcome;
+    welcome.mutable_welcome()->set_protocol_version(proto::PROTOCOL_VERSION_CURRENT);
+    welcome.mutable_welcome()->set_run_id("replay-" + std::to_string(::getpid()));
+    channel->send(welcome);
+    const std::string implementation = hello.hello().implementation();
+    if (!options_.quiet) {
+      std::printf("replay: %s side of %s: %lld recorded steps, %lld interface nodes; replaying %s (recorded: %s)\n",
+                  side().c_str(), trace_.path().c_str(), static_cast<long long>(trace_.rows()),
+                  static_cast<long long>(trace_.interface_nodes()), implementation.c_str(),
+                  recorded_implementation.c_str());
+      std::fflush(stdout);
+    }
+
+    // Set-up: the recorded Setup, except where the participant may write its own files.
+    proto::Envelope setup;
+    *setup.mutable_setup() = trace_.setup(solid);
+    setup.mutable_setup()->set_output_directory(options_.output_directory);
+    channel->send(setup);
+    const proto::Ready ready =
+        channel->expect(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).ready();
+    const proto::Ready recorded_ready = trace_.ready(solid);
+    bool ok = true;
+    if (solid) {
+      const auto& a = recorded_ready.interface();
+      const auto& b = ready.interface();
+      ok = comparison.compare_ids("Ready.interface.node_ids",
+                                  std::vector<std::int64_t>(a.node_ids().begin(), a.node_ids().end()),
+                                  std::vector<std::int64_t>(b.node_ids().begin(), b.node_ids().end())) &&
+           comparison.compare_array(0, "Ready.interface.reference_positions", to_vector(a.reference_positions()),
+                                    b.reference_positions().data(), b.reference_positions_size()) &&
+           comparison.compare_array(0, "Ready.interface.initial_positions", to_vector(a.initial_positions()),
+                                    b.initial_positions().data(), b.initial_positions_size()) &&
+           comparison.compare_array(0, "Ready.interface.initial_velocities", to_vector(a.initial_velocities()),
+                                    b.initial_velocities().data(), b.initial_velocities_size()) &&
+           comparison.compare_scalars(0, "Ready.interface", {"node_mass"}, {a.node_mass()}, {b.node_mass()}) &&
+           comparison.compare_scalars(0, "Ready.solid_observables",
+                                      trace::observable_columns(*proto::SolidObservables::descriptor()),
+                                      trace::flatten_observables(recorded_ready.solid_observables()),
+                                      trace::flatten_observables(ready.solid_observables()));
+    } else {
+      ok = comparison.compare_scalars(0, "Ready.fluid_observables",
+                                      trace::observable_columns(*proto::FluidObservables::descriptor()),
+                                      trace::flatten_observables(recorded_ready.fluid_observables()),
+                                      trace::flatten_observables(ready.fluid_observables()));
+    }
+
+    // The steps: the other side's recorded messages in, this side's replies compared.
+    const auto reply_timeout = seconds_to_ms(options_.step_timeout_seconds);
+    const char* observables_table = solid ? trace::kSolidObservables : trace::kFluidObservables;
+    const std::vector<std::string> columns = trace_.observable_columns(observables_table);
+    const std::size_t n3 = 3 * static_cast<std::size_t>(trace_.interface_nodes());
+    std::vector<double> a, b, recorded;
+    double last_report = 0;
+    for (std::int64_t row = 0; ok && row < trace_.rows(); ++row) {
+      const std::int64_t step = trace_.steps()[static_cast<std::size_t>(row)];
+      const bool want = trace_.want_observables()[static_cast<std::size_t>(row)] != 0;
+      proto::Envelope request;
+      if (solid) {
+        proto::SolidStep* s = request.mutable_solid_step();
+        s->set_step(step);
+        s->set_want_observables(want);
+        if (trace_.fluid_present()) {
+          // SolidStep(n).fluid_forces = FluidForces(n−1).forces; zero before the first fluid step.
+          if (row == 0) a.assign(n3, 0.0);
+          else trace_.read_array(trace::kForces, row - 1, a);
+          s->mutable_fluid_forces()->Add(a.begin(), a.end());
+        }
+      } else {
+        proto::FluidStep* f = request.mutable_fluid_step();
+        f->set_step(step);
+        f->set_want_observables(want);
+        trace_.read_array(trace::kPositions, row, a);
+        trace_.read_array(trace::kVelocities, row, b);
+        f->mutable_positions()->Add(a.begin(), a.end());
+        f->mutable_velocities()->Add(b.begin(), b.end());
+      }
+      channel->send(request);
+      const proto::Envelope reply =
+          channel->expect(solid ? proto::Envelope::kSolidState : proto::Envelope::kFluidForces, reply_timeout);
+      if (solid) {
+        const proto::SolidState& state = reply.solid_state();
+        LBMLSM_CHECK(state.step() == step, "protocol error: the replayed solid answered step "
+                                               << state.step() << " to a request for step " << step);
+        if (n3 > 0) {
+          trace_.read_array(trace::kPositions, row, recorded);
+          ok = comparison.compare_array(step, "SolidState.positions", recorded, state.positions().data(),
+                                        state.positions_size());
+          if (ok) {
+            trace_.read_array(trace::kVelocities, row, recorded);
+            ok = comparison.compare_array(step, "SolidState.velocities", recorded, state.velocities().data(),
+                                          state.velocities_size());
+          }
+        }
+        if (ok && want)
+          ok = comparison.compare_scalars(step, "SolidState.observables", columns,
+                                          trace_.read_observables(observables_table, row),
+                                          trace::flatten_observables(state.observables()));
+      } else {
+        const proto::FluidForces& forces = reply.fluid_forces();
+        LBMLSM_CHECK(forces.step() == step, "protocol error: the replayed fluid answered step "
+                                                << forces.step() << " to a request for step " << step);
+        trace_.read_array(trace::kForces, row, recorded);
+        ok = comparison.compare_array(step, "FluidForces.forces", recorded, forces.forces().data(),
+                                      forces.forces_size());
+        if (ok && want)
+          ok = comparison.compare_scalars(step, "FluidForces.observables", columns,
+                                          trace_.read_observables(observables_table, row),
+                                          trace::flatten_observables(forces.observables()));
+      }
+      if (ok) steps_done = step;
+      if (!options_.quiet && wall.seconds() - last_report >= 10) {
+        last_report = wall.seconds();
+        std::printf("replay: step %lld/%lld matched\n", static_cast<long long>(step),
+                    static_cast<long long>(trace_.rows()));
+        std::fflush(stdout);
+      }
+    }
+    if (!ok) {
+      finish(false, "replay found a difference");
+      std::printf("%s\n", comparison.mismatch().c_str());
+      std::printf("replay: FAILED: %lld steps matched, then the replayed %s differs from the recording\n",
+                  static_cast<long long>(steps_done), side().c_str());
+      return kExitError;
+    }
+    finish(true, "replay completed");
+    if (options_.tolerance == 0) {
+      std::printf("replay: matched %lld steps bit for bit (max |diff| = 0)\n", static_cast<long long>(steps_done));
+    } else {
+      std::printf("replay: matched %lld steps to relative tolerance %g (max |diff| = %.3g, max relative diff = %.3g)\n",
+                  static_cast<long long>(steps_done), options_.tolerance, comparison.max_abs_difference(),
+                  comparison.max_relative_difference());
+    }
+    return kExitSuccess;
+  } catch (const PeerGone& e) {
+    std::printf("replay: FAILED: the replayed %s went away after step %lld: %s\n", process.c_str(),
+                static_cast<long long>(steps_done), e.what());
+    return kExitPeerGone;
+  } catch (const std::exception& e) {
+    finish(false, e.what());
+    std::printf("replay: FAILED after step %lld: %s\n", static_cast<long long>(steps_done), e.what());
+    return kExitError;
+  }
+}
+
+}  // namespace lbmlsm::coupler
