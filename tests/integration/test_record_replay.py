@@ -1,0 +1,123 @@
+"""Record a small coupled run (`lbmlsm run --record`) and replay each side against the trace
+(`lbmlsm replay`): the same build must reproduce every exchanged array bit for bit, and a
+trace altered in one value must be caught at that step and node.
+
+Scene: breathing_filled at R = 12, h = 4, 30 steps (7320 interface nodes, about 1 s of coupling).
+"""
+import os
+import re
+import shutil
+import unittest
+
+import h5py
+import numpy as np
+
+from lbmlsm_testing import SCENARIOS, lbmlsm, observables, scratch
+
+SCENE = f"{SCENARIOS}/breathing_filled.textproto"
+SMALL = "steps: 30 shell { middle_radius: 12 thickness: 4 }"
+MATCHED = re.compile(r"^replay: matched 30 steps bit for bit \(max \|diff\| = 0\)$")
+
+
+def last_line(text):
+    lines = [line for line in text.splitlines() if line.strip()]
+    return lines[-1] if lines else ""
+
+
+class RecordReplay(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.dir = scratch("record-replay")
+        cls.out = os.path.join(cls.dir, "run")
+        cls.trace = os.path.join(cls.dir, "trace.h5")
+        cls.result = lbmlsm("run", SCENE, "--out", cls.out, "--quiet", "--set", SMALL, "--record", cls.trace)
+        if cls.result.returncode != 0:
+            print(cls.result.stdout, cls.result.stderr)
+
+    def tampered(self, name, row, index, component, change):
+        """A copy of the trace with one value of /fluid_forces/forces changed by `change`."""
+        path = os.path.join(self.dir, name)
+        shutil.copy(self.trace, path)
+        with h5py.File(path, "r+") as f:
+            forces = f["fluid_forces/forces"]
+            values = forces[row]
+            before = values[index, component]
+            values[index, component] = change(before)
+            self.assertNotEqual(values[index, component], before)
+            forces[row] = values
+            node = int(f["interface/node_ids"][index])
+        return path, node
+
+    def test_trace_holds_the_exchanged_data(self):
+        self.assertEqual(self.result.returncode, 0, self.result.stderr)
+        o = observables(self.out)
+        with h5py.File(self.trace, "r") as f:
+            self.assertEqual(f.attrs["format"], b"lbmlsm-trace")
+            self.assertEqual(f.attrs["status"], b"completed")
+            np.testing.assert_array_equal(f["steps/step"][:], np.arange(1, 31))
+            n = len(f["interface/node_ids"])
+            self.assertGreater(n, 1000)
+            for name in ("solid_state/positions", "solid_state/velocities", "fluid_forces/forces"):
+                d = f[name]
+                self.assertEqual(d.shape, (30, n, 3), name)
+                self.assertEqual(d.compression, "gzip", name)
+                self.assertTrue(d.shuffle, name)
+            for name in ("setup/solid", "setup/fluid", "ready/solid", "ready/fluid"):
+                self.assertGreater(len(f[name]), 0, name)
+            for side in ("solid", "fluid"):
+                for t in ("compute", "exchange", "wait", "coupler_wait"):
+                    values = f[f"steps/{side}_{t}_seconds"][:]
+                    self.assertEqual(len(values), 30)
+                    self.assertTrue(np.all(values >= 0), (side, t))
+                self.assertGreater(f[f"steps/{side}_compute_seconds"][:].sum(), 0)
+            # The recorded forces are the ones the fluid sent: their sum is the fluid's own
+            # force_on_solid observable (Σ of the forces sent) at every step.
+            columns = f["fluid_forces/observables"].attrs["columns"].decode().split(",")
+            fluid_obs = f["fluid_forces/observables"][:]
+            k = columns.index("force_on_solid.x")
+            sums = f["fluid_forces/forces"][:].sum(axis=1)
+            np.testing.assert_allclose(sums, fluid_obs[:, k:k + 3], rtol=0, atol=1e-12)
+            self.assertGreater(np.abs(f["fluid_forces/forces"][-1]).max(), 0)
+            # The recorded solid observables are the series of observables.h5 (rows 1.. = steps).
+            columns = f["solid_state/observables"].attrs["columns"].decode().split(",")
+            mrd = f["solid_state/observables"][:, columns.index("mean_radial_displacement")]
+            np.testing.assert_array_equal(mrd, o["mean_radial_displacement"][1:])
+            # The interface's initial positions are the solid's t = 0 state.
+            self.assertEqual(f["interface/initial_positions"].shape, (n, 3))
+
+    def test_replay_fluid_bit_for_bit(self):
+        r = lbmlsm("replay", self.trace, "--side", "fluid")
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        self.assertRegex(last_line(r.stdout), MATCHED)
+
+    def test_replay_solid_bit_for_bit(self):
+        r = lbmlsm("replay", self.trace, "--side", "solid")
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        self.assertRegex(last_line(r.stdout), MATCHED)
+
+    def test_tampered_force_is_found_at_its_step_and_node(self):
+        # Row 6 = step 7. Index 3000 is an inner-surface node with a non-zero fluid force.
+        path, node = self.tampered("tampered.h5", 6, 3000, 1, lambda v: v + 1.0)
+        fluid = lbmlsm("replay", path, "--side", "fluid")
+        self.assertNotEqual(fluid.returncode, 0, fluid.stdout)
+        self.assertIn(f"MISMATCH at step 7 in FluidForces.forces: node {node} (interface index 3000) "
+                      f"component y", fluid.stdout)
+        self.assertNotRegex(last_line(fluid.stdout), r"matched 30")
+        # The solid gets that force in step 8's request: its reply differs from step 8 on.
+        solid = lbmlsm("replay", path, "--side", "solid")
+        self.assertNotEqual(solid.returncode, 0, solid.stdout)
+        self.assertIn("MISMATCH at step 8 in SolidState.", solid.stdout)
+
+    def test_tolerance_accepts_round_off_but_bit_for_bit_does_not(self):
+        path, node = self.tampered("roundoff.h5", 11, 3000, 0, lambda v: v * (1 + 4e-16) if v != 0 else 1e-300)
+        exact = lbmlsm("replay", path, "--side", "fluid", "--quiet")
+        self.assertNotEqual(exact.returncode, 0, exact.stdout)
+        self.assertIn(f"MISMATCH at step 12 in FluidForces.forces: node {node} ", exact.stdout)
+        loose = lbmlsm("replay", path, "--side", "fluid", "--quiet", "--tolerance", "1e-12")
+        self.assertEqual(loose.returncode, 0, loose.stdout + loose.stderr)
+        self.assertRegex(last_line(loose.stdout),
+                         r"^replay: matched 30 steps to relative tolerance 1e-12 \(max \|diff\| = [0-9.e+-]+,")
+
+
+if __name__ == "__main__":
+    unittest.main()
