@@ -2,10 +2,12 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <vector>
 
 #include "lbmlsm/common/field_series_file.hpp"
 #include "lbmlsm/common/participant.hpp"
@@ -171,18 +173,20 @@ void FluidModel::step(const double* positions, const double* velocities, double*
 }
 
 proto::FluidObservables FluidModel::observables() const {
-  // Mass, momentum and kinetic energy in one pass over the fluid nodes. Per-thread partial sums
-  // over fixed static chunks, combined in thread order: the result does not depend on timing.
+  // Mass, momentum and kinetic energy in one pass over the fluid nodes. Partial sums over fixed
+  // blocks of lattice nodes, combined in block order: the blocks do not move with the thread
+  // count, so the result is bit-identical for any OMP_NUM_THREADS (a replay with another thread
+  // count must match; per-thread chunks made the last bits depend on it).
+  constexpr Index kBlock = 4096;
   const Index size = lattice_->grid().size();
   const auto& types = lattice_->node_types();
-  const int threads = omp_get_max_threads();
-  std::vector<std::array<double, 5>> partial(static_cast<std::size_t>(threads), {0, 0, 0, 0, 0});
-#pragma omp parallel num_threads(threads)
-  {
+  const Index blocks = (size + kBlock - 1) / kBlock;
+  std::vector<std::array<double, 5>> partial(static_cast<std::size_t>(blocks), {0, 0, 0, 0, 0});
+#pragma omp parallel for schedule(static)
+  for (Index b = 0; b < blocks; ++b) {
     std::array<double, 5> sum{0, 0, 0, 0, 0};
     double f[19];
-    const int t = omp_get_thread_num(), nt = omp_get_num_threads();
-    const Index begin = size * t / nt, end = size * (t + 1) / nt;
+    const Index begin = b * kBlock, end = std::min(size, begin + kBlock);
     for (Index node = begin; node < end; ++node) {
       if (types[static_cast<std::size_t>(node)] != NodeType::FLUID) continue;
       lattice_->get_distributions(node, f);
@@ -196,7 +200,7 @@ proto::FluidObservables FluidModel::observables() const {
       sum[0] += rho, sum[1] += jx, sum[2] += jy, sum[3] += jz;
       sum[4] += 0.5 * (jx * jx + jy * jy + jz * jz) / rho;
     }
-    partial[static_cast<std::size_t>(t)] = sum;
+    partial[static_cast<std::size_t>(b)] = sum;
   }
   std::array<double, 5> total{0, 0, 0, 0, 0};
   for (const auto& p : partial)
