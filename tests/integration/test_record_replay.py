@@ -30,7 +30,9 @@ class RecordReplay(unittest.TestCase):
         cls.dir = scratch("record-replay")
         cls.out = os.path.join(cls.dir, "run")
         cls.trace = os.path.join(cls.dir, "trace.h5")
-        cls.result = lbmlsm("run", SCENE, "--out", cls.out, "--quiet", "--set", SMALL, "--record", cls.trace)
+        # Two threads whatever the machine, so that the replay with one thread below differs.
+        cls.result = lbmlsm("run", SCENE, "--out", cls.out, "--quiet", "--set", SMALL, "--record", cls.trace,
+                            "--threads", "2")
         if cls.result.returncode != 0:
             print(cls.result.stdout, cls.result.stderr)
 
@@ -94,6 +96,17 @@ class RecordReplay(unittest.TestCase):
         r = lbmlsm("replay", self.trace, "--side", "solid")
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
         self.assertRegex(last_line(r.stdout), MATCHED)
+
+    def test_replay_with_another_thread_count_is_bit_for_bit(self):
+        # The solvers' reductions use fixed-order blocks (docs/output.md, "Determinism"), so even
+        # the observables do not depend on the thread count.
+        with h5py.File(self.trace, "r") as f:
+            self.assertEqual(f.attrs["omp_num_threads"], 2)
+        for side in ("fluid", "solid"):
+            r = lbmlsm("replay", self.trace, "--side", side, "--threads", "1")
+            self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+            self.assertIn("OMP_NUM_THREADS=1", r.stdout)
+            self.assertRegex(last_line(r.stdout), MATCHED)
 
     def test_tampered_force_is_found_at_its_step_and_node(self):
         # Row 6 = step 7. Index 3000 is an inner-surface node with a non-zero fluid force.

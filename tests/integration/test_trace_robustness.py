@@ -61,9 +61,11 @@ class TraceRobustness(unittest.TestCase):
         self.assertNotEqual(r.returncode, 0)
         self.assertIn("needs --record", r.stderr)
 
-    def test_trace_survives_kill_of_the_fluid(self):
-        out = os.path.join(self.dir, "killed")
-        trace = os.path.join(self.dir, "killed.h5")
+    def start_and_kill(self, name, victim):
+        """Starts a long run with a trace, waits until the live trace shows 5 steps, kill -9s
+        `victim`; returns (trace, steps seen live, launcher stderr, launcher exit code)."""
+        out = os.path.join(self.dir, name)
+        trace = os.path.join(self.dir, f"{name}.h5")
         os.makedirs(out, exist_ok=True)
         run = subprocess.Popen([sys.executable, LAUNCHER, "run", SCENE, "--out", out, "--quiet",
                                 "--set", f"steps: 5000 {SHELL}", "--record", trace,
@@ -82,13 +84,32 @@ class TraceRobustness(unittest.TestCase):
                     pass
             self.assertGreaterEqual(live_steps, 5, "the live trace never showed 5 steps")
             with open(os.path.join(out, "processes.json")) as f:
-                fluid_pid = json.load(f)["fluid_solver"]["pid"]
-            os.kill(fluid_pid, signal.SIGKILL)
+                pid = json.load(f)[victim]["pid"]
+            os.kill(pid, signal.SIGKILL)
             _, stderr = run.communicate(timeout=60)
         finally:
             if run.poll() is None:
                 run.kill()
-        self.assertNotEqual(run.returncode, 0)
+        return trace, live_steps, stderr, run.returncode
+
+    def test_trace_survives_kill_of_the_coupler(self):
+        # The writer itself dies: the file holds what the last flush (<= 2 s before) wrote.
+        trace, live_steps, _, code = self.start_and_kill("coupler-killed", "coupler")
+        self.assertNotEqual(code, 0)
+        with h5py.File(trace, "r") as f:
+            self.assertEqual(f.attrs["status"], b"running")
+            steps = f["steps/step"][:]
+            m = len(steps)
+            self.assertGreaterEqual(m, live_steps)
+            np.testing.assert_array_equal(steps, np.arange(1, m + 1))
+            forces = f["fluid_forces/forces"]
+            self.assertGreaterEqual(forces.shape[0], m)
+            self.assertTrue(np.all(np.isfinite(forces[m - 1])))
+            self.assertGreater(np.abs(forces[m - 1]).max(), 0)
+
+    def test_trace_survives_kill_of_the_fluid(self):
+        trace, live_steps, stderr, code = self.start_and_kill("fluid-killed", "fluid_solver")
+        self.assertNotEqual(code, 0)
         self.assertIn("fluid_solver", stderr)
         with h5py.File(trace, "r") as f:
             self.assertEqual(f.attrs["status"], b"failed")
