@@ -52,8 +52,10 @@ def add_replay_parser(sub):
                     "Its replies are compared with the recorded ones step by step; the first step and "
                     "node (id, component) where they differ is reported with both values. Exits 0, "
                     "with a last line 'replay: matched N steps ...', only when everything matched. "
-                    "The solver gets the recorded OMP_NUM_THREADS unless --threads is given (the "
-                    "fluid's observables are summed per thread: docs/output.md).")
+                    "The solver gets the recorded OMP_NUM_THREADS unless --threads is given: the "
+                    "same build with the same thread count is deterministic for any solver without "
+                    "timing-dependent arithmetic (ours match for any thread count; docs/output.md, "
+                    "Determinism).")
     replay.add_argument("trace", help="trace written by `lbmlsm run --record TRACE.h5`")
     replay.add_argument("--side", choices=["solid", "fluid"], required=True,
                         help="which participant to replay")
@@ -96,8 +98,8 @@ def cmd_replay(args, executable, child_class, child_environment):
     endpoint = f"ipc://{socket_dir}/{args.side}.sock"
 
     env = child_environment(args)
-    # Same build + same thread count = same bits. The fluid's observables are per-thread partial
-    # sums, so the recorded thread count is the deterministic default.
+    # Same build + same thread count = same bits for any solver whose arithmetic does not depend
+    # on timing; ours do not depend on the thread count either, a replacement may.
     if not args.threads and plan.get("omp_num_threads", 0) > 0:
         env["OMP_NUM_THREADS"] = str(plan["omp_num_threads"])
     if not args.quiet:

@@ -64,10 +64,19 @@ int Replay::run() {
   std::int64_t steps_done = 0;
   std::unique_ptr<Channel> channel;
   Stopwatch wall;
+  bool welcomed = false;
+  bool hello_received = false;
   auto finish = [&](bool success, const std::string& reason) {
-    // Like the coupler: Shutdown, then the Goodbye within seconds (best effort).
-    if (!channel) return;
+    // Like the coupler: a participant refused at the handshake gets Error (and owes no
+    // Goodbye); otherwise Shutdown, then the Goodbye within seconds (best effort).
+    if (!channel || !hello_received) return;
     try {
+      if (!welcomed) {
+        proto::Envelope error;
+        error.mutable_error()->set_message(reason);
+        channel->send(error);
+        return;
+      }
       proto::Envelope shutdown;
       shutdown.mutable_shutdown()->set_success(success);
       shutdown.mutable_shutdown()->set_reason(reason);
@@ -88,6 +97,7 @@ int Replay::run() {
       throw PeerTimeout(process + " did not connect to " + options_.endpoint + " within " +
                         std::to_string(options_.connect_timeout_seconds) + " s (was it started?)");
     }
+    hello_received = true;
     LBMLSM_CHECK(hello.body_case() == proto::Envelope::kHello,
                  "protocol error: the first message must be hello, got " << body_name(hello.body_case()));
     LBMLSM_CHECK(hello.hello().protocol_version() == proto::PROTOCOL_VERSION_CURRENT,
@@ -101,6 +111,7 @@ int Replay::run() {
     welcome.mutable_welcome()->set_protocol_version(proto::PROTOCOL_VERSION_CURRENT);
     welcome.mutable_welcome()->set_run_id("replay-" + std::to_string(::getpid()));
     channel->send(welcome);
+    welcomed = true;
     const std::string implementation = hello.hello().implementation();
     if (!options_.quiet) {
       std::printf("replay: %s side of %s: %lld recorded steps, %lld interface nodes; replaying %s (recorded: %s)\n",

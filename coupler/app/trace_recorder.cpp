@@ -300,9 +300,8 @@ void TraceRecorder::record_solid(std::int64_t step, const proto::SolidStep& requ
   solid_wait_before_ = coupler_wait_total;
   pending_ = false;
   if (closed_ || !options_.selected(step)) return;
-  LBMLSM_CHECK(reply.positions_size() == 3 * interface_nodes_ && reply.velocities_size() == 3 * interface_nodes_,
-               "trace: the solid sent " << reply.positions_size() << " positions for " << interface_nodes_
-                                        << " interface nodes at step " << step);
+  // Wrong sizes are the coupler's protocol error to report (it checks after this hook).
+  if (reply.positions_size() != 3 * interface_nodes_ || reply.velocities_size() != 3 * interface_nodes_) return;
   pending_ = true;
   pending_step_ = step;
   pending_want_ = request.want_observables();
