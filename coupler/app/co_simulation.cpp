@@ -226,6 +226,7 @@ void CoSimulation::setup_participants() {
     }
     solid_->channel->send(setup);
     solid_->ready = solid_->receive(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).ready();
+    if (trace_) trace_->record_setup(proto::ROLE_SOLID, solid_->implementation, setup.setup(), solid_->ready);
     const auto& interface = solid_->ready.interface();
     LBMLSM_CHECK(interface.reference_positions_size() == 3 * interface.node_ids_size(),
                  "protocol error: solid interface has " << interface.node_ids_size() << " ids but "
@@ -246,6 +247,7 @@ void CoSimulation::setup_participants() {
     }
     fluid_->channel->send(setup);
     fluid_->ready = fluid_->receive(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).ready();
+    if (trace_) trace_->record_setup(proto::ROLE_FLUID, fluid_->implementation, setup.setup(), fluid_->ready);
     const std::size_t n3 = 3 * static_cast<std::size_t>(solid_->ready.interface().node_ids_size());
     if (restart_step_ > 0) {
       LBMLSM_CHECK(forces_.size() == n3, "the checkpoint '" << options_.restart_file << "' holds "
@@ -293,6 +295,7 @@ void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkp
   solid_->reported.set_compute_seconds(solid_->reported.compute_seconds() + t.compute_seconds());
   solid_->reported.set_exchange_seconds(solid_->reported.exchange_seconds() + t.exchange_seconds());
   solid_->reported.set_wait_seconds(solid_->reported.wait_seconds() + t.wait_seconds());
+  if (trace_) trace_->record_solid(step, request.solid_step(), state, solid_->coupler_wait_seconds);
 
   const proto::FluidObservables* fluid_observables = nullptr;
   proto::Envelope forces_message;
@@ -330,6 +333,7 @@ void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkp
     fluid_->reported.set_compute_seconds(fluid_->reported.compute_seconds() + ft.compute_seconds());
     fluid_->reported.set_exchange_seconds(fluid_->reported.exchange_seconds() + ft.exchange_seconds());
     fluid_->reported.set_wait_seconds(fluid_->reported.wait_seconds() + ft.wait_seconds());
+    if (trace_) trace_->record_fluid(step, *fluid_step, forces, fluid_->coupler_wait_seconds);
     fluid_observables = &forces.observables();
   }
   if (want_observables) {
@@ -585,6 +589,10 @@ int CoSimulation::run() {
                                                           << " cannot restore checkpoints (its Hello does not list "
                                                              "the \"checkpoint\" capability)");
     }
+    if (!options_.trace.path.empty()) {
+      trace_ = std::make_unique<TraceRecorder>(options_.trace, scene_to_text(scenario), scenario.steps(),
+                                               fluid_ != nullptr);
+    }
     setup_participants();
     if (!options_.quiet) {
       for (const Peer* peer : {solid_.get(), fluid_.get()})
@@ -646,6 +654,7 @@ int CoSimulation::run() {
   wall_seconds_ = wall.seconds();
   try {
     if (recorder_) recorder_->flush();
+    if (trace_) trace_->close(status, error);
     JsonObject s = summary(status, error);
     s.write(out("summary.json"));
     if (exit_code == kExitSuccess && !options_.quiet) {

@@ -12,6 +12,7 @@
 #include "lbmlsm/common/channel.hpp"
 #include "lbmlsm/common/json_object.hpp"
 #include "lbmlsm/common/scene.hpp"
+#include "trace_recorder.hpp"
 
 namespace lbmlsm::coupler {
 
@@ -26,6 +27,7 @@ struct CouplerOptions {
   double heartbeat_timeout_seconds = 5;  // a silent peer is declared dead after this
   bool quiet = false;                    // no progress line
   std::string restart_file;              // DIR/checkpoint_K.h5 of an earlier run: continue it
+  TraceOptions trace;                    // --record: the coupling trace (off when path is empty)
 };
 
 /// The solver processes a scene needs, in start order: {"solid_solver"} or
@@ -69,6 +71,7 @@ class CoSimulation {
   std::unique_ptr<Peer> solid_;
   std::unique_ptr<Peer> fluid_;
   std::unique_ptr<class ObservablesRecorder> recorder_;
+  std::unique_ptr<TraceRecorder> trace_;  // null unless --record: the hooks cost one check
   std::int64_t steps_done_ = 0;
   double wall_seconds_ = 0;
   std::vector<double> forces_;  // last FluidForces, fed to the next SolidStep
