@@ -74,6 +74,9 @@ def add_replay_parser(sub):
     replay.add_argument("--step-timeout", type=float, default=0.0,
                         help="fail if one step takes longer than this many seconds (default: no limit)")
     replay.add_argument("--quiet", action="store_true", help="print only the verdict")
+    replay.add_argument("--restart", metavar="CHECKPOINT",
+                        help="for a trace recorded from step A > 1 (--record-steps A:B): start the "
+                             "participant from DIR/checkpoint_{A-1}.h5 of the same run")
     return replay
 
 
@@ -81,6 +84,8 @@ def cmd_replay(args, executable, child_class, child_environment):
     """`lbmlsm replay`: the replay driver (C++, coupler family) plus one participant process."""
     driver = executable("replay")
     common = ["--trace", os.path.abspath(args.trace), "--side", args.side]
+    if args.restart:
+        common += ["--restart", os.path.abspath(args.restart)]
     plan = subprocess.run([driver, "--plan"] + common, capture_output=True, text=True)
     if plan.returncode != 0:
         sys.stderr.write(plan.stderr)

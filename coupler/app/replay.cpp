@@ -5,7 +5,10 @@
 #include <chrono>
 #include <cstdio>
 
+#include <filesystem>
+
 #include "lbmlsm/common/channel.hpp"
+#include "lbmlsm/common/checkpoint_file.hpp"
 #include "lbmlsm/common/participant.hpp"
 #include "lbmlsm/common/stopwatch.hpp"
 #include "replay_comparison.hpp"
@@ -36,7 +39,19 @@ Replay::Replay(ReplayOptions options) : options_(std::move(options)), trace_(opt
   LBMLSM_CHECK(trace_.has_setup(options_.solid),
                "trace '" << trace_.path() << "' holds no Setup/Ready of the " << side()
                          << " (the run failed before its set-up finished)");
-  const std::string refusal = trace_.replay_refusal();
+  if (!options_.restart_file.empty()) {
+    // The coupler's checkpoint file (docs/output.md, "Checkpoints") names the participant's.
+    const CheckpointFile checkpoint(options_.restart_file, CheckpointFile::Mode::kRead);
+    restart_step_ = checkpoint.int_attribute("step");
+    const std::string name = checkpoint.string_attribute(side() + "_file");
+    restart_participant_file_ =
+        (std::filesystem::absolute(options_.restart_file).parent_path() / name).string();
+    LBMLSM_CHECK(std::filesystem::exists(restart_participant_file_),
+                 "the checkpoint '" << options_.restart_file << "' refers to '" << restart_participant_file_
+                                    << "', which does not exist");
+    restart_forces_ = checkpoint.read_doubles("coupler/forces");
+  }
+  const std::string refusal = trace_.replay_refusal(restart_step_ + 1);
   LBMLSM_CHECK(refusal.empty(), "cannot replay: " << refusal);
 }
 
@@ -125,10 +140,18 @@ int Replay::run() {
     proto::Envelope setup;
     *setup.mutable_setup() = trace_.setup(solid);
     setup.mutable_setup()->set_output_directory(options_.output_directory);
+    if (restart_step_ > 0) {
+      setup.mutable_setup()->set_restart_file(restart_participant_file_);
+      setup.mutable_setup()->set_restart_step(restart_step_);
+    }
     channel->send(setup);
     const proto::Ready ready =
         channel->expect(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).ready();
     const proto::Ready recorded_ready = trace_.ready(solid);
+    // A trace recorded from step A of an uninterrupted run holds the Ready of step 0; the
+    // restored participant reports the state of step A − 1, so only the interface is compared.
+    const bool restarted_from_elsewhere =
+        restart_step_ > 0 && trace_.setup(solid).restart_step() != restart_step_;
     bool ok = true;
     if (solid) {
       const auto& a = recorded_ready.interface();
@@ -143,12 +166,14 @@ int Replay::run() {
            comparison.compare_array(0, "Ready.interface.initial_velocities", to_vector(a.initial_velocities()),
                                     b.initial_velocities().data(), b.initial_velocities_size()) &&
            comparison.compare_scalars(0, "Ready.interface", {"node_mass"}, {a.node_mass()}, {b.node_mass()}) &&
-           comparison.compare_scalars(0, "Ready.solid_observables",
+           (restarted_from_elsewhere ||
+            comparison.compare_scalars(0, "Ready.solid_observables",
                                       trace::observable_columns(*proto::SolidObservables::descriptor()),
                                       trace::flatten_observables(recorded_ready.solid_observables()),
-                                      trace::flatten_observables(ready.solid_observables()));
+                                      trace::flatten_observables(ready.solid_observables())));
     } else {
-      ok = comparison.compare_scalars(0, "Ready.fluid_observables",
+      ok = restarted_from_elsewhere ||
+           comparison.compare_scalars(0, "Ready.fluid_observables",
                                       trace::observable_columns(*proto::FluidObservables::descriptor()),
                                       trace::flatten_observables(recorded_ready.fluid_observables()),
                                       trace::flatten_observables(ready.fluid_observables()));
@@ -171,7 +196,8 @@ int Replay::run() {
         s->set_want_observables(want);
         if (trace_.fluid_present()) {
           // SolidStep(n).fluid_forces = FluidForces(n−1).forces; zero before the first fluid step.
-          if (row == 0) a.assign(n3, 0.0);
+          if (row == 0 && restart_step_ > 0) a = restart_forces_;
+          else if (row == 0) a.assign(n3, 0.0);
           else trace_.read_array(trace::kForces, row - 1, a);
           s->mutable_fluid_forces()->Add(a.begin(), a.end());
         }
@@ -217,11 +243,11 @@ int Replay::run() {
                                           trace_.read_observables(observables_table, row),
                                           trace::flatten_observables(forces.observables()));
       }
-      if (ok) steps_done = step;
+      if (ok) steps_done = step - restart_step_;  // steps replayed (the trace may start after a checkpoint)
       if (!options_.quiet && wall.seconds() - last_report >= 10) {
         last_report = wall.seconds();
-        std::printf("replay: step %lld/%lld matched\n", static_cast<long long>(step),
-                    static_cast<long long>(trace_.rows()));
+        std::printf("replay: step %lld (%lld of %lld) matched\n", static_cast<long long>(step),
+                    static_cast<long long>(step - restart_step_), static_cast<long long>(trace_.rows()));
         std::fflush(stdout);
       }
     }
@@ -243,11 +269,11 @@ int Replay::run() {
     return kExitSuccess;
   } catch (const PeerGone& e) {
     std::printf("replay: FAILED: the replayed %s went away after step %lld: %s\n", process.c_str(),
-                static_cast<long long>(steps_done), e.what());
+                static_cast<long long>(steps_done + restart_step_), e.what());
     return kExitPeerGone;
   } catch (const std::exception& e) {
     finish(false, e.what());
-    std::printf("replay: FAILED after step %lld: %s\n", static_cast<long long>(steps_done), e.what());
+    std::printf("replay: FAILED after step %lld: %s\n", static_cast<long long>(steps_done + restart_step_), e.what());
     return kExitError;
   }
 }

@@ -25,6 +25,7 @@ struct ReplayOptions {
   double heartbeat_timeout_seconds = 5;
   double step_timeout_seconds = 0;
   bool quiet = false;
+  std::string restart_file;              // DIR/checkpoint_K.h5: start the participant at step K
 };
 
 class Replay {
@@ -47,6 +48,11 @@ class Replay {
 
   ReplayOptions options_;
   TraceReader trace_;
+  // With --restart: the checkpoint's step K, the participant's own file, and the forces the
+  // solid receives at step K+1 (the fluid's of step K).
+  std::int64_t restart_step_ = 0;
+  std::string restart_participant_file_;
+  std::vector<double> restart_forces_;
 };
 
 }  // namespace lbmlsm::coupler

@@ -26,6 +26,9 @@ int main(int argc, char** argv) {
   cli.add_option("connect-timeout", "SECONDS", "the participant must connect within this", "60");
   cli.add_option("step-timeout", "SECONDS", "fail if a step reply takes longer (0 = no limit)", "0");
   cli.add_option("heartbeat-timeout", "SECONDS", "declare a silent participant dead after this", "5");
+  cli.add_option("restart", "CHECKPOINT",
+                 "DIR/checkpoint_K.h5 of the recorded run: start the participant from step K (the trace "
+                 "must start at step K+1)", "");
   cli.add_flag("plan", "check that the trace can be replayed for SIDE, print what to start as JSON, and exit");
   cli.add_flag("quiet", "only the verdict");
   try {
@@ -44,6 +47,7 @@ int main(int argc, char** argv) {
     options.step_timeout_seconds = cli.get_double("step-timeout");
     options.heartbeat_timeout_seconds = cli.get_double("heartbeat-timeout");
     options.quiet = cli.flag("quiet");
+    options.restart_file = cli.get("restart");
     coupler::Replay replay(options);
     if (cli.flag("plan")) {
       std::printf("%s\n", replay.plan().dump().c_str());

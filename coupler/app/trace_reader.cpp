@@ -131,7 +131,7 @@ std::vector<std::string> TraceReader::observable_columns(const char* name) const
   return names;
 }
 
-std::string TraceReader::replay_refusal() const {
+std::string TraceReader::replay_refusal(std::int64_t first_step) const {
   std::ostringstream why;
   if (steps_.empty()) {
     why << "trace '" << path_ << "' holds no recorded step";
@@ -148,10 +148,11 @@ std::string TraceReader::replay_refusal() const {
   const std::string advice =
       "replay needs every step from step 1, because it starts the participant from its initial "
       "state; record with --record-every 1 and without --record-steps (or --record-steps 1:B). "
-      "Replaying from step A > 1 would need the participant's checkpoint at step A - 1 "
-      "(Setup.restart_file), which replay does not support yet";
-  if (first != 1) {
-    why << "trace '" << path_ << "' starts at step " << first << " (record_first = "
+      "to replay a trace from step A > 1 (--record-steps A:B), give the run's checkpoint of step "
+      "A - 1 with --restart DIR/checkpoint_{A-1}.h5";
+  if (first != first_step) {
+    why << "trace '" << path_ << "' starts at step " << first << ", the replay at step " << first_step
+        << " (record_first = "
         << trace::read_int_attribute(file_, "record_first") << ", record_every = "
         << trace::read_int_attribute(file_, "record_every") << "): " << advice;
     return why.str();

@@ -48,7 +48,7 @@ class TraceReader {
 
   /// Empty when the trace can be replayed from the initial state (steps 1..m without gaps);
   /// otherwise the reason it cannot.
-  std::string replay_refusal() const;
+  std::string replay_refusal(std::int64_t first_step = 1) const;
 
  private:
   std::vector<std::int64_t> read_int_column(const char* dataset) const;

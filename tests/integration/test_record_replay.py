@@ -36,6 +36,25 @@ class RecordReplay(unittest.TestCase):
         if cls.result.returncode != 0:
             print(cls.result.stdout, cls.result.stderr)
 
+    def test_replay_from_a_checkpoint(self):
+        # --record-steps 11:30 of a run that checkpoints at step 10: replay needs --restart.
+        out = os.path.join(self.dir, "checkpointed")
+        trace = os.path.join(self.dir, "trace-11-30.h5")
+        r = lbmlsm("run", SCENE, "--out", out, "--quiet", "--set", SMALL, "--set",
+                   "output { checkpoint_every: 10 }", "--record", trace, "--record-steps", "11:30")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        r = lbmlsm("replay", trace, "--side", "fluid")
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("--restart DIR/checkpoint_{A-1}.h5", r.stderr)
+        for side in ("fluid", "solid"):
+            r = lbmlsm("replay", trace, "--side", side, "--restart", os.path.join(out, "checkpoint_10.h5"))
+            self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+            self.assertEqual(last_line(r.stdout), "replay: matched 20 steps bit for bit (max |diff| = 0)")
+        # A checkpoint of another step does not fit the trace.
+        r = lbmlsm("replay", trace, "--side", "fluid", "--restart", os.path.join(out, "checkpoint_20.h5"))
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("starts at step 11, the replay at step 21", r.stderr)
+
     def tampered(self, name, row, index, component, change):
         """A copy of the trace with one value of /fluid_forces/forces changed by `change`."""
         path = os.path.join(self.dir, name)
