@@ -1,5 +1,7 @@
 // coupler: the control process of an lbmlsm co-simulation. It includes neither solver: it speaks
 // only the protocol of proto/coupling.proto (docs/protocol.md).
+#include <malloc.h>
+
 #include <cstdio>
 
 #include "co_simulation.hpp"
@@ -10,6 +12,12 @@
 #include "lbmlsm/common/scene.hpp"
 
 int main(int argc, char** argv) {
+  // Every step the coupler parses and builds messages of several MB (the interface arrays at
+  // paper scale). Keep such buffers on the heap for reuse instead of letting glibc map and unmap
+  // them per step: the fresh pages' faults and clearing cost ~10 ms per paper-scale step
+  // (measured with perf; docs/performance.md).
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum (64-bit)
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   using namespace lbmlsm;
   CommandLine cli("coupler",
                   "Coordinates an lbmlsm co-simulation: binds one endpoint per solver process,\n"
