@@ -9,6 +9,7 @@ add_library(lbmlsm_coupling
   src/checkpoint_file.cpp
   src/command_line.cpp
   src/field_series_file.cpp
+  src/hdf5_attribute.cpp
   src/json_object.cpp
   src/participant.cpp
   src/scene.cpp

@@ -61,20 +61,6 @@ std::vector<double> flatten_observables(const pb::Message& message) {
   return out;
 }
 
-void write_string_attribute(hid_t object, const std::string& name, const std::string& value) {
-  hid_t type = H5Tcopy(H5T_C_S1);
-  H5Tset_size(type, value.empty() ? 1 : value.size());
-  H5Tset_strpad(type, H5T_STR_NULLTERM);
-  hid_t space = H5Screate(H5S_SCALAR);
-  if (H5Aexists(object, name.c_str()) > 0) H5Adelete(object, name.c_str());
-  hid_t attribute = H5Acreate2(object, name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT);
-  LBMLSM_CHECK(attribute >= 0, "cannot create HDF5 attribute " << name);
-  H5Awrite(attribute, type, value.empty() ? "" : value.c_str());
-  H5Aclose(attribute);
-  H5Sclose(space);
-  H5Tclose(type);
-}
-
 namespace {
 template <class T>
 void write_scalar_attribute(hid_t object, const std::string& name, hid_t file_type, hid_t memory_type,

@@ -17,6 +17,8 @@
 
 #include <google/protobuf/message.h>
 
+#include "lbmlsm/common/hdf5_attribute.hpp"
+
 namespace lbmlsm::coupler::trace {
 
 inline constexpr const char* kFormat = "lbmlsm-trace";
@@ -48,7 +50,7 @@ std::vector<std::string> observable_columns(const google::protobuf::Descriptor& 
 std::vector<double> flatten_observables(const google::protobuf::Message& message);
 
 // HDF5 helpers (throw lbmlsm::Error naming the object on failure).
-void write_string_attribute(hid_t object, const std::string& name, const std::string& value);
+using ::lbmlsm::write_string_attribute;  // lbmlsm/common/hdf5_attribute.hpp
 void write_int_attribute(hid_t object, const std::string& name, long long value);
 void write_double_attribute(hid_t object, const std::string& name, double value);
 bool has_attribute(hid_t object, const std::string& name);

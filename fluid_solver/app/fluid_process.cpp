@@ -14,6 +14,7 @@
 #include "lbmlsm/common/participant.hpp"
 #include "lbmlsm/common/scene.hpp"
 #include "lbmlsm/common/stopwatch.hpp"
+#include "lbmlsm/common/vec3.hpp"
 #include "lbmlsm/fluid/d3q19.hpp"
 #include "lbmlsm/fluid/fast_fluid_lattice.hpp"
 #include "lbmlsm/fluid/reference_fluid_lattice.hpp"
@@ -21,14 +22,6 @@
 namespace lbmlsm::fluid {
 
 namespace {
-
-Eigen::Vector3d to_eigen(const proto::Vec3& v) { return {v.x(), v.y(), v.z()}; }
-
-void set_vec3(proto::Vec3* out, const Eigen::Vector3d& v) {
-  out->set_x(v.x());
-  out->set_y(v.y());
-  out->set_z(v.z());
-}
 
 std::string str(double v) {
   std::ostringstream s;

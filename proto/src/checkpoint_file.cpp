@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "lbmlsm/common/check.hpp"
+#include "lbmlsm/common/hdf5_attribute.hpp"
 
 namespace lbmlsm {
 
@@ -92,16 +93,7 @@ void CheckpointFile::set_attribute(const std::string& name, std::int64_t value) 
 }
 
 void CheckpointFile::set_attribute(const std::string& name, const std::string& value) {
-  hid_t type = H5Tcopy(H5T_C_S1);
-  H5Tset_size(type, value.size() + 1);  // room for the terminator of H5T_STR_NULLTERM
-  H5Tset_strpad(type, H5T_STR_NULLTERM);
-  hid_t space = H5Screate(H5S_SCALAR);
-  hid_t attribute = H5Acreate2(file_, name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT);
-  LBMLSM_CHECK(attribute >= 0, "cannot create attribute " << name << " in '" << path_ << "'");
-  H5Awrite(attribute, type, value.c_str());
-  H5Aclose(attribute);
-  H5Sclose(space);
-  H5Tclose(type);
+  write_string_attribute(file_, name, value);
 }
 
 void CheckpointFile::link_external(const std::string& name, const std::string& file,

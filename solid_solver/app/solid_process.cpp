@@ -10,22 +10,11 @@
 #include "lbmlsm/common/participant.hpp"
 #include "lbmlsm/common/scene.hpp"
 #include "lbmlsm/common/stopwatch.hpp"
+#include "lbmlsm/common/vec3.hpp"
 #include "lbmlsm/solid/shell_lattice.hpp"
 #include "lbmlsm/solid/spring_network.hpp"
 
 namespace lbmlsm::solid {
-
-namespace {
-
-Eigen::Vector3d to_eigen(const proto::Vec3& v) { return {v.x(), v.y(), v.z()}; }
-
-void set_vec3(proto::Vec3* out, const Eigen::Vector3d& v) {
-  out->set_x(v.x());
-  out->set_y(v.y());
-  out->set_z(v.z());
-}
-
-}  // namespace
 
 SolidModelSetup build_solid_model(const proto::Scenario& scenario, bool fluid_present) {
   Stopwatch clock;
