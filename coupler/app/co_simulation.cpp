@@ -89,18 +89,15 @@ void check_finite_message(const google::protobuf::Message& message, const std::s
 void check_finite_array(const google::protobuf::RepeatedField<double>& values, const char* field,
                         const std::string& process, std::int64_t step,
                         const google::protobuf::RepeatedField<std::int64_t>& node_ids) {
-  const double* v = values.data();
-  const int n = values.size();
-  for (int k = 0; k < n; ++k) {
-    if (std::isfinite(v[k])) continue;
-    const int node = k / 3;
-    std::ostringstream s;
-    s << process << " sent a non-finite " << field << " value (" << v[k] << ") at step " << step
-      << " for interface node " << (node < node_ids.size() ? node_ids[node] : node) << " (index "
-      << node << "), component " << "xyz"[k % 3]
-      << "; the run is numerically unstable, stopped at this step";
-    throw Error(s.str());
-  }
+  const int k = first_non_finite_index(values);
+  if (k < 0) return;
+  const int node = k / 3;
+  std::ostringstream s;
+  s << process << " sent a non-finite " << field << " value (" << values[k] << ") at step " << step
+    << " for interface node " << (node < node_ids.size() ? node_ids[node] : node) << " (index "
+    << node << "), component " << "xyz"[k % 3]
+    << "; the run is numerically unstable, stopped at this step";
+  throw Error(s.str());
 }
 
 }  // namespace

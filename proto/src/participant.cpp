@@ -125,17 +125,19 @@ std::optional<proto::Envelope> Participant::next_step(proto::Envelope::BodyCase 
   return request;
 }
 
+int first_non_finite_index(const google::protobuf::RepeatedField<double>& values) {
+  const double* v = values.data();
+  for (int i = 0; i < values.size(); ++i)
+    if (!std::isfinite(v[i])) return i;
+  return -1;
+}
+
 void check_finite_input(const char* field, const google::protobuf::RepeatedField<double>& values,
                         std::int64_t step) {
-  const double* v = values.data();
-  for (int i = 0; i < values.size(); ++i) {
-    if (!std::isfinite(v[i])) {
-      LBMLSM_CHECK(false, "protocol error: non-finite input " << field << "[" << i << "] = " << v[i]
-                                                              << " (interface node " << i / 3
-                                                              << ", component " << "xyz"[i % 3]
-                                                              << ") at step " << step);
-    }
-  }
+  const int i = first_non_finite_index(values);
+  LBMLSM_CHECK(i < 0, "protocol error: non-finite input " << field << "[" << i << "] = " << values[i]
+                                                          << " (interface node " << i / 3 << ", component "
+                                                          << "xyz"[i % 3] << ") at step " << step);
 }
 
 void add_participant_options(CommandLine& cli, const std::string& what) {

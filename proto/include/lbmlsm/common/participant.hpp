@@ -79,6 +79,10 @@ int run_participant(const std::string& name, proto::Role role, const std::string
                     const std::function<int(Participant& link, const proto::Setup& setup,
                                             std::int64_t& steps_done)>& body);
 
+/// Index of the first NaN/Inf in `values`, or −1 when all are finite (one pass; the coupler's
+/// checks of exchanged arrays use it too).
+int first_non_finite_index(const google::protobuf::RepeatedField<double>& values);
+
 /// Throws lbmlsm::Error naming `field`, the index, interface node and component of the first
 /// NaN/Inf in a node-major 3n array received at `step`.
 void check_finite_input(const char* field, const google::protobuf::RepeatedField<double>& values,
