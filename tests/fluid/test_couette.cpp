@@ -59,16 +59,31 @@ TEST_P(CouetteTest, LinearProfileAndWallShearStress) {
   const double stress = eta * U / L;
   const double top_error = std::abs(-top.y() / area - stress) / stress;
   const double bottom_error = std::abs(bottom.y() / area - stress) / stress;
+  const double normal = std::abs(top.x()) / area;
   std::printf(
-      "[couette %s eta=%.4f] max |u_y - U(x-1/2)/L|/U = %.2e; wall stress: moving %.6e, "
-      "fixed %.6e, eta U/L = %.6e (rel. errors %.2e, %.2e)\n",
+      "[couette %s eta=%.4f] max |u_y - U(x-1/2)/L|/U = %.2e; wall stress: moving %.9e, "
+      "fixed %.9e, eta U/L = %.9e (rel. errors %.2e, %.2e); normal force per area / stress "
+      "%.2e\n",
       test::kernel_label(kernel).c_str(), eta, profile_error, -top.y() / area, bottom.y() / area,
-      stress, top_error, bottom_error);
-  EXPECT_LT(profile_error, 1e-3);
-  EXPECT_LT(top_error, 0.01);
-  EXPECT_LT(bottom_error, 0.01);
-  // Normal forces: the pressure excess is zero at ρ_0 (Eq. 15), so only O(U²) remains.
-  EXPECT_LT(std::abs(top.x()) / area, 1e-3 * stress);
+      stress, top_error, bottom_error, normal / stress);
+  // Couette flow is an exact steady state of the linearised lattice (Eqs. 1, 5, 6, 12 with
+  // half-way walls: the linear profile has no second derivative, so no discretisation error
+  // enters), so what remains is (a) the slowest transient, exp(−25) = 1.4e-11 of U after the 25
+  // e-folding times run here, (b) round-off, and (c) for λ ≠ −1 only, a nonlinear correction of
+  // relative order U² (the lattice's O(Ma²) compressibility/cubic-velocity error; at λ = −1 the
+  // stress is reset to equilibrium every step and it vanishes). Measured at U = 0.01:
+  // profile 8.8e-12 (η = 1/6, both kernels), 2.62e-6 (η = 7/6), 4.22e-7 (η = 0.02); the last two
+  // fall exactly 100-fold at U = 0.001 (2.62e-8, 4.22e-9), i.e. they are (c), ≤ 0.027 U².
+  // Bound: 1e-10 (7× the transient) + 0.04 U². The wall stress shows no (c): measured ≤ 2.9e-11
+  // for every η (the transient plus round-off); bound 3e-10. A 1 % error in λ(η) moves the
+  // stress by ≥ 1 %.
+  EXPECT_LT(profile_error, 1e-10 + 0.04 * U * U);
+  EXPECT_LT(top_error, 3e-10);
+  EXPECT_LT(bottom_error, 3e-10);
+  // Normal forces: the pressure excess is zero at ρ_0 (Eq. 15), so only the transient and the
+  // O(U²) density change remain: measured ≤ 6.8e-10 of the stress at λ = −1, 4.7e-8 at η = 0.02
+  // (where the stress itself is small); bound 5e-7 (10×).
+  EXPECT_LT(normal, 5e-7 * stress);
 }
 
 INSTANTIATE_TEST_SUITE_P(
