@@ -2,6 +2,10 @@
 // and the fast kernel's AA layouts under conversion.
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
+#include <cstdio>
+
 #include "fluid_test_support.hpp"
 #include "lbmlsm/fluid/collision.hpp"
 
@@ -26,7 +30,20 @@ TEST_P(NodeConversionTest, CreatedNodeHasStatedMomentsAndAccountsMass) {
   const double m0 = lattice->total_mass();
   const Eigen::Vector3d p0 = lattice->total_momentum();
   const double rho = lattice->mean_neighbour_density(hole);
-  EXPECT_NEAR(rho, 1.0, 0.1);
+  // All 18 neighbours of the hole are fluid: the mean of their Σ_i f_i, summed here from the
+  // distributions (random, ρ = 1 ± 5 %, each f_i ± 10 %). Same summation order as the lattice
+  // up to the order of the f_i: round-off only, measured ≤ 5.6e-16 (2.5 ulp); bound 2e-15. A
+  // 1 % error would be 1e-2, and ρ_0 = 1 misses by 6.8e-4 and 3.1e-3 here.
+  double sum = 0.0;
+  for (int i = 1; i < D3Q19::Q; ++i) {
+    std::array<double, D3Q19::Q> g{};
+    lattice->get_distributions(grid.neighbour(hole, i), g.data());
+    for (double x : g) sum += x;
+  }
+  std::printf("[ conversion ] mean neighbour density %.17f, |mean - sum/18| = %.2e\n", rho,
+              std::abs(rho - sum / 18.0));
+  EXPECT_NEAR(rho, sum / 18.0, 2e-15);
+  EXPECT_GT(std::abs(rho - 1.0), 1e-4);  // the random state is not at ρ_0
   const Eigen::Vector3d v(0.02, -0.03, 0.01);
   const MassMomentum created = lattice->convert_to_fluid(hole, rho, v);
   EXPECT_EQ(lattice->node_type(hole), NodeType::FLUID);
@@ -63,6 +80,38 @@ TEST_P(NodeConversionTest, CreatedNodeHasStatedMomentsAndAccountsMass) {
   EXPECT_THROW(lattice->convert_to_solid(gone), Error);
   lattice->update_geometry();
   EXPECT_NO_THROW(lattice->step());
+}
+
+TEST(NodeConversion, MeanNeighbourDensityCountsFluidNeighboursOnlyAndFallsBackToRho0) {
+  // A 3×3×3 solid block in a random fluid: its centre has no fluid neighbour, so the mean is
+  // the reference density ρ_0 (exactly); a face centre of the block has 5 fluid neighbours
+  // among its 18 (e_i with a component along the outward normal), an edge centre 9: the mean
+  // must be over those only.
+  const Grid grid(9, 9, 9);
+  const double rho0 = 1.3;
+  auto lattice = make_lattice(Kernel::Fast, grid, rho0, RelaxationParameters{-0.8, -1.2});
+  for (int z = 3; z <= 5; ++z)
+    for (int y = 3; y <= 5; ++y)
+      for (int x = 3; x <= 5; ++x) lattice->set_node_type(grid.index(x, y, z), NodeType::SOLID);
+  lattice->update_geometry();
+  test::randomise(*lattice, 13);
+  EXPECT_EQ(lattice->mean_neighbour_density(grid.index(4, 4, 4)), rho0);
+  for (const Index node : {grid.index(3, 4, 4), grid.index(3, 3, 4)}) {
+    double sum = 0.0;
+    int count = 0;
+    for (int i = 1; i < D3Q19::Q; ++i) {
+      const Index nb = grid.neighbour(node, i);
+      const auto c = grid.coordinates(nb);
+      const bool inside = c[0] >= 3 && c[0] <= 5 && c[1] >= 3 && c[1] <= 5 && c[2] >= 3 && c[2] <= 5;
+      if (inside) continue;
+      std::array<double, D3Q19::Q> g{};
+      lattice->get_distributions(nb, g.data());
+      for (double x : g) sum += x;
+      ++count;
+    }
+    EXPECT_EQ(count, node == grid.index(3, 4, 4) ? 5 : 9);
+    EXPECT_NEAR(lattice->mean_neighbour_density(node), sum / count, 2e-15);  // round-off, as above
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Kernels, NodeConversionTest,

@@ -5,10 +5,12 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -390,10 +392,45 @@ TEST(ShellCoupling, CreatedNodesGetNeighbourDensityAndWallVelocityDestroyedAreRe
     const CouplingStepReport r = coupling.prepare_step(x.data(), v.data());
     expect_classification(*lattice, x);
 
+    // Layers of creation, reconstructed from the node types before and after the step (the rule
+    // of Sec. II C as prepare_step() applies it): layer 1 = freed nodes with a fluid neighbour
+    // that survived the step; layer m = the remaining freed nodes with a neighbour in a layer
+    // < m. A layer's densities are taken before any of its nodes is converted, so a node of
+    // layer m gets the mean density of its neighbours that were fluid then: the surviving old
+    // fluid nodes (layer 0) and the nodes of layers 1 … m−1. For a node without an old fluid
+    // neighbour (m ≥ 2) that is the mean over earlier created nodes only.
+    constexpr int kNotFluid = std::numeric_limits<int>::max();
+    std::vector<int> layer(static_cast<std::size_t>(grid.size()), kNotFluid);
+    for (Index n = 0; n < grid.size(); ++n) {
+      const auto u = static_cast<std::size_t>(n);
+      if (before[u] == NodeType::FLUID && lattice->node_type(n) == NodeType::FLUID) layer[u] = 0;
+    }
+    int layers = 0;
+    for (bool grew = true; grew;) {
+      grew = false;
+      const int next = layers + 1;
+      for (Index n = 0; n < grid.size(); ++n) {
+        const auto u = static_cast<std::size_t>(n);
+        if (!(before[u] == NodeType::SOLID && lattice->node_type(n) == NodeType::FLUID) ||
+            layer[u] != kNotFluid)
+          continue;
+        for (int i = 1; i < D3Q19::Q; ++i) {
+          if (layer[static_cast<std::size_t>(grid.neighbour(n, i))] < next) {
+            layer[u] = next;  // (< next: nodes assigned in this sweep do not count)
+            grew = true;
+            break;
+          }
+        }
+      }
+      if (grew) layers = next;
+    }
+    EXPECT_EQ(r.creation_layers, layers);
+
     // Destroyed: FLUID → SOLID, reported exactly (same ascending order of summation).
     MassMomentum destroyed;
     Index n_destroyed = 0, n_created = 0, n_inactivated = 0, n_second_layer = 0;
     MassMomentum created;
+    double worst_density[2] = {0.0, 0.0};  // first layer, later layers
     for (Index n = 0; n < grid.size(); ++n) {
       const auto u = static_cast<std::size_t>(n);
       const NodeType now = lattice->node_type(n);
@@ -409,30 +446,32 @@ TEST(ShellCoupling, CreatedNodesGetNeighbourDensityAndWallVelocityDestroyedAreRe
       }
       if (before[u] == NodeType::SOLID && now == NodeType::FLUID) {
         ++n_created;
-        // Expected density: mean over the fluid neighbours that existed before this step
-        // (first layer); nodes of a later layer also see the earlier layers' created nodes.
+        ASSERT_NE(layer[u], kNotFluid) << "a created node outside every creation layer";
+        // Expected density: the mean over the neighbours fluid when its layer was created; the
+        // densities of old nodes are those recorded before the step, of created nodes the
+        // ρ = Σ f_i they were given (no step has run since).
         double sum = 0;
         int count = 0;
         for (int i = 1; i < D3Q19::Q; ++i) {
           const Index nb = grid.neighbour(n, i);
-          if (before[static_cast<std::size_t>(nb)] == NodeType::FLUID &&
-              lattice->node_type(nb) == NodeType::FLUID) {
-            sum += rho[static_cast<std::size_t>(nb)];
+          const auto w = static_cast<std::size_t>(nb);
+          if (layer[w] < layer[u]) {
+            sum += layer[w] == 0 ? rho[w] : lattice->density(nb);
             ++count;
           }
         }
+        ASSERT_GT(count, 0);
+        if (layer[u] >= 2) ++n_second_layer;
         bool found = false;
         const Eigen::Vector3d vw = brute_eq13(grid.position(n), x, v, D, nullptr, &found);
         ASSERT_TRUE(found);
         std::array<double, D3Q19::Q> f{};
         lattice->get_distributions(n, f.data());
         const Moments mo = moments(f.data());
-        if (count > 0) {
-          EXPECT_NEAR(mo.density, sum / count, 1e-14);
-        } else {
-          ++n_second_layer;
-          EXPECT_NEAR(mo.density, 1.0, 0.2);
-        }
+        const double err = std::abs(mo.density - sum / count);
+        double& worst = worst_density[layer[u] >= 2 ? 1 : 0];
+        worst = std::max(worst, err);
+        EXPECT_LT(err, 2e-15) << "layer " << layer[u];  // see below
         EXPECT_LT((mo.momentum / mo.density - vw).norm(), 1e-15);  // Eq. (3) at v_wall
         // The node is at equilibrium: Π = ρ c_f² I + ρ v v (Eq. 4).
         const Eigen::Matrix3d pi = mo.density * D3Q19::cs2 * Eigen::Matrix3d::Identity() +
@@ -442,6 +481,13 @@ TEST(ShellCoupling, CreatedNodesGetNeighbourDensityAndWallVelocityDestroyedAreRe
         created.momentum += mo.momentum;
       }
     }
+    // ρ ≈ 1: the mean and Σ f_i of the new node's f_eq differ by round-off only (measured
+    // max |error| ≤ 5.6e-16 = 2.5 ulp in both kinds of layer, printed below); bound 2e-15.
+    // The densities are random (±5 % and ±10 % per f_i), so ρ_0 = 1 would miss by ~1e-2, as
+    // would a 1 % error in the created density.
+    std::printf("[ creation ] shift %.2f: max |rho - mean of the neighbours fluid at creation| = "
+                "%.2e (first layer), %.2e (later layers)\n",
+                dx, worst_density[0], worst_density[1]);
     EXPECT_EQ(r.destroyed, n_destroyed);
     EXPECT_EQ(r.created, n_created);
     EXPECT_EQ(r.inactivated, n_inactivated);
@@ -590,9 +636,12 @@ TEST(ShellCoupling, MassAndMomentumBalanceOfOscillatingShell) {
     for (std::size_t j = 0; j < offsets.size(); ++j) nodes += at(f, j);
     EXPECT_LT((nodes - fbar).norm(), 1e-12 * force_scale);
   }
-  EXPECT_LT(worst_mass, 1e-13);
-  EXPECT_LT(worst_momentum, 1e-13);
-  EXPECT_LT(worst_rest, 1e-14);  // Σ 2ρ0 a_i e_i vanishes for a closed region (see header)
+  // Round-off of sums over the ~3000 fluid nodes (and ~19 f_i each): ~√N ε ≈ 6e-15 relative.
+  // Measured: mass 6.6e-15, momentum 7.0e-16, rest-momentum sum 3.2e-17; bounds 3e-14, 5e-15,
+  // 3e-16 (4.5×, 7×, 10×).
+  EXPECT_LT(worst_mass, 3e-14);
+  EXPECT_LT(worst_momentum, 5e-15);
+  EXPECT_LT(worst_rest, 3e-16);  // Σ 2ρ0 a_i e_i vanishes for a closed region (see header)
   EXPECT_GT(created, 0);
   EXPECT_GT(destroyed, 0);
   std::printf("[ balance ] max relative residuals: mass %.2e, momentum %.2e, rest-momentum sum "
