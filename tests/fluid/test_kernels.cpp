@@ -2,6 +2,7 @@
 // the momentum balance of the link forces (Eq. 14), and agreement of the fast kernel with the
 // reference kernel to round-off on random states with walls, moving walls and vacuum.
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <random>
 
@@ -93,50 +94,89 @@ TEST_P(KernelTest, LinkForcesBalanceTheFluidMomentumChange) {
 INSTANTIATE_TEST_SUITE_P(Kernels, KernelTest, ::testing::Values(Kernel::Reference, Kernel::Fast),
                          [](const auto& info) { return test::kernel_label(info.param); });
 
+/// Sets the OpenMP thread count for its lifetime and restores the previous one.
+class ScopedThreads {
+ public:
+  explicit ScopedThreads(int threads) : saved_(omp_get_max_threads()) {
+    omp_set_num_threads(threads);
+  }
+  ~ScopedThreads() { omp_set_num_threads(saved_); }
+  ScopedThreads(const ScopedThreads&) = delete;
+  ScopedThreads& operator=(const ScopedThreads&) = delete;
+
+ private:
+  int saved_;
+};
+
 // The fast kernel against the reference kernel, step by step (both AA layouts), with fixed and
-// moving walls, vacuum, λ ≠ −1. `grid` above 32768 fluid nodes also runs the OpenMP path.
-void expect_kernels_agree(const Grid& grid, int steps, bool threaded) {
+// moving walls, vacuum, λ ≠ −1. With `threads` = 2 (and above parallel_threshold fluid nodes,
+// asserted) the fast kernel runs its OpenMP path on 2 threads, and a second fast lattice runs
+// the same steps on 1 thread: the two must agree bit for bit (each node's collision and each
+// link's bounce-back are computed by one thread, with no reductions), and both follow the
+// reference to round-off.
+void expect_kernels_agree(const Grid& grid, int steps, int threads) {
   const RelaxationParameters r{-1.6, -0.2};
   ReferenceFluidLattice ref(grid, 1.0, r);
   FastFluidLattice fast(grid, 1.0, r);
-  build_obstacles(ref, 21);
-  build_obstacles(fast, 21);
-  test::randomise(ref, 22);
-  test::randomise(fast, 22);
+  FastFluidLattice serial(grid, 1.0, r);
+  for (FluidLattice* l : {static_cast<FluidLattice*>(&ref), static_cast<FluidLattice*>(&fast),
+                          static_cast<FluidLattice*>(&serial)}) {
+    build_obstacles(*l, 21);
+    test::randomise(*l, 22);
+  }
   ASSERT_EQ(ref.boundary_links().size(), fast.boundary_links().size());
-  ASSERT_EQ(fast.fluid_node_count() > FastFluidLattice::parallel_threshold, threaded);
+  ASSERT_EQ(fast.fluid_node_count() > FastFluidLattice::parallel_threshold, threads > 1);
   ASSERT_EQ(test::relative_difference(fast, ref), 0.0);
   for (int s = 0; s < steps; ++s) {
     random_wall_velocities(ref, 40 + static_cast<std::uint64_t>(s));
     random_wall_velocities(fast, 40 + static_cast<std::uint64_t>(s));
+    random_wall_velocities(serial, 40 + static_cast<std::uint64_t>(s));
     ref.step();
-    fast.step();
+    {
+      const ScopedThreads scoped(threads);
+      ASSERT_EQ(omp_get_max_threads(), threads);
+      int team = 0;
+#pragma omp parallel
+      {
+#pragma omp single
+        team = omp_get_num_threads();
+      }
+      ASSERT_EQ(team, threads) << "the OpenMP runtime did not grant the threads";
+      fast.step();
+    }
+    {
+      const ScopedThreads scoped(1);
+      serial.step();
+    }
     EXPECT_EQ(fast.swapped_layout(), s % 2 == 0);
     const double diff = test::relative_difference(fast, ref);
     EXPECT_LT(diff, 1e-13) << "step " << s;
     EXPECT_GT(diff, 0.0) << "identical to the last bit: the test may not compare two kernels";
+    EXPECT_EQ(test::relative_difference(fast, serial), 0.0)
+        << "step " << s << ": " << threads << " threads and 1 thread differ";
     double force_diff = 0.0, force_scale = 0.0;
     for (std::size_t l = 0; l < ref.boundary_links().size(); ++l) {
       force_diff = std::max(
           force_diff,
           (fast.boundary_links()[l].force - ref.boundary_links()[l].force).cwiseAbs().maxCoeff());
       force_scale = std::max(force_scale, ref.boundary_links()[l].force.cwiseAbs().maxCoeff());
+      ASSERT_EQ(fast.boundary_links()[l].force, serial.boundary_links()[l].force) << "step " << s;
     }
     EXPECT_LT(force_diff, 1e-13 * force_scale) << "step " << s;
   }
 }
 
 TEST(FastKernel, AgreesWithReferenceOnSmallLattice) {
-  expect_kernels_agree(Grid(12, 10, 8), 7, false);
+  expect_kernels_agree(Grid(12, 10, 8), 7, 1);
 }
 
 TEST(FastKernel, AgreesWithReferenceOnThreadedLattice) {
-  expect_kernels_agree(Grid(48, 32, 30), 3, true);
+  expect_kernels_agree(Grid(48, 32, 30), 3, 2);
 }
 
 TEST(FastKernel, AgreesWithReferenceOnDegenerateDimensions) {
   // One- and two-node periodic dimensions make nodes their own neighbours.
-  expect_kernels_agree(Grid(7, 1, 2), 5, false);
+  expect_kernels_agree(Grid(7, 1, 2), 5, 1);
 }
 
 }  // namespace
