@@ -324,6 +324,33 @@ ShellRun run_shell(int threads, bool rebuild_every_step, int steps, double skin 
     for (const BoundaryLink& l : lattice->boundary_links()) vb.push_back(l.wall_velocity);
     run.wall_velocities.push_back(vb);
     run.forces.push_back(f);
+    if (check_sums && threads == 1 && s == 1) {
+      // Eq. (16) by brute force over all (link, LSM node) pairs: F_j = Σ_b F_b d_jb⁻² /
+      // Σ_k d_kb⁻² over the nodes within D of r_b. The code sums in its own (blocked) order, so
+      // the two differ by round-off: measured 3.8e-16 of max |F_b|, bound 3e-15. An exponent
+      // 2 → 2.02 in Eq. (16), even normalised consistently, changes F_j by ~1e-3 of F_b.
+      const std::vector<BoundaryLink>& links = lattice->boundary_links();
+      std::vector<Eigen::Vector3d> brute(offsets.size(), Eigen::Vector3d::Zero());
+      double force_max = 0.0;
+      for (const BoundaryLink& l : links) {
+        double sum = 0.0;
+        for (std::size_t j = 0; j < offsets.size(); ++j) {
+          const double d2 = (at(x, j) - l.midpoint).squaredNorm();
+          if (d2 <= D * D) sum += 1.0 / d2;
+        }
+        for (std::size_t j = 0; j < offsets.size(); ++j) {
+          const double d2 = (at(x, j) - l.midpoint).squaredNorm();
+          if (d2 <= D * D) brute[j] += l.force * (1.0 / d2 / sum);
+        }
+        force_max = std::max(force_max, l.force.cwiseAbs().maxCoeff());
+      }
+      double worst = 0.0;
+      for (std::size_t j = 0; j < offsets.size(); ++j)
+        worst = std::max(worst, (at(f, j) - brute[j]).cwiseAbs().maxCoeff());
+      std::printf("[ eq16 ] max |F_j - brute force| / max |F_b| = %.2e over %zu nodes, %zu links\n",
+                  worst / force_max, offsets.size(), links.size());
+      EXPECT_LT(worst, 3e-15 * force_max);
+    }
     if (check_sums) {
       Eigen::Vector3d nodes = Eigen::Vector3d::Zero(), scale = Eigen::Vector3d::Zero();
       for (std::size_t j = 0; j < offsets.size(); ++j) nodes += at(f, j);
