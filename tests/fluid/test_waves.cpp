@@ -100,7 +100,7 @@ ShearResult measure_shear_wave(Kernel kernel, double eta, int length) {
 // Tolerance of the measured rate against the exact lattice rate: the fit sees a pure exponential
 // up to the O(U²) = 1e-8 nonlinearity (j_y is odd in U, so the first correction is relative
 // O(U²)) and round-off; measured ≤ 1e-7 (see the printed errors). A 1 % error in λ(η)
-// changes the rate by ≥ 1 % (by 2 % at λ = −1, by 1.3 % at λ = −1/4).
+// changes the rate by ≥ 1 % (measured: 2.0 % at λ = −1, 1.15 % at λ = −1/4).
 constexpr double kShearTolerance = 5e-11;
 
 struct ShearCase {
