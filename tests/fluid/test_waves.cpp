@@ -115,9 +115,10 @@ TEST_P(ShearWaveTest, DecayRateIsKinematicViscosityTimesKSquared) {
   const auto [kernel, eta, length] = GetParam();
   const ShearResult r = measure_shear_wave(kernel, eta, length);
   EXPECT_LT(std::abs(r.rate / r.lattice_rate - 1.0), kShearTolerance);
-  // At λ = −1 the lattice rate is ν k² (1 − k⁴/540 + O(k⁶)): 2.76e-6 low at L = 32.
+  // At λ = −1 the lattice rate is ν k² (1 − k⁴/540 + O(k⁶)): 2.76e-6 low at L = 32, of which
+  // the O(k⁶) remainder is 9.5e-9 (from the exact −ln((2 + cos k)/3)); bound 3e-8.
   const double k = 2.0 * M_PI / length;
-  EXPECT_NEAR(r.rate / r.nu_k2 - 1.0, -std::pow(k, 4) / 540.0, 1e-8 + kShearTolerance);
+  EXPECT_NEAR(r.rate / r.nu_k2 - 1.0, -std::pow(k, 4) / 540.0, 3e-8);
 }
 
 INSTANTIATE_TEST_SUITE_P(Cases, ShearWaveTest,
