@@ -1,6 +1,12 @@
 // Scene loading: syntax errors and typos name file:line:column and the field; --set fragments
-// merge over the file; semantic errors name the field and where it was written.
+// merge over the file; semantic errors name the field and where it was written. Every scene in
+// scenarios/ is valid, and the paper scenes hold the paper's parameters.
 #include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <functional>
 
 #include "lbmlsm/common/scene.hpp"
 
@@ -80,9 +86,128 @@ TEST(Scene, MissingFileIsNamed) {
   EXPECT_NE(message.find("/nonexistent/x.textproto"), std::string::npos) << message;
 }
 
+namespace {
+// Every scene file under scenarios/, found by listing the directory (a new scene is validated
+// without editing this test).
+std::vector<std::filesystem::path> repository_scenes() {
+  std::vector<std::filesystem::path> paths;
+  for (const auto& entry : std::filesystem::directory_iterator(LBMLSM_SCENARIO_DIR))
+    if (entry.path().extension() == ".textproto") paths.push_back(entry.path());
+  std::sort(paths.begin(), paths.end());
+  return paths;
+}
+
+lbmlsm::proto::Scenario repository_scene(const std::string& name) {
+  return lbmlsm::load_scene(std::string(LBMLSM_SCENARIO_DIR) + "/" + name).scenario();
+}
+
+// c_s = sqrt(6E / 5 rho_s) for this network (nu = 1/4, paper Sec. III A) and c_f = 1/sqrt(3):
+// written out here, not taken from the solver.
+double sound_speed_ratio(const lbmlsm::proto::Shell& shell) {
+  return std::sqrt(6.0 * shell.young_modulus() / (5.0 * shell.density())) * std::sqrt(3.0);
+}
+
+// The scenes write 1/6 and 1/9 with 16 significant digits: the parsed double is within one ulp
+// (2.8e-17 for 1/6, 1.4e-17 for 1/9) of the exact fraction; 1e-16 is about 4 ulps.
+constexpr double kSixteenDigits = 1e-16;
+}  // namespace
+
 TEST(Scene, RepositoryScenesAreValid) {
-  for (const char* name : {"breathing_vacuo.textproto"}) {
-    const std::string path = std::string(LBMLSM_SCENARIO_DIR) + "/" + name;
-    EXPECT_NO_THROW(validate_scene(lbmlsm::load_scene(path))) << path;
+  const auto paths = repository_scenes();
+  // The four scenes of docs/scenarios.md must be among them (a renamed or deleted scene fails).
+  std::vector<std::string> names;
+  for (const auto& path : paths) names.push_back(path.filename().string());
+  for (const char* expected : {"breathing_filled.textproto", "breathing_vacuo.textproto",
+                               "prescribed_oscillation.textproto", "rigid_cavity.textproto"})
+    EXPECT_NE(std::find(names.begin(), names.end(), expected), names.end()) << expected;
+  for (const auto& path : paths) {
+    SCOPED_TRACE(path.string());
+    lbmlsm::LoadedScene scene;
+    ASSERT_NO_THROW(scene = lbmlsm::load_scene(path.string()));
+    EXPECT_NO_THROW(validate_scene(scene));
+    // The scene's name (reported in summary.json) is its file name.
+    EXPECT_EQ(scene.scenario().name(), path.stem().string());
+    // Every field was written in the file (a default would hide what the scene runs).
+    EXPECT_TRUE(scene.scenario().has_steps());
+    EXPECT_TRUE(scene.scenario().shell().has_middle_radius());
+    EXPECT_TRUE(scene.scenario().shell().has_thickness());
   }
+}
+
+// Paper Sec. III A, Fig. 3: R = 50, h = 10, E = 67.5, rho_s = 11.25, no fluid; the shell starts
+// expanded by eps = 0.01 (docs/scenarios.md) and at rest.
+TEST(Scene, BreathingVacuoIsThePaperScene) {
+  const auto s = repository_scene("breathing_vacuo.textproto");
+  EXPECT_EQ(s.steps(), 2000);
+  EXPECT_EQ(s.shell().middle_radius(), 50.0);
+  EXPECT_EQ(s.shell().thickness(), 10.0);
+  EXPECT_EQ(s.shell().young_modulus(), 67.5);
+  EXPECT_EQ(s.shell().density(), 11.25);
+  EXPECT_EQ(s.shell().initial_radial_strain(), 0.01);
+  EXPECT_EQ(s.shell().center().x(), 0.0);
+  EXPECT_EQ(s.shell().center().y(), 0.0);
+  EXPECT_EQ(s.shell().center().z(), 0.0);
+  EXPECT_EQ(s.shell().initial_velocity().x(), 0.0);
+  EXPECT_EQ(s.shell().initial_velocity().y(), 0.0);
+  EXPECT_EQ(s.shell().initial_velocity().z(), 0.0);
+  EXPECT_EQ(s.shell().substeps(), 0);  // chosen from the stable time step
+  EXPECT_EQ(s.shell().model(), lbmlsm::proto::LATTICE_SPRING);
+  EXPECT_FALSE(s.has_fluid());
+  EXPECT_FALSE(s.has_wall());
+  EXPECT_EQ(s.output().observables_every(), 1);
+}
+
+// Paper Sec. III A, Figs. 4-6: E = 25/16, rho_s = 11.25 (c_s/c_f = 1/sqrt(2)), rho_f = 1,
+// R = 50, h = 10, eta = 1/6, eta_B = 1/9, D = 5 (Sec. II C).
+TEST(Scene, BreathingFilledIsThePaperScene) {
+  const auto s = repository_scene("breathing_filled.textproto");
+  EXPECT_EQ(s.steps(), 2000);
+  EXPECT_EQ(s.shell().middle_radius(), 50.0);
+  EXPECT_EQ(s.shell().thickness(), 10.0);
+  EXPECT_EQ(s.shell().young_modulus(), 25.0 / 16.0);  // exact in binary
+  EXPECT_EQ(s.shell().density(), 11.25);
+  EXPECT_EQ(s.shell().initial_radial_strain(), 0.01);
+  EXPECT_EQ(s.shell().model(), lbmlsm::proto::LATTICE_SPRING);
+  EXPECT_NEAR(sound_speed_ratio(s.shell()), 1.0 / std::sqrt(2.0), 1e-15);  // round-off: 2 ulps
+  ASSERT_TRUE(s.has_fluid());
+  EXPECT_EQ(s.fluid().density(), 1.0);
+  EXPECT_NEAR(s.fluid().shear_viscosity(), 1.0 / 6.0, kSixteenDigits);
+  EXPECT_NEAR(s.fluid().bulk_viscosity(), 1.0 / 9.0, kSixteenDigits);
+  EXPECT_EQ(s.fluid().initial_density_perturbation(), 0.0);
+  EXPECT_EQ(s.coupling().cutoff(), 5.0);
+  EXPECT_FALSE(s.has_wall());
+  EXPECT_EQ(s.output().observables_every(), 1);
+}
+
+// Eq. (B30): fluid in a shell held at rest (R = 50, h = 10), low viscosities, delta = 1e-3.
+TEST(Scene, RigidCavityIsWhatItsCommentSays) {
+  const auto s = repository_scene("rigid_cavity.textproto");
+  EXPECT_EQ(s.steps(), 3000);
+  EXPECT_EQ(s.shell().middle_radius(), 50.0);
+  EXPECT_EQ(s.shell().thickness(), 10.0);
+  EXPECT_EQ(s.shell().model(), lbmlsm::proto::PRESCRIBED);
+  EXPECT_EQ(s.shell().prescribed().kind(), lbmlsm::proto::PrescribedMotion::REST);
+  ASSERT_TRUE(s.has_fluid());
+  EXPECT_EQ(s.fluid().density(), 1.0);
+  EXPECT_EQ(s.fluid().shear_viscosity(), 0.02);
+  EXPECT_EQ(s.fluid().bulk_viscosity(), 0.02);
+  EXPECT_EQ(s.fluid().initial_density_perturbation(), 1e-3);
+  EXPECT_EQ(s.coupling().cutoff(), 5.0);
+}
+
+// A rigid shell (R = 20, h = 6) oscillating radially: s(t) = 1 + 0.02 sin(0.05 t).
+TEST(Scene, PrescribedOscillationIsWhatItsCommentSays) {
+  const auto s = repository_scene("prescribed_oscillation.textproto");
+  EXPECT_EQ(s.steps(), 1000);
+  EXPECT_EQ(s.shell().middle_radius(), 20.0);
+  EXPECT_EQ(s.shell().thickness(), 6.0);
+  EXPECT_EQ(s.shell().model(), lbmlsm::proto::PRESCRIBED);
+  EXPECT_EQ(s.shell().prescribed().kind(), lbmlsm::proto::PrescribedMotion::RADIAL_OSCILLATION);
+  EXPECT_EQ(s.shell().prescribed().amplitude(), 0.02);
+  EXPECT_EQ(s.shell().prescribed().angular_frequency(), 0.05);
+  ASSERT_TRUE(s.has_fluid());
+  EXPECT_EQ(s.fluid().density(), 1.0);
+  // Written to 7 digits (0.1666667, 0.1111111): 1/6 and 1/9 to 5e-8.
+  EXPECT_NEAR(s.fluid().shear_viscosity(), 1.0 / 6.0, 5e-8);
+  EXPECT_NEAR(s.fluid().bulk_viscosity(), 1.0 / 9.0, 5e-8);
 }
