@@ -3,12 +3,19 @@
 - kill -9 of each process in turn (coupler, solid_solver, fluid_solver) and a hung (SIGSTOPped)
   fluid process: the run ends in under 10 s with a non-zero exit naming the process, the step
   and the last message it sent; observables.h5 and summary.json stay readable.
+  The rule for a dead solver (docs/design.md, Error handling): the run fails at step S, the
+  step in progress; the dead process's last message is its reply to step S - 1, the summary
+  counts S - 1 steps and observables.h5 ends at step S - 1. The failure is injected right
+  after a running summary was written (every second), so S - 1 lies between the steps of that
+  summary and those plus what the run can do in the time until the kill.
 - A non-finite value in an exchanged array or an observable stops the run at that step, with
   the node (the solid's id), the field and the component named — checked with scripted
   participants (python3-zmq + protobuf generated from proto/) that send a NaN on purpose.
 """
 import json
+import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -44,12 +51,30 @@ def start_long_coupled_run(name, *extra):
     return process, out, pids
 
 
+def inject_after_summary_write(out, action):
+    """Waits for the coupler's next running summary, then calls action() at once. Returns the
+    steps that summary counts and the most steps the run can have done after it before the
+    action: the time since the write at the run's mean rate, times 5 (the rate varies from
+    step to step, and the first steps are the slow ones), plus the step in progress."""
+    path = os.path.join(out, "summary.json")
+    written = os.stat(path).st_mtime_ns
+    deadline = time.monotonic() + 10
+    while os.stat(path).st_mtime_ns == written and time.monotonic() < deadline:
+        time.sleep(0.002)
+    with open(path) as f:
+        s = json.load(f)
+    action()
+    since_write = time.time() - os.stat(path).st_mtime_ns * 1e-9
+    assert s["status"] == "running", s["status"]
+    return s["steps"], math.ceil(5 * s["steps_per_second"] * since_write) + 1
+
+
 class KilledProcesses(unittest.TestCase):
-    def end_after(self, process, action):
-        action()
+    def end_after(self, process, out, action):
+        before, margin = inject_after_summary_write(out, action)
         start = time.monotonic()
         _, stderr = process.communicate(timeout=60)
-        return time.monotonic() - start, stderr
+        return time.monotonic() - start, stderr, before, margin
 
     def assert_outputs_readable(self, out, status="failed"):
         with h5py.File(os.path.join(out, "observables.h5"), "r") as f:
@@ -60,45 +85,90 @@ class KilledProcesses(unittest.TestCase):
             s = json.load(f)
         self.assertEqual(s["status"], status)
         self.assertGreater(s["steps"], 0)
-        return s
+        return s, steps
+
+    def assert_dead_solver_reported(self, stderr, out, dead, alive, before, margin, elapsed):
+        """The rule for a solver that died during step S (module docstring); returns S."""
+        message = {"fluid_solver": "fluid_forces", "solid_solver": "solid_state"}
+        failed = re.search(r"coupler: run failed at step (\d+): ", stderr)
+        self.assertIsNotNone(failed, stderr)
+        step = int(failed.group(1))
+        # Within the window of the injection.
+        self.assertGreaterEqual(step - 1, before, stderr)
+        self.assertLessEqual(step - 1, before + margin, stderr)
+        s, rows = self.assert_outputs_readable(out)
+        # The dead process's last message, and how long before the failure it came: at most
+        # the time from the kill to the end of the run plus the step in progress.
+        last = re.search(rf"the last message from {dead} was {message[dead]} of step {step - 1}, "
+                         rf"([0-9.]+) s before \(after step {step - 1}\)$", s["error"])
+        self.assertIsNotNone(last, s["error"])
+        self.assertLessEqual(float(last.group(1)), elapsed + 1.0)
+        self.assertIn(s["error"], stderr)
+        self.assertEqual(s["steps"], step - 1)
+        self.assertEqual(rows[-1], step - 1)
+        # The survivor had answered the step it was asked: the solid is asked before the fluid.
+        alive_step = step if alive == "solid_solver" else step - 1
+        self.assertEqual(s["last_messages"], {dead: f"{message[dead]} of step {step - 1}",
+                                              alive: f"{message[alive]} of step {alive_step}"})
+        self.assertIn(f"lbmlsm: coupler says: {s['error']} (status failed, {step - 1} steps done)",
+                      stderr)
+        return step
 
     def test_killed_fluid(self):
         process, out, pids = start_long_coupled_run("kill-fluid")
-        elapsed, stderr = self.end_after(process, lambda: os.kill(pids["fluid_solver"], signal.SIGKILL))
+        elapsed, stderr, before, margin = self.end_after(
+            process, out, lambda: os.kill(pids["fluid_solver"], signal.SIGKILL))
         self.assertLess(elapsed, 10.0, stderr)
         self.assertNotEqual(process.returncode, 0)
-        self.assertIn("fluid_solver was killed by signal SIGKILL", stderr)
-        s = self.assert_outputs_readable(out)
-        self.assertIn("fluid_solver", s["error"])
-        self.assertRegex(s["error"], r"the last message from fluid_solver was fluid_forces of step \d+")
-        self.assertRegex(stderr, r"run failed at step \d+")
+        # The launcher names it as the culprit, or, when it saw the coupler's exit first (code 3,
+        # peer gone), in the list of how the others ended.
+        self.assertRegex(stderr, r"lbmlsm: (run failed: |  )fluid_solver was killed by signal SIGKILL")
+        self.assert_dead_solver_reported(stderr, out, "fluid_solver", "solid_solver", before, margin,
+                                         elapsed)
 
     def test_killed_solid(self):
         process, out, pids = start_long_coupled_run("kill-solid-coupled")
-        elapsed, stderr = self.end_after(process, lambda: os.kill(pids["solid_solver"], signal.SIGKILL))
+        elapsed, stderr, before, margin = self.end_after(
+            process, out, lambda: os.kill(pids["solid_solver"], signal.SIGKILL))
         self.assertLess(elapsed, 10.0, stderr)
         self.assertNotEqual(process.returncode, 0)
-        self.assertIn("solid_solver was killed by signal SIGKILL", stderr)
-        s = self.assert_outputs_readable(out)
-        self.assertRegex(s["error"], r"the last message from solid_solver was solid_state of step \d+")
+        # The launcher names it as the culprit, or, when it saw the coupler's exit first (code 3,
+        # peer gone), in the list of how the others ended.
+        self.assertRegex(stderr, r"lbmlsm: (run failed: |  )solid_solver was killed by signal SIGKILL")
+        self.assert_dead_solver_reported(stderr, out, "solid_solver", "fluid_solver", before, margin,
+                                         elapsed)
 
     def test_killed_coupler(self):
         process, out, pids = start_long_coupled_run("kill-coupler-coupled")
-        elapsed, stderr = self.end_after(process, lambda: os.kill(pids["coupler"], signal.SIGKILL))
+        elapsed, stderr, before, margin = self.end_after(
+            process, out, lambda: os.kill(pids["coupler"], signal.SIGKILL))
         self.assertLess(elapsed, 10.0, stderr)
         self.assertNotEqual(process.returncode, 0)
-        self.assertIn("coupler was killed by signal SIGKILL", stderr)
-        self.assertIn("fluid_solver: the coupler went away", stderr)
-        self.assertIn("solid_solver: the coupler went away", stderr)
-        # The running summary the coupler left behind, marked failed by the launcher.
-        s = self.assert_outputs_readable(out)
-        self.assertIn("coupler was killed by signal SIGKILL", s["error"])
+        self.assertIn("lbmlsm: run failed: coupler was killed by signal SIGKILL", stderr)
+        # Each solver names the last step it computed: the solid is asked for step S first,
+        # then the fluid, so the fluid is at S or S - 1, and both within the injection window.
+        went = {name: re.search(rf"{name}: the coupler went away at step (\d+): ", stderr)
+                for name in ("solid_solver", "fluid_solver")}
+        for name, match in went.items():
+            self.assertIsNotNone(match, f"{name}: {stderr}")
+        solid, fluid = (int(went[n].group(1)) for n in ("solid_solver", "fluid_solver"))
+        self.assertIn(solid - fluid, (0, 1), stderr)
+        self.assertGreaterEqual(fluid, before, stderr)
+        self.assertLessEqual(solid, before + margin, stderr)
+        # The running summary the coupler left behind, marked failed by the launcher: the
+        # steps of its last rewrite (the one seen before the kill, or one written just after).
+        s, rows = self.assert_outputs_readable(out)
+        self.assertEqual(s["error"], "coupler was killed by signal SIGKILL")
+        self.assertGreaterEqual(s["steps"], before)
+        self.assertLessEqual(s["steps"], fluid)
+        self.assertLessEqual(rows[-1], fluid)  # flushed rows: only completed steps
 
     def test_hung_fluid(self):
         # SIGSTOP freezes every thread, ZeroMQ's heartbeats included: a hang, as the coupler sees it.
         process, out, pids = start_long_coupled_run("hang-fluid")
         try:
-            elapsed, stderr = self.end_after(process, lambda: os.kill(pids["fluid_solver"], signal.SIGSTOP))
+            elapsed, stderr, before, margin = self.end_after(
+                process, out, lambda: os.kill(pids["fluid_solver"], signal.SIGSTOP))
         finally:
             try:
                 os.kill(pids["fluid_solver"], signal.SIGKILL)
@@ -106,8 +176,21 @@ class KilledProcesses(unittest.TestCase):
                 pass
         self.assertLess(elapsed, 10.0, stderr)
         self.assertNotEqual(process.returncode, 0)
-        s = self.assert_outputs_readable(out)
+        s, rows = self.assert_outputs_readable(out)
         self.assertIn("fluid_solver", s["error"])
+        failed = re.search(r"coupler: run failed at step (\d+): ", stderr)
+        self.assertIsNotNone(failed, stderr)
+        step = int(failed.group(1))
+        self.assertGreaterEqual(step - 1, before, stderr)
+        self.assertLessEqual(step - 1, before + margin, stderr)
+        # Its last message came before it was stopped, at least the heartbeat timeout (2 s)
+        # before the failure (printed to 0.1 s).
+        last = re.search(rf"the last message from fluid_solver was fluid_forces of step {step - 1}, "
+                         rf"([0-9.]+) s before", s["error"])
+        self.assertIsNotNone(last, s["error"])
+        self.assertGreaterEqual(float(last.group(1)), 2.0 - 0.05)
+        self.assertEqual(s["steps"], step - 1)
+        self.assertEqual(rows[-1], step - 1)
 
 
 def connect(endpoint, role, name):
@@ -167,11 +250,14 @@ class NonFiniteValues(unittest.TestCase):
         message = ("scripted_solid sent a non-finite velocity value (nan) at step 3 for interface node "
                    "205 (index 1), component y")
         self.assertIn(message, stderr)
+        self.assertIn("coupler: run failed at step 3: " + message, stderr)
         with open(os.path.join(out, "summary.json")) as f:
             s = json.load(f)
         self.assertEqual(s["status"], "failed")
         self.assertEqual(s["steps"], 2)
         self.assertIn(message, s["error"])
+        self.assertEqual(s["last_messages"], {"scripted_solid": "solid_state of step 3",
+                                              "scripted_fluid": "fluid_forces of step 2"})
 
     def test_infinite_observable_names_the_field(self):
         coupler, out, endpoints = self.start_coupler(
@@ -188,8 +274,12 @@ class NonFiniteValues(unittest.TestCase):
         send(solid, goodbye=coupling_pb2.Goodbye())
         _, stderr = coupler.communicate(timeout=30)
         self.assertEqual(coupler.returncode, 1)
-        self.assertIn("scripted_solid reported a non-finite value in its observables at step 2: "
-                      "kinetic_energy = inf", stderr)
+        self.assertIn("coupler: run failed at step 2: scripted_solid reported a non-finite value in "
+                      "its observables at step 2: kinetic_energy = inf", stderr)
+        with open(os.path.join(out, "summary.json")) as f:
+            s = json.load(f)
+        self.assertEqual(s["steps"], 1)
+        self.assertEqual(s["last_messages"], {"scripted_solid": "solid_state of step 2"})
 
     def test_step_timeout_names_the_silent_participant(self):
         # A participant that answers heartbeats but never its step (a deadlocked solver).
@@ -208,6 +298,11 @@ class NonFiniteValues(unittest.TestCase):
         self.assertEqual(coupler.returncode, 1)
         self.assertIn("no message from scripted_solid within 2 s; the last message from scripted_solid "
                       "was solid_state of step 1", stderr)
+        self.assertIn("coupler: run failed at step 2: ", stderr)
+        with open(os.path.join(out, "summary.json")) as f:
+            s = json.load(f)
+        self.assertEqual(s["steps"], 1)
+        self.assertEqual(s["last_messages"], {"scripted_solid": "solid_state of step 1"})
 
 
 if __name__ == "__main__":
