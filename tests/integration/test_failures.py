@@ -57,14 +57,15 @@ def inject_after_summary_write(out, action):
     action: the time since the write at the run's mean rate, times 5 (the rate varies from
     step to step, and the first steps are the slow ones), plus the step in progress."""
     path = os.path.join(out, "summary.json")
-    written = os.stat(path).st_mtime_ns
+    previous = written = os.stat(path).st_mtime_ns
     deadline = time.monotonic() + 10
-    while os.stat(path).st_mtime_ns == written and time.monotonic() < deadline:
+    while written == previous and time.monotonic() < deadline:
         time.sleep(0.002)
+        written = os.stat(path).st_mtime_ns
     with open(path) as f:
         s = json.load(f)
     action()
-    since_write = time.time() - os.stat(path).st_mtime_ns * 1e-9
+    since_write = time.time() - written * 1e-9  # (the file may be rewritten after the action)
     assert s["status"] == "running", s["status"]
     return s["steps"], math.ceil(5 * s["steps_per_second"] * since_write) + 1
 
