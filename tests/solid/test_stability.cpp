@@ -8,6 +8,7 @@
 // within ~5π²/(12·24²) ≈ 0.7 % of 12k/M.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <string>
 
@@ -95,6 +96,33 @@ TEST(SolidStability, PaperMaterialRefusedAtOneAndTwoSubsteps) {
       std::sqrt(12.0 * net.spring_constant() / net.node_mass()), chosen.stability_limit_dt,
       chosen.substeps);
   EXPECT_EQ(chosen.substeps, 4);
+  // Independent bracket of this shell's ω_max² (too large for a dense eigensolver): above the
+  // Rayleigh quotient of the zone-boundary trial vector u_x = (−1)^x, evaluated here from the
+  // bonds (test's own offsets, k = 2E/5, M = ρ_s), and below the infinite lattice's 12k/M. Any
+  // ω in 1.02 × [√RQ, √(12k/M)] gives ⌈ω/1.5⌉ = 4 substeps at Δt_coupling = 1, so 4 is fixed by
+  // the theory, not by the estimate; one substep fewer (3) would be ω_maxΔt = 1.8.
+  const std::vector<Eigen::Vector3i> sites = spherical_shell_sites(12.0, 4.0);
+  const auto index = test::site_index(sites);
+  double energy2 = 0.0;  // Σ_bonds k (n·(u_j − u_i))², each bond seen from both ends
+  for (const Eigen::Vector3i& x : sites) {
+    for (const Eigen::Vector3i& e : test::spring_offsets()) {
+      const Eigen::Vector3i y = x + e;
+      if (index.find({y.x(), y.y(), y.z()}) == index.end()) continue;
+      const double du = ((y.x() % 2 == 0) ? 1.0 : -1.0) - ((x.x() % 2 == 0) ? 1.0 : -1.0);
+      const double proj = e.cast<double>().normalized().x() * du;
+      energy2 += 0.5 * (0.4 * kE) * proj * proj;
+    }
+  }
+  const double rayleigh = energy2 / (kRho * static_cast<double>(sites.size()));
+  const double top = 12.0 * 0.4 * kE / kRho;
+  LBMLSM_REPORT("R=12 h=4 shell: zone-boundary Rayleigh quotient %.5f = %.4f x 12k/M <= Lanczos "
+                "%.5f <= 12k/M = %.5f",
+                rayleigh, rayleigh / top, chosen.omega_max_estimate * chosen.omega_max_estimate,
+                top);
+  EXPECT_LE(rayleigh, chosen.omega_max_estimate * chosen.omega_max_estimate);
+  EXPECT_LE(chosen.omega_max_estimate * chosen.omega_max_estimate, top * (1.0 + 1e-12));
+  EXPECT_EQ(static_cast<int>(std::ceil(1.02 * std::sqrt(rayleigh) / 1.5)), 4);
+  EXPECT_EQ(static_cast<int>(std::ceil(1.02 * std::sqrt(top) / 1.5)), 4);
   EXPECT_LE(chosen.omega_max * chosen.lsm_time_step, 1.5);
   EXPECT_NEAR(chosen.omega_max, 1.02 * chosen.omega_max_estimate, 1e-12);
   EXPECT_LE(chosen.omega_max, chosen.omega_max_bound);
@@ -102,14 +130,58 @@ TEST(SolidStability, PaperMaterialRefusedAtOneAndTwoSubsteps) {
   EXPECT_THROW(check_stability(net, -1), lbmlsm::Error);
 }
 
-// Exact boundary: with the coupling step tuned so that ω_max Δt/n straddles 2 by 1e-9.
+// Independent ω_max: the largest eigenvalue of the dense dynamical matrix assembled in the test
+// from the paper's definitions (solid_test_support.hpp, no solver code) and diagonalised by
+// Eigen, on networks small enough for that: a 6³ cube, a 7×5×4 box and an R = 3.5, h = 2 shell
+// (308 nodes, staircase surface). The Lanczos estimate must reproduce it (300 iterations on
+// ≤ 924 degrees of freedom: measured agreement ≤ 2.7e-14 relative), check_stability must apply
+// its documented safety factor 1.02 to it, and the refusal must sit exactly at ω_max Δt = 2
+// with ω_max = 1.02 × the independent value.
+struct SmallNetwork {
+  const char* name;
+  std::vector<Eigen::Vector3i> sites;
+};
+
+std::vector<SmallNetwork> small_networks() {
+  return {{"6^3 cube", test::box_sites(6, 6, 6)},
+          {"7x5x4 box", test::box_sites(7, 5, 4)},
+          {"R=3.5 h=2 shell", spherical_shell_sites(3.5, 2.0)}};
+}
+
+double dense_max_eigenvalue(const std::vector<Eigen::Vector3i>& sites) {
+  const Eigen::MatrixXd D = test::dense_dynamical_matrix(sites, kE, kRho);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver(D, Eigen::EigenvaluesOnly);
+  return solver.eigenvalues().maxCoeff();
+}
+
+TEST(SolidStability, OmegaMaxMatchesDenseEigensolver) {
+  for (const SmallNetwork& s : small_networks()) {
+    const SpringNetwork net(s.sites, Eigen::Vector3d::Zero(), kE, kRho);
+    const double lambda = dense_max_eigenvalue(s.sites);
+    const double estimate = net.estimate_max_eigenvalue();
+    const StabilityReport r = check_stability(net, 0);
+    LBMLSM_REPORT("%s (%zu nodes): dense lambda_max = %.12f = %.6f x 12k/M, Lanczos %.12f "
+                  "(rel. diff %.1e), omega_max = %.9f = %.9f x sqrt(lambda)",
+                  s.name, s.sites.size(), lambda, lambda / (12.0 * 0.4 * kE / kRho), estimate,
+                  estimate / lambda - 1.0, r.omega_max, r.omega_max / std::sqrt(lambda));
+    EXPECT_NEAR(estimate / lambda, 1.0, 2e-13) << s.name;  // 7x the measured 2.7e-14
+    EXPECT_LE(lambda, 12.0 * 0.4 * kE / kRho * (1.0 + 1e-12)) << s.name;  // ≤ infinite lattice
+    EXPECT_NEAR(r.omega_max / std::sqrt(lambda), 1.02, 1e-12) << s.name;
+    EXPECT_GE(net.gershgorin_max_eigenvalue(), lambda) << s.name;
+  }
+}
+
+// Exact boundary: with the coupling step tuned so that ω_max Δt/n straddles 2 by 1e-9, ω_max
+// from the dense eigensolver (times the safety factor 1.02), not from check_stability.
 TEST(SolidStability, ExactBoundary) {
-  const SpringNetwork net(spherical_shell_sites(12.0, 4.0), Eigen::Vector3d::Zero(), kE, kRho);
-  const double omega = check_stability(net, 0).omega_max;
-  for (int n : {1, 3, 4}) {
-    const double limit_coupling_dt = 2.0 * n / omega;  // ω (Δt_c/n) = 2
-    EXPECT_NO_THROW(check_stability(net, n, limit_coupling_dt * (1.0 - 1e-9))) << n;
-    EXPECT_FALSE(failure(net, n, limit_coupling_dt * (1.0 + 1e-9)).empty()) << n;
+  for (const SmallNetwork& s : small_networks()) {
+    const SpringNetwork net(s.sites, Eigen::Vector3d::Zero(), kE, kRho);
+    const double omega = 1.02 * std::sqrt(dense_max_eigenvalue(s.sites));
+    for (int n : {1, 3, 4}) {
+      const double limit_coupling_dt = 2.0 * n / omega;  // ω (Δt_c/n) = 2
+      EXPECT_NO_THROW(check_stability(net, n, limit_coupling_dt * (1.0 - 1e-9))) << s.name << n;
+      EXPECT_FALSE(failure(net, n, limit_coupling_dt * (1.0 + 1e-9)).empty()) << s.name << n;
+    }
   }
   // choose_substeps: smallest n with ω Δt / n ≤ target, including exact ties.
   EXPECT_EQ(choose_substeps(5.3666, 1.0), 4);  // 5.3666/4 = 1.34
