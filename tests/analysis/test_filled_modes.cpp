@@ -8,8 +8,10 @@
 #include "lbmlsm/analysis/breathing_mode_equations.hpp"
 #include "lbmlsm/analysis/breathing_modes.hpp"
 #include "lbmlsm/common/check.hpp"
+#include "independent_appendix_b.hpp"
 
 namespace la = lbmlsm::analysis;
+namespace oracle = lbmlsm::analysis::oracle;
 
 namespace {
 constexpr double kNu = 0.25;
@@ -37,7 +39,17 @@ TEST(FilledModes, PaperShellBothFormulationsAgree) {
   std::printf("  omega R/c_f = %.10f, %.10f; in vacuo B23 %.10f, Lamb %.10f, thin B29 %.10f\n",
               b27[0] * 50 / kCf, b27[1] * 50 / kCf, vacuo[0], lamb,
               la::thin_shell_filled_frequency(shell, 1.0, kCf));
-  for (int k = 0; k < 2; ++k) EXPECT_LT(relative(bvp[k], b27[k]), 1e-10) << k;
+  // Pole-free B27 vs the library's 3x3 determinant: both roots to machine precision (measured
+  // <= 4.3e-15 over the sweep below): 2e-14.
+  for (int k = 0; k < 2; ++k) EXPECT_LT(relative(bvp[k], b27[k]), 2e-14) << k;
+  // And against the independent oracle (std::sph_bessel 3x3 determinant, bisection): the
+  // paper-shell values quoted in docs/validation.md, omega = 0.017418 and 0.057878.
+  const oracle::Shell ind{50.0, 10.0, 25.0 / 16.0, 11.25};
+  const auto w_ind = oracle::roots(
+      [&](double x) { return oracle::filled_determinant(x, ind, 1.0, kCf); }, 1e-4, 1e-4, 2);
+  ASSERT_EQ(w_ind.size(), 2u);
+  std::printf("  independent 3x3: %.14f, %.14f\n", w_ind[0], w_ind[1]);
+  for (int k = 0; k < 2; ++k) EXPECT_LT(relative(b27[k], w_ind[k]), 2e-14) << k;
   // The printed (tan) form of B27 changes sign across each root too (no spurious roots).
   const double h = 0.2;
   const double gamma = cs / kCf;
@@ -51,7 +63,8 @@ TEST(FilledModes, PaperShellBothFormulationsAgree) {
 
 TEST(FilledModes, FormulationsAgreeOverASweep) {
   // Pole-free B27 and the 3x3 determinant of (B17 at a, B17 at b, B19): lowest four roots to
-  // 1e-10 relative over soft/stiff shells, light/heavy fluids, thin/thick shells.
+  // 2e-14 relative (measured worst 4.3e-15) over soft/stiff shells, light/heavy fluids,
+  // thin/thick shells.
   double worst = 0.0;
   for (double h : {1.0, 10.0, 40.0}) {
     for (double ratio : {0.3, 1.0 / std::sqrt(2.0), 2.45, 3.87, 12.0}) {
@@ -63,7 +76,7 @@ TEST(FilledModes, FormulationsAgreeOverASweep) {
             shell, rho_f, kCf, 4, la::FilledFormulation::boundary_value_determinant);
         for (int k = 0; k < 4; ++k) {
           worst = std::max(worst, relative(b[k], a[k]));
-          EXPECT_LT(relative(b[k], a[k]), 1e-10)
+          EXPECT_LT(relative(b[k], a[k]), 2e-14)  // ~5x the measured worst, 4.3e-15
               << "h = " << h << " c_s/c_f = " << ratio << " rho_f = " << rho_f << " k = " << k;
         }
       }
@@ -104,7 +117,20 @@ TEST(FilledModes, B27TendsToThinShellB29) {
     }
     previous = d;
   }
-  EXPECT_NEAR(previous / (0.3125 / 50.0), 0.0835, 0.002);
+  // The last difference (h/R = 0.00625, rel. diff / (h/R) = 0.0835) recomputed from the
+  // independent oracle: the root of its 3x3 determinant and of its own B29, both by bisection.
+  {
+    oracle::Shell ind{50.0, 0.3125, 25.0 / 16.0 * 10.0 / 0.3125, 11.25 * 10.0 / 0.3125};
+    const double w27 = oracle::roots(
+        [&](double x) { return oracle::filled_determinant(x, ind, 1.0, kCf); }, 1e-4, 1e-4, 1)[0];
+    const double w29 =
+        oracle::roots([&](double x) { return oracle::b29(x, ind, 1.0, kCf); }, 1e-4, 1e-4, 1)[0];
+    const double d_ind = relative(w27, w29);
+    std::printf("independent at h/R = 0.00625: B27 %.15f, B29 %.15f, rel. diff %.6e (%.5f h/R)\n",
+                w27, w29, d_ind, d_ind / (0.3125 / 50.0));
+    // Roots to ~1e-15 relative, so the difference (5.2e-4) to ~2e-15 absolute: 1e-13.
+    EXPECT_NEAR(previous, d_ind, 1e-13);
+  }
   EXPECT_LT(previous, 1e-3);
   // At fixed E and rho_s instead (q grows like 1/h), the difference also vanishes but not as
   // a clean power: the limit itself moves (towards the pressure-release sphere j0(omega R/c_f)
@@ -160,12 +186,27 @@ TEST(FilledModes, AvoidedCrossingWithLightFluidIsResolved) {
   const double h = 0.2;
   const double W1 = la::vacuo_dimensionless_frequencies(h, kNu, 1)[0];
   const double gamma = la::spherical_j1_zeros(1)[0] / ((1.0 - h / 2.0) * W1);
+  const double s = la::shell_constant_s(kNu);
+  const double e = 1e-6 * W1;
+  const double g_prime = (la::vacuo_b23_residual(W1 + e, h, kNu) -
+                          la::vacuo_b23_residual(W1 - e, h, kNu)) / (2.0 * e);
+  const double K = la::filled_b27_companion(W1, h, kNu);
+  const double gap_limit = 2.0 * std::sqrt(s * W1 * K / (gamma * gamma * g_prime));
+  std::printf("crossing: perturbation-theory limit gap sqrt(f) = %.6f\n", gap_limit);
   for (double f : {1e2, 1e4, 1e6, 1e8, 1e10}) {
     const auto W = la::filled_dimensionless_frequencies(h, kNu, gamma, f, 3);
     const double gap = W[1] - W[0];
-    std::printf("crossing, f = %.0e: Omega = %.12f %.12f %.12f, gap sqrt(f) = %.5f\n", f, W[0],
-                W[1], W[2], gap * std::sqrt(f));
-    EXPECT_NEAR(gap * std::sqrt(f), 0.962, 0.01) << f;
+    std::printf("crossing, f = %.0e: Omega = %.12f %.12f %.12f, gap sqrt(f) = %.8f, "
+                "(gap sqrt(f) - limit) f = %.3f\n",
+                f, W[0], W[1], W[2], gap * std::sqrt(f), (gap * std::sqrt(f) - gap_limit) * f);
+    // Degenerate perturbation theory at the crossing Omega* = W1 (g(W1) = 0 = j1(x1)): with
+    // delta = Omega - Omega*, j1(gamma b^ Omega) = j0(x1) gamma b^ delta (j1' = j0 - 2 j1/x = j0
+    // at a zero of j1) and g = g'(Omega*) delta, F = 0 reads
+    //   gamma^2 f b^ j0(x1) g' delta^2 = s Omega* b^ j0(x1) K(Omega*),
+    // so the two roots are Omega* +- c/sqrt(f) + O(1/f) with c^2 = s Omega* K / (gamma^2 g'),
+    // and the gap is 2c/sqrt(f) + O(f^-3/2) (the O(1/f) shift is common to both roots):
+    // gap sqrt(f) -> 2c = 0.96221 with an O(1/f) error (measured -0.320/f from f = 1e2 to 1e8).
+    EXPECT_NEAR(gap * std::sqrt(f), gap_limit, 0.4 / f + 1e-10) << f;
     EXPECT_GT(W[2], 2.5);
     // The 3x3 determinant, in physical units (R = 50, c_f = 1/sqrt 3, rho_f = 1).
     la::ShellParameters shell{50.0, 50.0 * h, la::young_modulus_for_sound_speed(gamma * kCf, f),

@@ -9,22 +9,34 @@
 #include "lbmlsm/analysis/breathing_mode_equations.hpp"
 #include "lbmlsm/analysis/breathing_modes.hpp"
 #include "lbmlsm/analysis/frequency_table.hpp"
+#include "independent_appendix_b.hpp"
 
 namespace la = lbmlsm::analysis;
+namespace oracle = lbmlsm::analysis::oracle;
 
 TEST(FrequencyTable, Fig6BranchesAreMonotoneAndComplete) {
   la::BreathingTableOptions options;  // R = 50, h = 10, rho_s = 11.25, rho_f = 1, c_f = 1/sqrt 3
   options.points = 675;               // c_s/c_f step 0.005
   const auto rows = la::breathing_frequency_table(options);
   ASSERT_EQ(rows.size(), 675u);
-  const double W1 = la::vacuo_dimensionless_frequencies(0.2, 0.25, 2)[0];
-  const double W2 = la::vacuo_dimensionless_frequencies(0.2, 0.25, 2)[1];
+  // Omega_k = omega R / c_s of the free shell at h/R = 0.2 from the independent oracle (2x2
+  // boundary-value determinant with std::sph_bessel, bisection; independent_appendix_b.hpp).
+  const oracle::Shell unit{1.0, 0.2, 2.5, 1.0};
+  const double cs = oracle::elastic(unit).cs;
+  const std::vector<double> W = oracle::roots(
+      [&](double w) { return oracle::vacuo_determinant(w, unit); }, 0.01 * cs, 2e-3 * cs, 2);
+  ASSERT_EQ(W.size(), 2u);
+  const double W1 = W[0] / cs, W2 = W[1] / cs;
   double max_slope[2] = {0.0, 0.0};
+  double worst_vacuo = 0.0;
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const auto& r = rows[i];
-    // In vacuo the curves are the straight lines Omega_k c_s/c_f (Omega_k of B23 at h/R = 0.2).
-    EXPECT_NEAR(r.vacuo[0], W1 * r.sound_speed_ratio, 1e-12 * r.vacuo[0]);
-    EXPECT_NEAR(r.vacuo[1], W2 * r.sound_speed_ratio, 1e-12 * r.vacuo[1]);
+    // In vacuo the curves are the straight lines Omega_k c_s/c_f. Tolerance 1e-14: both roots
+    // are bracketed to machine precision (measured worst below).
+    EXPECT_NEAR(r.vacuo[0], W1 * r.sound_speed_ratio, 1e-14 * r.vacuo[0]);
+    EXPECT_NEAR(r.vacuo[1], W2 * r.sound_speed_ratio, 1e-14 * r.vacuo[1]);
+    worst_vacuo = std::max({worst_vacuo, std::abs(r.vacuo[0] / (W1 * r.sound_speed_ratio) - 1.0),
+                            std::abs(r.vacuo[1] / (W2 * r.sound_speed_ratio) - 1.0)});
     // The filled branches lie below the rigid-cavity roots x_k R/b (approached from below as
     // the shell stiffens).
     EXPECT_LT(r.filled[0], r.rigid_cavity[0]);
@@ -48,8 +60,24 @@ TEST(FrequencyTable, Fig6BranchesAreMonotoneAndComplete) {
     }
   }
   std::printf("Fig. 6 sweep: max slope d(omega R/c_f)/d(c_s/c_f) = %.4f (branch 1), %.4f "
-              "(branch 2)\n",
-              max_slope[0], max_slope[1]);
+              "(branch 2); vacuo vs independent roots: worst rel. diff %.1e\n",
+              max_slope[0], max_slope[1], worst_vacuo);
+  // The filled branches at three rows against the roots of the independent 3x3 boundary-value
+  // determinant (R = 50, h = 10, rho_s = 11.25, rho_f = 1, c_f = 1/sqrt 3).
+  const double cf = 1.0 / std::sqrt(3.0);
+  for (std::size_t i : {std::size_t{0}, rows.size() / 2, rows.size() - 1}) {
+    const oracle::Shell shell{50.0, 10.0, rows[i].young_modulus, 11.25};
+    const std::vector<double> w = oracle::roots(
+        [&](double x) { return oracle::filled_determinant(x, shell, 1.0, cf); }, 1e-4, 1e-4, 2);
+    ASSERT_EQ(w.size(), 2u);
+    for (int k = 0; k < 2; ++k) {
+      const double expected = w[k] * 50.0 / cf;
+      std::printf("c_s/c_f = %.3f: filled_%d %.15f, independent %.15f (rel. diff %.1e)\n",
+                  rows[i].sound_speed_ratio, k + 1, rows[i].filled[k], expected,
+                  rows[i].filled[k] / expected - 1.0);
+      EXPECT_NEAR(rows[i].filled[k] / expected, 1.0, 2e-14) << i << " " << k;  // measured <= 2.6e-15
+    }
+  }
   for (std::size_t i : {std::size_t{0}, rows.size() / 2, rows.size() - 1}) {
     std::printf("c_s/c_f = %.3f: vacuo %.6f %.6f, filled %.6f %.6f, cavity %.6f, B29 %.6f\n",
                 rows[i].sound_speed_ratio, rows[i].vacuo[0], rows[i].vacuo[1],

@@ -7,8 +7,10 @@
 #include "lbmlsm/analysis/breathing_mode_equations.hpp"
 #include "lbmlsm/analysis/breathing_modes.hpp"
 #include "lbmlsm/common/check.hpp"
+#include "independent_appendix_b.hpp"
 
 namespace la = lbmlsm::analysis;
+namespace oracle = lbmlsm::analysis::oracle;
 
 namespace {
 constexpr double kNu = 0.25;
@@ -65,15 +67,31 @@ TEST(VacuoModes, B23TendsToLambAsThicknessVanishes) {
   EXPECT_NEAR(d3 / 1e-6, 5.0 / 72.0, 1e-6);
 }
 
+// The lowest roots Omega = omega R / c_s of the free shell's boundary-value determinant, from
+// the independent oracle (std::sph_bessel, bisection; independent_appendix_b.hpp).
+std::vector<double> independent_vacuo_roots(double h_hat, int count) {
+  const oracle::Shell shell{1.0, h_hat, 2.5, 1.0};
+  const double cs = oracle::elastic(shell).cs;
+  std::vector<double> W = oracle::roots(
+      [&](double w) { return oracle::vacuo_determinant(w, shell); }, 0.01 * cs, 2e-3 * cs, count);
+  for (double& x : W) x /= cs;
+  return W;
+}
+
 TEST(VacuoModes, PaperStatementAtHalfThickness) {
   // Sec. III A: "a relative increase in omega_0 of only 1.6 % for h/R = 0.5 [as obtained from
   // Eq. (B23) for nu = 1/4]". Our root of B23 gives 1.5507 %, which rounds to the paper's 1.6 %.
-  const double W0 = la::lamb_dimensionless_frequency(kNu);
+  // Oracle: the independent boundary-value root, and Omega_0 = sqrt(20)/3 (B25 at nu = 1/4).
+  const double W0 = std::sqrt(20.0) / 3.0;
   const double W = la::vacuo_dimensionless_frequencies(0.5, kNu, 1)[0];
-  const double increase = W / W0 - 1.0;
-  std::printf("h/R = 0.5: Omega = %.12f, Omega_0 = %.12f, increase = %.5f %%\n", W, W0,
-              100.0 * increase);
-  EXPECT_NEAR(increase, 0.015507, 2e-6);
+  const double W_ind = independent_vacuo_roots(0.5, 1)[0];
+  const double increase = W_ind / W0 - 1.0;
+  std::printf("h/R = 0.5: Omega = %.15f (independent %.15f, rel. diff %.1e), Omega_0 = %.12f, "
+              "increase = %.5f %%\n",
+              W, W_ind, W / W_ind - 1.0, W0, 100.0 * increase);
+  // Both roots are bracketed to machine precision; measured rel. diff 3e-16 here, <= 1.9e-15
+  // in PaperParameters: tolerance 1e-14.
+  EXPECT_NEAR(W / W_ind, 1.0, 1e-14);
   EXPECT_GE(increase, 0.0155);  // rounds to 1.6 %
   EXPECT_LT(increase, 0.0165);
 }
@@ -146,8 +164,21 @@ TEST(VacuoModes, PaperParameters) {
   std::printf("paper in vacuo: omega(B23) = %.12f, %.12f; Lamb (B25/Eq. 17) = %.12f; "
               "ratio - 1 = %.6e\n",
               w[0], w[1], lamb, w[0] / lamb - 1.0);
-  EXPECT_NEAR(w[0] / lamb - 1.0, 2.734e-3, 1e-6);
+  // Oracle: the roots of the independent 2x2 boundary-value determinant in physical units, and
+  // Lamb's omega_0 = 0.08 exactly (Eq. 17: sqrt(2 67.5 / (11.25 0.75)) / 50 = 4/50).
+  const oracle::Shell shell_ind{50.0, 10.0, 67.5, 11.25};
+  const std::vector<double> w_ind = oracle::roots(
+      [&](double x) { return oracle::vacuo_determinant(x, shell_ind); }, 1e-3, 2e-4, 2);
+  ASSERT_EQ(w_ind.size(), 2u);
+  std::printf("  independent: %.15f, %.15f (rel. diff %.1e, %.1e); B23/Lamb - 1 = %.6e\n",
+              w_ind[0], w_ind[1], w[0] / w_ind[0] - 1.0, w[1] / w_ind[1] - 1.0,
+              w_ind[0] / 0.08 - 1.0);
+  for (int k = 0; k < 2; ++k) EXPECT_NEAR(w[k] / w_ind[k], 1.0, 1e-14) << k;  // measured 1.9e-15
+  EXPECT_NEAR(lamb, 0.08, 1e-16);
+  // B23 is 0.2734 % above Lamb at h/R = 0.2: (5/72)(h/R)^2 = 0.2778 % at leading order (see
+  // B23TendsToLambAsThicknessVanishes), the rest is the (h/R)^4 term.
+  EXPECT_GT(w_ind[0] / 0.08 - 1.0, 0.0);
+  EXPECT_LT(w_ind[0] / 0.08 - 1.0, 5.0 / 72.0 * 0.04);
   const double cs = std::sqrt(7.2);
-  EXPECT_NEAR(w[0], la::vacuo_dimensionless_frequencies(0.2, kNu, 1)[0] * cs / 50.0, 1e-15);
   EXPECT_NEAR(w[1] * 10.0 / (kPi * cs), 1.0, 0.01);  // thickness mode ~ pi c_s / h
 }
