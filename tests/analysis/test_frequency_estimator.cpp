@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <random>
 
+#include <Eigen/Dense>
+
 #include "lbmlsm/analysis/breathing_modes.hpp"
 #include "lbmlsm/analysis/frequency_estimator.hpp"
 #include "lbmlsm/common/check.hpp"
@@ -50,11 +52,43 @@ const la::OscillationMode& closest(const la::FrequencyEstimate& e, double omega)
 }
 
 double rel(double a, double b) { return std::abs(a - b) / std::abs(b); }
+
+/// Cramer-Rao lower bound on the standard deviation of omega_m for the model
+/// y(t) = c + sum_m A_m exp(-gamma_m tau) cos(omega_m tau + phi_m), tau = t - t0, in white
+/// Gaussian noise of standard deviation sigma: sqrt of the diagonal of the inverse Fisher
+/// matrix J^T J / sigma^2, J the Jacobian over (A, phi, omega, gamma per mode; c). The bound any
+/// unbiased estimator obeys; an efficient one (the matrix pencil at high SNR is close to it)
+/// errs by a Gaussian of this standard deviation, so a fixed-seed realisation lies within
+/// 3 sigma_CRB with probability 99.7 %.
+std::vector<double> crb_omega(const Signal& s, const std::vector<Mode>& modes, double sigma) {
+  const Eigen::Index P = 4 * static_cast<Eigen::Index>(modes.size()) + 1;
+  Eigen::MatrixXd J(static_cast<Eigen::Index>(s.t.size()), P);
+  for (std::size_t n = 0; n < s.t.size(); ++n) {
+    const double tau = s.t[n] - s.t.front();
+    for (std::size_t m = 0; m < modes.size(); ++m) {
+      const Mode& q = modes[m];
+      const double e = std::exp(-q.gamma * tau);
+      const double c = std::cos(q.omega * tau + q.phase), sn = std::sin(q.omega * tau + q.phase);
+      const Eigen::Index col = 4 * static_cast<Eigen::Index>(m);
+      J(static_cast<Eigen::Index>(n), col) = e * c;                           // dA
+      J(static_cast<Eigen::Index>(n), col + 1) = -q.amplitude * e * sn;       // dphi
+      J(static_cast<Eigen::Index>(n), col + 2) = -q.amplitude * e * tau * sn;  // domega
+      J(static_cast<Eigen::Index>(n), col + 3) = -q.amplitude * tau * e * c;   // dgamma
+    }
+    J(static_cast<Eigen::Index>(n), P - 1) = 1.0;  // offset
+  }
+  const Eigen::MatrixXd cov = (J.transpose() * J / (sigma * sigma)).inverse();
+  std::vector<double> out;
+  for (std::size_t m = 0; m < modes.size(); ++m)
+    out.push_back(std::sqrt(cov(4 * static_cast<Eigen::Index>(m) + 2, 4 * static_cast<Eigen::Index>(m) + 2)));
+  return out;
+}
 }  // namespace
 
 TEST(FrequencyEstimator, SingleDampedSinusoidWithNoise) {
   // omega = 0.08 (the paper's Lamb frequency), gamma = 0.002, A = 1, noise sigma = 0.02,
-  // 2000 samples (25 periods): omega within 1e-3 relative, gamma within 3 %.
+  // 2000 samples (25 periods): omega within 3 Cramer-Rao standard deviations (sigma_CRB/omega
+  // = 9.0e-5; measured error 3.1e-5 = 0.34 sigma_CRB), gamma within 3 %.
   const Mode truth{0.08, 0.002, 1.0, 0.4};
   const Signal s = synthesize(2000, 1.0, 0.0, {truth}, 0.02);
   const auto e = la::estimate_modes(s.t, s.y);
@@ -65,7 +99,10 @@ TEST(FrequencyEstimator, SingleDampedSinusoidWithNoise) {
               m.angular_frequency, rel(m.angular_frequency, truth.omega), m.damping_rate,
               rel(m.damping_rate, truth.gamma), m.amplitude, m.phase, e.modes.size(),
               e.residual_rms, e.lag_stride, e.model_order);
-  EXPECT_LT(rel(m.angular_frequency, truth.omega), 1e-3);
+  const double crb = crb_omega(s, {truth}, 0.02)[0];
+  std::printf("single: Cramer-Rao sigma_omega/omega = %.2e; error = %.2f sigma_CRB\n",
+              crb / truth.omega, std::abs(m.angular_frequency - truth.omega) / crb);
+  EXPECT_LT(std::abs(m.angular_frequency - truth.omega), 3.0 * crb);
   EXPECT_LT(rel(m.damping_rate, truth.gamma), 0.03);
   EXPECT_NEAR(m.amplitude, 1.0, 0.01);
   EXPECT_NEAR(m.phase, 0.4, 0.01);
@@ -76,7 +113,8 @@ TEST(FrequencyEstimator, SingleDampedSinusoidWithNoise) {
 TEST(FrequencyEstimator, TwoModesOfFig6AmplitudeRatios) {
   // The two lowest filled-shell branches of the paper's shell (R = 50, h = 10, rho_s = 11.25,
   // rho_f = 1, c_f = 1/sqrt 3) at c_s/c_f = 2.45 and 3.87, with the amplitude ratios of the
-  // second to the first mode reported in Sec. III A (0.12 and 2.8), light damping, noise 1e-3.
+  // second to the first mode reported in Sec. III A (0.12 and 2.8), light damping, noise 1e-3:
+  // both omega within 3 sigma_CRB (measured <= 1.98 sigma_CRB, i.e. <= 2.8e-5 relative).
   const double cf = 1.0 / std::sqrt(3.0);
   for (auto [ratio, amplitude_ratio] : {std::pair{2.45, 0.12}, std::pair{3.87, 2.8}}) {
     la::ShellParameters shell{50.0, 10.0, la::young_modulus_for_sound_speed(ratio * cf, 11.25),
@@ -95,8 +133,12 @@ TEST(FrequencyEstimator, TwoModesOfFig6AmplitudeRatios) {
                 ratio, e1.angular_frequency, w[0], rel(e1.angular_frequency, w[0]),
                 e2.angular_frequency, w[1], rel(e2.angular_frequency, w[1]),
                 e2.amplitude / e1.amplitude, N, e.modes.size());
-    EXPECT_LT(rel(e1.angular_frequency, w[0]), 1e-4);
-    EXPECT_LT(rel(e2.angular_frequency, w[1]), 1e-4);
+    const auto crb = crb_omega(s, {m1, m2}, 1e-3);
+    std::printf("  Cramer-Rao sigma_omega/omega = %.2e, %.2e; errors = %.2f, %.2f sigma_CRB\n",
+                crb[0] / w[0], crb[1] / w[1], std::abs(e1.angular_frequency - w[0]) / crb[0],
+                std::abs(e2.angular_frequency - w[1]) / crb[1]);
+    EXPECT_LT(std::abs(e1.angular_frequency - w[0]), 3.0 * crb[0]);
+    EXPECT_LT(std::abs(e2.angular_frequency - w[1]), 3.0 * crb[1]);
     EXPECT_NEAR(e2.amplitude / e1.amplitude, amplitude_ratio, 0.01 * amplitude_ratio);
     // The dominant mode is the one of larger amplitude.
     EXPECT_EQ(la::dominant_angular_frequency(e),
@@ -106,7 +148,8 @@ TEST(FrequencyEstimator, TwoModesOfFig6AmplitudeRatios) {
 
 TEST(FrequencyEstimator, StrongDampingAndOffset) {
   // gamma / omega = 0.2 (an overdamped-looking record, Fig. 5's eta_B = 40/6 regime), offset
-  // 0.3, noise 1e-4, 8 periods: omega within 1e-3, gamma within 1 %, offset within 1e-4.
+  // 0.3, noise 1e-4, 8 periods: omega within 3 sigma_CRB (2.1e-5 relative; measured 1.2 sigma),
+  // gamma within 1 %, offset within 1e-4.
   const Mode truth{0.3, 0.06, 1.0, -0.7};
   const Signal s = synthesize(168, 1.0, 0.3, {truth}, 1e-4);
   const auto e = la::estimate_modes(s.t, s.y);
@@ -114,13 +157,17 @@ TEST(FrequencyEstimator, StrongDampingAndOffset) {
   std::printf("strong damping: omega %.6f (rel %.1e), gamma %.6f (rel %.1e), offset %.6f\n",
               m.angular_frequency, rel(m.angular_frequency, 0.3), m.damping_rate,
               rel(m.damping_rate, 0.06), e.offset);
-  EXPECT_LT(rel(m.angular_frequency, 0.3), 1e-3);
+  const double crb = crb_omega(s, {truth}, 1e-4)[0];
+  std::printf("  Cramer-Rao sigma_omega/omega = %.2e; error = %.2f sigma_CRB\n", crb / 0.3,
+              std::abs(m.angular_frequency - 0.3) / crb);
+  EXPECT_LT(std::abs(m.angular_frequency - 0.3), 3.0 * crb);
   EXPECT_LT(rel(m.damping_rate, 0.06), 0.01);
   EXPECT_NEAR(e.offset, 0.3, 1e-4);
 }
 
 TEST(FrequencyEstimator, UnitSamplingOverFewPeriods) {
-  // dt = 1 over 5, 10 and 25 periods (period 20 samples), mild damping, noise 1e-3, offset.
+  // dt = 1 over 5, 10 and 25 periods (period 20 samples), mild damping, noise 1e-3, offset:
+  // omega within 3 sigma_CRB (measured 0.75, 1.09, 0.05 sigma_CRB).
   for (int periods : {5, 10, 25}) {
     const Mode truth{2 * kPi / 20.0, 0.01, 0.5, 2.0};
     const Signal s = synthesize(periods * 20, 1.0, -1.0, {truth}, 1e-3, 7u + periods);
@@ -129,7 +176,10 @@ TEST(FrequencyEstimator, UnitSamplingOverFewPeriods) {
     std::printf("%d periods: omega rel %.2e, gamma rel %.2e, offset %.6f\n", periods,
                 rel(m.angular_frequency, truth.omega), rel(m.damping_rate, truth.gamma),
                 e.offset);
-    EXPECT_LT(rel(m.angular_frequency, truth.omega), 1e-3) << periods;
+    const double crb = crb_omega(s, {truth}, 1e-3)[0];
+    std::printf("  Cramer-Rao sigma_omega/omega = %.2e; error = %.2f sigma_CRB\n",
+                crb / truth.omega, std::abs(m.angular_frequency - truth.omega) / crb);
+    EXPECT_LT(std::abs(m.angular_frequency - truth.omega), 3.0 * crb) << periods;
     EXPECT_LT(rel(m.damping_rate, truth.gamma), 0.05) << periods;
     EXPECT_NEAR(e.offset, -1.0, 1e-3) << periods;
   }
