@@ -60,7 +60,8 @@ double rel(double a, double b) { return std::abs(a - b) / std::abs(b); }
 /// unbiased estimator obeys; an efficient one (the matrix pencil at high SNR is close to it)
 /// errs by a Gaussian of this standard deviation, so a fixed-seed realisation lies within
 /// 3 sigma_CRB with probability 99.7 %.
-std::vector<double> crb_omega(const Signal& s, const std::vector<Mode>& modes, double sigma) {
+std::vector<double> crb_omega(const Signal& s, const std::vector<Mode>& modes, double sigma,
+                              int parameter_offset = 0) {
   const Eigen::Index P = 4 * static_cast<Eigen::Index>(modes.size()) + 1;
   Eigen::MatrixXd J(static_cast<Eigen::Index>(s.t.size()), P);
   for (std::size_t n = 0; n < s.t.size(); ++n) {
@@ -79,16 +80,24 @@ std::vector<double> crb_omega(const Signal& s, const std::vector<Mode>& modes, d
   }
   const Eigen::MatrixXd cov = (J.transpose() * J / (sigma * sigma)).inverse();
   std::vector<double> out;
-  for (std::size_t m = 0; m < modes.size(); ++m)
-    out.push_back(std::sqrt(cov(4 * static_cast<Eigen::Index>(m) + 2, 4 * static_cast<Eigen::Index>(m) + 2)));
+  for (std::size_t m = 0; m < modes.size(); ++m) {
+    const Eigen::Index i = 4 * static_cast<Eigen::Index>(m) + 2 + parameter_offset;
+    out.push_back(std::sqrt(cov(i, i)));
+  }
   return out;
+}
+
+/// The same bound for gamma_m.
+std::vector<double> crb_gamma(const Signal& s, const std::vector<Mode>& modes, double sigma) {
+  return crb_omega(s, modes, sigma, 1);
 }
 }  // namespace
 
 TEST(FrequencyEstimator, SingleDampedSinusoidWithNoise) {
   // omega = 0.08 (the paper's Lamb frequency), gamma = 0.002, A = 1, noise sigma = 0.02,
   // 2000 samples (25 periods): omega within 3 Cramer-Rao standard deviations (sigma_CRB/omega
-  // = 9.0e-5; measured error 3.1e-5 = 0.34 sigma_CRB), gamma within 3 %.
+  // = 9.0e-5; measured error 3.1e-5 = 0.34 sigma_CRB), gamma within 3 sigma_CRB (3.6e-3
+  // relative; measured 0.30 sigma_CRB).
   const Mode truth{0.08, 0.002, 1.0, 0.4};
   const Signal s = synthesize(2000, 1.0, 0.0, {truth}, 0.02);
   const auto e = la::estimate_modes(s.t, s.y);
@@ -103,7 +112,10 @@ TEST(FrequencyEstimator, SingleDampedSinusoidWithNoise) {
   std::printf("single: Cramer-Rao sigma_omega/omega = %.2e; error = %.2f sigma_CRB\n",
               crb / truth.omega, std::abs(m.angular_frequency - truth.omega) / crb);
   EXPECT_LT(std::abs(m.angular_frequency - truth.omega), 3.0 * crb);
-  EXPECT_LT(rel(m.damping_rate, truth.gamma), 0.03);
+  const double crb_g = crb_gamma(s, {truth}, 0.02)[0];
+  std::printf("  gamma: sigma_CRB/gamma = %.2e; error = %.2f sigma_CRB\n", crb_g / truth.gamma,
+              std::abs(m.damping_rate - truth.gamma) / crb_g);
+  EXPECT_LT(std::abs(m.damping_rate - truth.gamma), 3.0 * crb_g);
   EXPECT_NEAR(m.amplitude, 1.0, 0.01);
   EXPECT_NEAR(m.phase, 0.4, 0.01);
   EXPECT_NEAR(e.residual_rms, 0.02, 0.002);  // the fit leaves just the noise
@@ -149,7 +161,7 @@ TEST(FrequencyEstimator, TwoModesOfFig6AmplitudeRatios) {
 TEST(FrequencyEstimator, StrongDampingAndOffset) {
   // gamma / omega = 0.2 (an overdamped-looking record, Fig. 5's eta_B = 40/6 regime), offset
   // 0.3, noise 1e-4, 8 periods: omega within 3 sigma_CRB (2.1e-5 relative; measured 1.2 sigma),
-  // gamma within 1 %, offset within 1e-4.
+  // gamma within 3 sigma_CRB (9.2e-5 relative; measured 0.48 sigma), offset within 1e-4.
   const Mode truth{0.3, 0.06, 1.0, -0.7};
   const Signal s = synthesize(168, 1.0, 0.3, {truth}, 1e-4);
   const auto e = la::estimate_modes(s.t, s.y);
@@ -161,13 +173,17 @@ TEST(FrequencyEstimator, StrongDampingAndOffset) {
   std::printf("  Cramer-Rao sigma_omega/omega = %.2e; error = %.2f sigma_CRB\n", crb / 0.3,
               std::abs(m.angular_frequency - 0.3) / crb);
   EXPECT_LT(std::abs(m.angular_frequency - 0.3), 3.0 * crb);
-  EXPECT_LT(rel(m.damping_rate, 0.06), 0.01);
+  const double crb_g = crb_gamma(s, {truth}, 1e-4)[0];
+  std::printf("  gamma: sigma_CRB/gamma = %.2e; error = %.2f sigma_CRB\n", crb_g / 0.06,
+              std::abs(m.damping_rate - 0.06) / crb_g);
+  EXPECT_LT(std::abs(m.damping_rate - 0.06), 3.0 * crb_g);
   EXPECT_NEAR(e.offset, 0.3, 1e-4);
 }
 
 TEST(FrequencyEstimator, UnitSamplingOverFewPeriods) {
   // dt = 1 over 5, 10 and 25 periods (period 20 samples), mild damping, noise 1e-3, offset:
-  // omega within 3 sigma_CRB (measured 0.75, 1.09, 0.05 sigma_CRB).
+  // omega and gamma within 3 sigma_CRB (measured omega 0.75, 1.09, 0.05 and gamma 0.15, 0.36,
+  // 0.82 sigma_CRB).
   for (int periods : {5, 10, 25}) {
     const Mode truth{2 * kPi / 20.0, 0.01, 0.5, 2.0};
     const Signal s = synthesize(periods * 20, 1.0, -1.0, {truth}, 1e-3, 7u + periods);
@@ -180,7 +196,10 @@ TEST(FrequencyEstimator, UnitSamplingOverFewPeriods) {
     std::printf("  Cramer-Rao sigma_omega/omega = %.2e; error = %.2f sigma_CRB\n",
                 crb / truth.omega, std::abs(m.angular_frequency - truth.omega) / crb);
     EXPECT_LT(std::abs(m.angular_frequency - truth.omega), 3.0 * crb) << periods;
-    EXPECT_LT(rel(m.damping_rate, truth.gamma), 0.05) << periods;
+    const double crb_g = crb_gamma(s, {truth}, 1e-3)[0];
+    std::printf("  gamma: sigma_CRB/gamma = %.2e; error = %.2f sigma_CRB\n", crb_g / truth.gamma,
+                std::abs(m.damping_rate - truth.gamma) / crb_g);
+    EXPECT_LT(std::abs(m.damping_rate - truth.gamma), 3.0 * crb_g) << periods;
     EXPECT_NEAR(e.offset, -1.0, 1e-3) << periods;
   }
 }

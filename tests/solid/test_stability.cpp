@@ -10,6 +10,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <numbers>
 #include <string>
 
 #include "lbmlsm/common/check.hpp"
@@ -24,12 +25,16 @@ constexpr double kE = 67.5, kRho = 11.25;  // k = 27, M = 11.25: 12k/M = 28.8, �
 
 TEST(SolidStability, MaxEigenvalueOfLargeCubeIsTwelveKOverM) {
   const SpringNetwork net(test::box_sites(24, 24, 24), Eigen::Vector3d::Zero(), kE, kRho);
-  const double k_over_m = net.spring_constant() / net.node_mass();
+  const double k_over_m = 0.4 * kE / kRho;  // k = 2E/5, M = ρ_s (Sec. II B), not the network's
   const double estimate = net.estimate_max_eigenvalue();
   const double bound = net.gershgorin_max_eigenvalue();
-  LBMLSM_REPORT("24^3 cube: Lanczos lambda_max = %.6f = %.5f x 12k/M; Gershgorin %.4f = %.4f k/M",
-                estimate, estimate / (12.0 * k_over_m), bound, bound / k_over_m);
-  EXPECT_NEAR(estimate / (12.0 * k_over_m), 1.0, 0.02);
+  const double deficit = 5.0 * std::numbers::pi * std::numbers::pi / (12.0 * 24.0 * 24.0);
+  LBMLSM_REPORT("24^3 cube: Lanczos lambda_max = %.6f = %.5f x 12k/M (finite-size estimate "
+                "1 - %.5f); Gershgorin %.4f = %.4f k/M",
+                estimate, estimate / (12.0 * k_over_m), deficit, bound, bound / k_over_m);
+  // Below 12k/M by the finite-size deficit estimated in the header (0.714 %; measured 0.709 %):
+  // within ±0.3 % of it, so a 1 % error in k or M fails.
+  EXPECT_NEAR(estimate / (12.0 * k_over_m), 1.0 - deficit, 0.003);
   EXPECT_LE(estimate, 12.0 * k_over_m * (1.0 + 1e-12));  // finite network ≤ infinite lattice
   EXPECT_GE(bound, estimate);
   // Full node: |D_αα| = 6k/M, Σ|off-diagonal| = 10k/M.
