@@ -31,7 +31,6 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
-#include <numbers>
 #include <vector>
 
 #include "lbmlsm/solid/lattice_spring_solver.hpp"
@@ -234,7 +233,8 @@ TEST(SolidBreathing, InVacuoPeriodMatchesDiscreteNormalModesAndCentreOfMassFixed
       period / period_theory - 1.0, modes.omega[dominant],
       100.0 * modes.amplitude[dominant] / modes.initial, modes.omega[dominant] / omega_b23,
       modes.omega[dominant] / omega0, max_com_shift);
-  // The modal amplitudes add up to the initial signal (the A1g basis is complete for it).
+  // The A1g basis represents the initial state and the observable exactly: the projected
+  // w.c0 (= sum of the modal amplitudes) is the simulated initial value eps <|X|>.
   EXPECT_NEAR(modes.initial, sim0, 1e-12 * sim0);
   // Simulated period = discrete linear theory. Measured -6.7e-5 (the nonlinearity above);
   // tolerance 2e-4 = 3x that. A 1 % error in k or M moves the period by 5e-3.
