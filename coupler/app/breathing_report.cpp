@@ -52,6 +52,10 @@ void add_breathing_report(const proto::Scenario& scenario, const std::vector<dou
     summary.set("frequency_analytic_matched", reference);
     summary.set("frequency_analytic_branch", static_cast<long long>(branch));
     summary.set("relative_error", (measured - reference) / reference);
+    // The same dominant mode against the lowest branch, whichever branch it matched: a run that
+    // should ring on the breathing branch but rings near the thickness mode shows up here.
+    summary.set("relative_error_lowest_branch",
+                analytic.empty() ? NAN : (measured - analytic.front()) / analytic.front());
     // Each analytic branch against the nearest measured mode (Fig. 6 plots both branches).
     std::vector<JsonObject> branches;
     for (std::size_t k = 0; k < analytic.size(); ++k) {
@@ -91,6 +95,7 @@ void add_breathing_report(const proto::Scenario& scenario, const std::vector<dou
   } catch (const std::exception& e) {
     summary.set_null("frequency_measured");
     summary.set_null("relative_error");
+    summary.set_null("relative_error_lowest_branch");
     summary.set("frequency_error", std::string(e.what()));
   }
 }
@@ -120,11 +125,23 @@ void add_cavity_report(const proto::Scenario& scenario, const std::vector<double
       .set("frequency_analytic_nominal_radius", analysis::rigid_cavity_frequencies(b_nominal, c_f, 1).front());
   try {
     const auto estimate = analysis::estimate_modes(time, center_density, 4);
-    const double measured = analysis::dominant_angular_frequency(estimate);
-    const auto& mode = estimate.modes.front();
+    // Frequency and damping of the same mode: the oscillating one of largest amplitude
+    // (modes.front() may be a non-oscillating exponential or a weaker mode).
+    const analysis::OscillationMode& mode = analysis::dominant_mode(estimate);
+    const double measured = mode.angular_frequency;
     cavity.set("frequency_measured", measured)
         .set("damping_rate_measured", mode.damping_rate)
         .set("relative_error", (measured - analytic.front()) / analytic.front());
+    std::vector<JsonObject> modes;
+    for (const auto& m : estimate.modes) {
+      JsonObject fitted;
+      fitted.set("angular_frequency", m.angular_frequency)
+          .set("damping_rate", m.damping_rate)
+          .set("amplitude", m.amplitude)
+          .set("phase", m.phase);
+      modes.push_back(fitted);
+    }
+    cavity.set("modes", modes);
     // Sound absorption of the mode: Γ = (4η/3 + η_B) k² / (2ρ), k = ω / c_f.
     const proto::Fluid& f = scenario.fluid();
     const double k = analytic.front() / c_f;

@@ -12,7 +12,9 @@ namespace lbmlsm::coupler {
 /// True for scenes that excite the breathing mode: an initial radial strain and no wall.
 bool is_breathing_scene(const proto::Scenario& scenario);
 
-/// Adds frequency_measured, frequency_analytic, relative_error and the details to `summary`.
+/// Adds frequency_measured (the dominant mode), frequency_analytic (the lowest branch),
+/// relative_error (against the branch nearest to the dominant mode, frequency_analytic_branch),
+/// relative_error_lowest_branch and the details to `summary`.
 /// Where the series is too short to measure a frequency, says so in "frequency_error".
 void add_breathing_report(const proto::Scenario& scenario, const std::vector<double>& time,
                           const std::vector<double>& mean_radial_displacement, JsonObject& summary);
