@@ -2,15 +2,39 @@
 fluid_solver): paper Sec. III A at small scale (R = 16, h = 6, E = 25/16, rho_s = 11.25,
 rho_f = 1, eta = 1/6, eta_B = 1/9), against this project's solution of Eq. (B27).
 
-Tolerance: with h = 6 the spring network alone is 4.1 % soft (in-vacuo deviation from B23 at
-h = 6, docs/validation.md); the fluid adds the bounce-back wall's half-cell uncertainty. This
-build measures -3.75 %; the test requires (-5.5 %, -2 %).
+Reference: B27 for a shell as stiff as the simulated spring network. With h = 6 the network is
+4.34 % softer than the continuum in vacuo (its own normal mode against B23, computed
+independently by spring_network_modes.py); in vacuo omega scales exactly with c_s, so the
+network behaves as a continuum shell with c_s' = 0.9566 c_s, and B27 at c_s' is what the
+filled run should give, up to the fluid's own boundary error. That error falls like 1/R (a
+fraction of a cell in the wall's position): -0.99 % here and -0.314 % at the paper's R = 50,
+h = 10 (docs/validation.md: measured 0.0171631, B27 at the network's c_s' = 0.9754 c_s gives
+0.0172171), R x error = -0.159 and -0.157. The test requires R x error in (-0.21, -0.11), i.e.
+-0.69 % .. -1.31 % here; an error of 1 % in B27's root or 3 % in the shell's stiffness fails it.
 """
+import csv
+import os
+import subprocess
 import unittest
 
 import numpy as np
 
+import spring_network_modes
 from lbmlsm_testing import SCENARIOS, lbmlsm, observables, scratch, summary
+
+R, H, E, RHO_S, RHO_F = 16, 6, 25 / 16, 11.25, 1.0
+C_F = 1 / np.sqrt(3)
+
+
+def breathing_table(sound_speed_ratio):
+    """The first row of build/bin/breathing_table at c_s/c_f = sound_speed_ratio (omega R / c_f
+    of B23 and B27 by name)."""
+    table = os.path.join(os.environ["LBMLSM_BUILD_DIR"], "bin", "breathing_table")
+    out = subprocess.run([table, "--R", str(R), "--h", str(H), "--rho-s", str(RHO_S),
+                          "--rho-f", str(RHO_F), "--points", "2", "--ratio-min",
+                          repr(sound_speed_ratio), "--ratio-max", repr(sound_speed_ratio + 1),
+                          "--branches", "1"], capture_output=True, text=True, check=True).stdout
+    return {k: float(v) for k, v in next(csv.DictReader(out.splitlines())).items()}
 
 
 class BreathingFilled(unittest.TestCase):
@@ -18,7 +42,8 @@ class BreathingFilled(unittest.TestCase):
     def setUpClass(cls):
         cls.out = scratch("breathing-filled")
         cls.result = lbmlsm("run", f"{SCENARIOS}/breathing_filled.textproto", "--out", cls.out,
-                            "--quiet", "--set", "steps: 1200 shell { middle_radius: 16 thickness: 6 }")
+                            "--quiet", "--set", f"steps: 1200 shell {{ middle_radius: {R} "
+                                                f"thickness: {H} }}")
         if cls.result.returncode != 0:
             print(cls.result.stdout, cls.result.stderr)
 
@@ -28,10 +53,29 @@ class BreathingFilled(unittest.TestCase):
         self.assertEqual(s["processes"], ["solid_solver", "fluid_solver"])
         self.assertEqual(s["frequency_analytic_equation"], "B27")
 
-    def test_frequency_matches_b27(self):
+    def test_rings_on_the_lowest_branch(self):
         s = summary(self.out)
-        self.assertGreater(s["relative_error"], -0.055, s["frequency_measured"])
-        self.assertLess(s["relative_error"], -0.02, s["frequency_measured"])
+        self.assertEqual(s["frequency_analytic_branch"], 0)
+        self.assertEqual(s["relative_error_lowest_branch"], s["relative_error"])
+        # Branch 1 is at 3.9x branch 0: ringing there would be a 75 % error against branch 0.
+        self.assertGreater(s["frequency_analytic_branches"][1], 3 * s["frequency_analytic"])
+        self.assertLess(abs(s["relative_error_lowest_branch"]), 0.06)
+
+    def test_frequency_matches_b27_for_the_networks_stiffness(self):
+        s = summary(self.out)
+        c_s = np.sqrt(6 * E / (5 * RHO_S))
+        self.assertAlmostEqual(s["solid_sound_speed"], c_s, delta=1e-12)
+        mode = spring_network_modes.breathing_mode(R, H, E, RHO_S)
+        self.assertLess(mode["converged"], 1e-8)
+        continuum = breathing_table(c_s / C_F)
+        self.assertAlmostEqual(continuum["filled_1"] * C_F / R, s["frequency_analytic"],
+                               delta=1e-12)
+        softening = mode["omega"] / (continuum["vacuo_1"] * C_F / R)  # 0.9566
+        self.assertLess(softening, 1.0)
+        expected = breathing_table(softening * c_s / C_F)["filled_1"] * C_F / R
+        error = s["frequency_measured"] / expected - 1
+        self.assertGreater(R * error, -0.21, (s["frequency_measured"], expected))
+        self.assertLess(R * error, -0.11, (s["frequency_measured"], expected))
         # The enclosed fluid resists the volume change and stiffens the breathing mode:
         # B27 is 1.26 x Lamb's in-vacuo value for this shell; the simulation must show it.
         self.assertGreater(s["frequency_measured"], 1.15 * s["lamb_frequency"])

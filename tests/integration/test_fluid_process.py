@@ -83,10 +83,10 @@ class RigidCavity(unittest.TestCase):
 
     def test_damping_rises_with_bulk_viscosity_as_sound_absorption(self):
         # Gamma = (4 eta/3 + eta_B) k^2 / (2 rho) + wall loss (independent of eta_B): the two
-        # runs differ by (0.06 - 0.02) k^2 / (2 rho) = 4.07e-3 exactly. Measured: 0.99947 of it
-        # (the remainder is the frequency's own 0.1 % shift with eta_B); tolerance 0.3 %. A 1 %
-        # error in eta_B (or in lambda_B, which moves eta_B by ~20 % at this low viscosity)
-        # fails it.
+        # runs differ by (0.06 - 0.02) k^2 / (2 rho) = 4.0705e-3 exactly. Measured: 4.0683e-3
+        # (0.99947 of it); tolerance 0.3 %, 6x the measured 5.3e-4. A 1 %
+        # error in eta_B fails it, and so does one in lambda_B (it moves eta_B by 6.6 % at 0.02,
+        # 2.8 % at 0.06: eta_B = -rho c_f^2 (2 / (3 lambda_B) + 1/3)).
         low, high = summary(self.out)["rigid_cavity"], summary(self.out_bulk)["rigid_cavity"]
         measured = high["damping_rate_measured"] - low["damping_rate_measured"]
         expected = high["damping_rate_analytic"] - low["damping_rate_analytic"]
