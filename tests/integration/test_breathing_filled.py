@@ -19,11 +19,13 @@ import unittest
 
 import numpy as np
 
+import elastic_sphere_modes
 import spring_network_modes
 from lbmlsm_testing import SCENARIOS, lbmlsm, observables, scratch, summary
 
 R, H, E, RHO_S, RHO_F = 16, 6, 25 / 16, 11.25, 1.0
 C_F = 1 / np.sqrt(3)
+BULK_VISCOSITY, BULK_VISCOSITY_HIGH = 1 / 9, 1.0
 
 
 def breathing_table(sound_speed_ratio):
@@ -33,7 +35,7 @@ def breathing_table(sound_speed_ratio):
     out = subprocess.run([table, "--R", str(R), "--h", str(H), "--rho-s", str(RHO_S),
                           "--rho-f", str(RHO_F), "--points", "2", "--ratio-min",
                           repr(sound_speed_ratio), "--ratio-max", repr(sound_speed_ratio + 1),
-                          "--branches", "1"], capture_output=True, text=True, check=True).stdout
+                          "--branches", "2"], capture_output=True, text=True, check=True).stdout
     return {k: float(v) for k, v in next(csv.DictReader(out.splitlines())).items()}
 
 
@@ -46,6 +48,14 @@ class BreathingFilled(unittest.TestCase):
                                                 f"thickness: {H} }}")
         if cls.result.returncode != 0:
             print(cls.result.stdout, cls.result.stderr)
+        # Fig. 5 at small scale: the same shell with eta_B = 1 instead of 1/9.
+        cls.out_bulk = scratch("breathing-filled-bulk")
+        cls.result_bulk = lbmlsm("run", f"{SCENARIOS}/breathing_filled.textproto", "--out",
+                                 cls.out_bulk, "--quiet", "--set",
+                                 f"steps: 1200 shell {{ middle_radius: {R} thickness: {H} }} "
+                                 f"fluid {{ bulk_viscosity: {BULK_VISCOSITY_HIGH} }}")
+        if cls.result_bulk.returncode != 0:
+            print(cls.result_bulk.stdout, cls.result_bulk.stderr)
 
     def test_runs_both_solvers(self):
         self.assertEqual(self.result.returncode, 0, self.result.stderr)
@@ -60,6 +70,14 @@ class BreathingFilled(unittest.TestCase):
         # Branch 1 is at 3.9x branch 0: ringing there would be a 75 % error against branch 0.
         self.assertGreater(s["frequency_analytic_branches"][1], 3 * s["frequency_analytic"])
         self.assertLess(abs(s["relative_error_lowest_branch"]), 0.06)
+
+    def test_analytic_branches_solve_the_boundary_value_problem(self):
+        # The report's B27 roots against the boundary conditions themselves (independent numpy
+        # code, elastic_sphere_modes.py): residual <= 3e-13 here, >= 1.6e-3 1 % off.
+        s = summary(self.out)
+        for omega in s["frequency_analytic_branches"]:
+            self.assertLess(elastic_sphere_modes.boundary_residual(
+                omega, R, H, s["solid_sound_speed"], RHO_S, RHO_F, C_F), 1e-9, omega)
 
     def test_frequency_matches_b27_for_the_networks_stiffness(self):
         s = summary(self.out)
@@ -79,6 +97,45 @@ class BreathingFilled(unittest.TestCase):
         # The enclosed fluid resists the volume change and stiffens the breathing mode:
         # B27 is 1.26 x Lamb's in-vacuo value for this shell; the simulation must show it.
         self.assertGreater(s["frequency_measured"], 1.15 * s["lamb_frequency"])
+
+    def test_damping_rises_with_bulk_viscosity(self):
+        # Paper Fig. 5: the breathing mode's damping grows with eta_B. To first order in the
+        # viscosity, the damping rate is the mode's time-averaged dissipation over twice its
+        # energy, and the bulk-viscous part of it is eta_B int (div v)^2 dV / (2 int rho v^2 dV)
+        # (fluid and shell; elastic_sphere_modes.bulk_damping_slope, the B27 mode at the
+        # network's stiffness: 1.2078e-3 per unit eta_B). The shear part and the wall losses do
+        # not depend on eta_B and cancel in the difference of the two runs. The lattice's bulk
+        # stress relaxes over tau_B = 3 eta_B / (2 rho c_f^2) steps (Eq. 5: tau_B = -1/lambda_B
+        # - 1/2), so at frequency omega it acts as eta_B / (1 + (omega tau_B)^2) (a Maxwell
+        # fluid): -4.2 % at eta_B = 1 here. Paper scale (R = 50, docs/validation.md, Fig. 5):
+        # measured slopes within 0.3 % of this for eta_B = 1/3, 1, 10/6. Here: 0.980 of it
+        # (the small-scale fluid boundary error, as in the frequency); tolerance 5 %.
+        self.assertEqual(self.result_bulk.returncode, 0, self.result_bulk.stderr)
+        low, high = summary(self.out), summary(self.out_bulk)
+
+        def dominant(s):
+            return max((m for m in s["frequency_fit"]["modes"] if m["angular_frequency"] > 0),
+                       key=lambda m: m["amplitude"])
+
+        def effective_bulk_viscosity(eta_b, omega):
+            tau = 3 * eta_b / (2 * RHO_F * C_F**2)
+            return eta_b / (1 + (omega * tau) ** 2)
+
+        c_s = np.sqrt(6 * E / (5 * RHO_S))
+        mode = spring_network_modes.breathing_mode(R, H, E, RHO_S)
+        softening = mode["omega"] / (breathing_table(c_s / C_F)["vacuo_1"] * C_F / R)
+        omega = breathing_table(softening * c_s / C_F)["filled_1"] * C_F / R
+        slope = elastic_sphere_modes.bulk_damping_slope(omega, R, H, softening * c_s, RHO_S,
+                                                        RHO_F, C_F)
+        measured = dominant(high)["damping_rate"] - dominant(low)["damping_rate"]
+        expected = slope * (
+            effective_bulk_viscosity(BULK_VISCOSITY_HIGH, high["frequency_measured"])
+            - effective_bulk_viscosity(BULK_VISCOSITY, low["frequency_measured"]))
+        self.assertGreater(measured, 0)
+        self.assertLess(abs(measured / expected - 1), 0.05, (measured, expected))
+        # Both runs ring on the breathing branch; the viscous one only slightly higher (+0.5 %).
+        self.assertEqual(high["frequency_analytic_branch"], 0)
+        self.assertLess(abs(high["frequency_measured"] / low["frequency_measured"] - 1), 0.01)
 
     def test_no_net_force_and_bounded_mass_swing(self):
         o = observables(self.out)

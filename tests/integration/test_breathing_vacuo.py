@@ -17,6 +17,7 @@ import unittest
 
 import numpy as np
 
+import elastic_sphere_modes
 import spring_network_modes
 from lbmlsm_testing import SCENARIOS, lbmlsm, observables, scratch, summary
 
@@ -77,6 +78,21 @@ class BreathingVacuo(unittest.TestCase):
                 sites = spring_network_modes.shell_sites(*SHELLS[name][:2])
                 initial = STRAIN * np.linalg.norm(sites, axis=1).mean()
                 self.assertAlmostEqual(dominant["amplitude"], initial, delta=0.05 * initial)
+
+    def test_analytic_branches_solve_the_boundary_value_problem(self):
+        # The report's B23 roots against the boundary conditions themselves (independent numpy
+        # code, elastic_sphere_modes.py): residual <= 2e-11 at a root, >= 5e-3 1 % off.
+        c_s = np.sqrt(6 * YOUNG_MODULUS / (5 * DENSITY))
+        for name, (radius, thickness, _) in SHELLS.items():
+            with self.subTest(name):
+                s = self.summary_of(name)
+                self.assertAlmostEqual(s["solid_sound_speed"], c_s, delta=1e-12)
+                for omega in s["frequency_analytic_branches"]:
+                    self.assertLess(elastic_sphere_modes.boundary_residual(
+                        omega, radius, thickness, c_s, DENSITY), 1e-9, omega)
+                # Lamb's Eq. (B25): omega_0 = sqrt(2E / (rho_s (1 - nu))) / R, nu = 1/4.
+                self.assertAlmostEqual(s["lamb_frequency"] * radius,
+                                       np.sqrt(2 * YOUNG_MODULUS / (0.75 * DENSITY)), delta=1e-12)
 
     def test_frequency_is_the_spring_networks_normal_mode(self):
         for name, (radius, thickness, _) in SHELLS.items():
