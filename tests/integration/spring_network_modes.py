@@ -14,6 +14,7 @@ normal modes. Lanczos on K/M from u0 gives the Ritz pairs that carry u0; the one
 largest |c_j| is the mode the frequency estimator reports as dominant. Velocity Verlet with
 step dt rings at (2/dt) asin(omega dt / 2) instead of omega (exact for a harmonic mode).
 """
+import functools
 import math
 
 import numpy as np
@@ -57,6 +58,7 @@ def spring_deficit(middle_radius, thickness):
     return 1.0 - len(first) / len(sites) / 9.0  # a bulk node has 18 springs, 9 of its own
 
 
+@functools.lru_cache(maxsize=None)
 def breathing_mode(middle_radius, thickness, young_modulus, density, iterations=100):
     """The dominant mode of the mean radial displacement started from a uniform dilation.
 

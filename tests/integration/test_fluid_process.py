@@ -86,7 +86,8 @@ class RigidCavity(unittest.TestCase):
         # runs differ by (0.06 - 0.02) k^2 / (2 rho) = 4.0705e-3 exactly. Measured: 4.0683e-3
         # (0.99947 of it); tolerance 0.3 %, 6x the measured 5.3e-4. A 1 %
         # error in eta_B fails it, and so does one in lambda_B (it moves eta_B by 6.6 % at 0.02,
-        # 2.8 % at 0.06: eta_B = -rho c_f^2 (2 / (3 lambda_B) + 1/3)).
+        # 2.8 % at 0.06, eta_B = -rho c_f^2 (2 / (3 lambda_B) + 1/3), and the difference by
+        # 1.0 %: measured 1.02 %).
         low, high = summary(self.out)["rigid_cavity"], summary(self.out_bulk)["rigid_cavity"]
         measured = high["damping_rate_measured"] - low["damping_rate_measured"]
         expected = high["damping_rate_analytic"] - low["damping_rate_analytic"]
