@@ -11,7 +11,7 @@ function(lbmlsm_add_gtest name)
   gtest_discover_tests(${name} PROPERTIES LABELS "${ARG_LABELS}" DISCOVERY_TIMEOUT 60)
 endfunction()
 
-foreach(component common solid analysis fluid coupled integration)
+foreach(component common solid analysis fluid coupled coupler integration)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})
   endif()

@@ -1,0 +1,11 @@
+# The coupler's run reports (label: coupler). The report is compiled in from coupler/app: the
+# coupler is an executable, not a library.
+if(TARGET lbmlsm_analysis)
+  lbmlsm_add_gtest(coupler_tests
+    SOURCES
+      test_breathing_report.cpp
+      ${PROJECT_SOURCE_DIR}/coupler/app/breathing_report.cpp
+    LIBS lbmlsm::coupling lbmlsm::analysis
+    LABELS coupler)
+  target_include_directories(coupler_tests PRIVATE ${PROJECT_SOURCE_DIR}/coupler/app)
+endif()
