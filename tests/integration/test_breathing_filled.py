@@ -11,6 +11,10 @@ fraction of a cell in the wall's position): -0.99 % here and -0.314 % at the pap
 h = 10 (docs/validation.md: measured 0.0171631, B27 at the network's c_s' = 0.9754 c_s gives
 0.0172171), R x error = -0.159 and -0.157. The test requires R x error in (-0.21, -0.11), i.e.
 -0.69 % .. -1.31 % here; an error of 1 % in B27's root or 3 % in the shell's stiffness fails it.
+(c_s' at R = 50 is from the measured in-vacuo error at h = 10, -2.46 %, docs/validation.md Fig. 3.)
+
+A second run at eta_B = 1 checks paper Fig. 5: the damping rises with eta_B at the rate the
+mode's bulk-viscous dissipation gives (test_damping_rises_with_bulk_viscosity).
 """
 import csv
 import os
@@ -107,9 +111,11 @@ class BreathingFilled(unittest.TestCase):
         # not depend on eta_B and cancel in the difference of the two runs. The lattice's bulk
         # stress relaxes over tau_B = 3 eta_B / (2 rho c_f^2) steps (Eq. 5: tau_B = -1/lambda_B
         # - 1/2), so at frequency omega it acts as eta_B / (1 + (omega tau_B)^2) (a Maxwell
-        # fluid): -4.2 % at eta_B = 1 here. Paper scale (R = 50, docs/validation.md, Fig. 5):
-        # measured slopes within 0.3 % of this for eta_B = 1/3, 1, 10/6. Here: 0.980 of it
-        # (the small-scale fluid boundary error, as in the frequency); tolerance 5 %.
+        # fluid): -4.2 % at eta_B = 1 here. Paper scale (R = 50, docs/validation.md, Fig. 5
+        # table against eta_B = 1/9): measured/expected = 0.9997, 1.0026, 1.0050 for
+        # eta_B = 1/3, 1, 10/6 (1.033 at 40/6, gamma/omega = 0.07; without the Maxwell factor
+        # 0.999, 0.996, 0.987, 0.81). Here: 0.980 (-2.0 %, the size of the small-scale fluid
+        # error of the frequency, -1 %; not derived); tolerance 5 %.
         self.assertEqual(self.result_bulk.returncode, 0, self.result_bulk.stderr)
         low, high = summary(self.out), summary(self.out_bulk)
 
