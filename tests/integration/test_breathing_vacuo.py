@@ -3,7 +3,9 @@ rho_s = 11.25, initial radial strain 1e-3, at three shells: R = 20 with h = 6 an
 h dependence of paper Fig. 3) and the thick shell R = h = 10 (where Eq. B23 and Lamb's B25
 differ by 3.3 %).
 
-Three separate claims, each against its own reference:
+Four separate claims, each against its own reference:
+0. The report's analytic frequencies (B23, both branches) solve the boundary-value problem of
+   the thick shell (elastic_sphere_modes.py, independent numpy code), and Lamb's is Eq. (B25).
 1. The run rings at the breathing frequency of its own spring network: the linear normal mode
    computed independently (spring_network_modes.py, Lanczos in numpy from the model's
    definition k = 2E/5, M = rho_s), shifted by velocity Verlet's known phase error. This holds
@@ -116,12 +118,13 @@ class BreathingVacuo(unittest.TestCase):
 
     def test_surface_deficit_falls_like_one_over_h(self):
         # docs/validation.md (Fig. 3): the surface nodes lack springs; their share, and with it
-        # the softening, falls like 1/h: the spring deficit is 0.64/h at every h (R = 20 and 50),
-        # and h x (error against B23) is -24.5, -25.0, -24.6 % at h = 6, 8, 10 for R = 50 and
-        # -23.4, -23.8, -22.8 % at R = 20 (spring_network_modes.breathing_mode). The test
-        # requires h x error = -24 % +- 3 % at h = 6 and 10 (the R = 50 values and the law's
-        # 11 % spread down to h = 4 bound the next-order terms), and the two products to agree
-        # to 10 %. A 1 % error in B23's root moves h x error by 6 % (h = 6) and 10 % (h = 10).
+        # the softening, falls like 1/h: the spring deficit is 0.64/h .. 0.66/h for h = 2 .. 10
+        # (R = 20 and 50), and h x (error against B23) is -24.5, -25.0, -24.6 % at h = 6, 8, 10
+        # for R = 50 and -23.4, -23.8, -22.8 % at R = 20 (spring_network_modes.breathing_mode).
+        # The test requires h x error = -24 % +- 3 % at h = 6 and 10 (the R = 50 values and the
+        # law's 11 % spread down to h = 4 bound the next-order terms; measured -23.4 %, -22.7 %)
+        # and the two products to agree to 10 % (measured 3.4 %). A 1 % error in B23's root
+        # moves h x error by 6 points (h = 6) and 10 points (h = 10).
         product = {}
         for name in ("h6", "h10"):
             s = self.summary_of(name)
@@ -138,8 +141,8 @@ class BreathingVacuo(unittest.TestCase):
                         abs(self.summary_of("h6")["relative_error"]))
 
     def test_thick_shell_follows_b23_not_lamb(self):
-        # R = h = 10: B23 is 3.3 % above Lamb's B25. The surface deficit alone would put the
-        # simulation below both; it is above Lamb (+1.9 %) and nearer to B23 (-1.4 %).
+        # R = h = 10: B23 is 3.3 % above Lamb's B25. Softened by the surface deficit, the
+        # simulation is 1.4 % below B23 and still 1.9 % above Lamb: nearer to B23.
         s = self.summary_of("thick")
         measured, b23, lamb = s["frequency_measured"], s["frequency_analytic"], s["lamb_frequency"]
         self.assertGreater(b23 / lamb - 1, 0.03)
