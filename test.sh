@@ -2,7 +2,7 @@
 # Installs what is missing, builds (Release) and runs the whole test suite with ctest.
 #   ./test.sh                 everything
 #   ./test.sh -L solid        ctest arguments are passed through (labels: common solid analysis
-#                             fluid integration)
+#                             fluid coupler integration)
 set -euo pipefail
 cd "$(dirname "$0")"
 source scripts/setup.sh
