@@ -103,54 +103,11 @@ void LatticeSpringSolver::set_uniform_velocity(const Eigen::Vector3d& v) {
 void LatticeSpringSolver::advance() {
   // The external force of this coupling step replaces the previous one in a(t) before the first
   // half kick; it then stays constant over the substeps (paper Fig. 2: fluid forces are an input
-  // of each LSM update).
-  refresh_accelerations();
-  const double dt = time_step_;
-  const double half_dt = 0.5 * dt;
-  const double half_dt2 = 0.5 * dt * dt;
-  const double inv_m = 1.0 / network_.node_mass();
-  const Index n = static_cast<Index>(network_.node_count());
-  const bool parallel = static_cast<std::size_t>(n) >= SpringNetwork::kMinParallelNodes;
-  double* x = positions_.x.data();
-  double* y = positions_.y.data();
-  double* z = positions_.z.data();
-  double* vx = velocities_.x.data();
-  double* vy = velocities_.y.data();
-  double* vz = velocities_.z.data();
-  double* ax = accelerations_.x.data();
-  double* ay = accelerations_.y.data();
-  double* az = accelerations_.z.data();
-  const double* fx = spring_forces_.x.data();
-  const double* fy = spring_forces_.y.data();
-  const double* fz = spring_forces_.z.data();
-  const double* ex = external_forces_.x.data();
-  const double* ey = external_forces_.y.data();
-  const double* ez = external_forces_.z.data();
-
-  for (int step = 0; step < substeps_; ++step) {
-    // Eq. (11), first two lines: r(t+Δt) = r + vΔt + ½aΔt², v(t+Δt/2) = v + ½aΔt.
-#pragma omp parallel for schedule(static) if (parallel)
-    for (Index i = 0; i < n; ++i) {
-      x[i] += vx[i] * dt + ax[i] * half_dt2;
-      y[i] += vy[i] * dt + ay[i] * half_dt2;
-      z[i] += vz[i] * dt + az[i] * half_dt2;
-      vx[i] += ax[i] * half_dt;
-      vy[i] += ay[i] * half_dt;
-      vz[i] += az[i] * half_dt;
-    }
-    // Eq. (11), last two lines: a(t+Δt) = F(r(t+Δt))/M, v(t+Δt) = v(t+Δt/2) + ½a(t+Δt)Δt.
-    network_.compute_spring_forces(positions_, spring_forces_);
-#pragma omp parallel for schedule(static) if (parallel)
-    for (Index i = 0; i < n; ++i) {
-      ax[i] = (fx[i] + ex[i]) * inv_m;
-      ay[i] = (fy[i] + ey[i]) * inv_m;
-      az[i] = (fz[i] + ez[i]) * inv_m;
-      vx[i] += ax[i] * half_dt;
-      vy[i] += ay[i] * half_dt;
-      vz[i] += az[i] * half_dt;
-    }
-    ++lsm_steps_;
-  }
+  // of each LSM update). Eq. (11), fused with the force pass (SpringNetwork::velocity_verlet).
+  check_external_forces();
+  network_.velocity_verlet(positions_, velocities_, accelerations_, spring_forces_,
+                           external_forces_, time_step_, substeps_);
+  lsm_steps_ += substeps_;
 }
 
 double LatticeSpringSolver::kinetic_energy() const {

@@ -18,12 +18,21 @@ namespace lbmlsm::solid {
 /// A lattice spring network built from a set of simple-cubic lattice sites.
 ///
 /// Storage: neighbour table with kSlots = 18 fixed slots per node (6 {100} + 12 {110}
-/// directions, see slot_offsets()), slot-major (all nodes' slot-0 neighbours, then slot 1, ...)
-/// so that the force kernel's inner loop over nodes vectorises. An absent neighbour is stored as
-/// the node itself, so its bond vector is exactly zero and contributes exactly zero force: the
-/// force kernel needs no branch. All per-node loops run as OpenMP `parallel for schedule(static)`;
-/// forces are gathered per node (no atomic scatter) and reductions use fixed blocks, so every
-/// result is bit-for-bit independent of the thread count.
+/// directions, see slot_offsets()), slot-major (all nodes' slot-0 neighbours, then slot 1, ...).
+/// An absent neighbour is stored as the node itself. The table serves the energy, stress,
+/// dynamical-matrix and reference force kernels.
+///
+/// The hot force kernel (compute_spring_forces, velocity_verlet) does not use the table: when the
+/// node order is sorted by the x coordinate of the sites (as spherical_shell_sites() and every
+/// lexicographic site list are), the nodes form x = const "planes" of contiguous indices, and
+/// the bonds of each plane are stored as *bond runs*: maximal sequences of bonds (i + l, j + l),
+/// l < length, of one slot, i.e. contiguous (unaligned) vector loads on both ends. Each spring is
+/// evaluated once (even slots only) and added to one end and subtracted from the other in a fixed
+/// order, planes swept in increasing x with a carry buffer for the next plane; OpenMP threads take
+/// contiguous ranges of planes and recompute the carry into their first plane, so every node's
+/// force is the same sum in the same order for any thread count (bit for bit). Networks whose
+/// node order is not sorted by x fall back to the reference kernel (same forces to round-off).
+/// Reductions use fixed blocks, so every result is bit-for-bit independent of the thread count.
 class SpringNetwork {
  public:
   /// Neighbour slots per node: 6 {100} bonds followed by 12 {110} bonds.
@@ -73,9 +82,32 @@ class SpringNetwork {
   int coordination(std::size_t node) const;
 
   /// Spring forces, Eq. (9): F_i = Σ_j k (|r_ij| − |r_ij⁰|)/|r_ij| (r_j − r_i), summed over the
-  /// {100} and {110} springs of node i. Overwrites forces (resized to node_count() if needed;
-  /// no allocation once it has the right size). This is the hot kernel.
+  /// {100} and {110} springs of node i. Overwrites forces (resized to node_count() if needed).
+  /// The fast plane-sweep kernel (see the class comment), bit-for-bit the forces that
+  /// velocity_verlet() computes; equal to reference_spring_forces() to summation round-off.
   void compute_spring_forces(const NodeArrays& positions, NodeArrays& forces) const;
+
+  /// The plain reference kernel of Eq. (9) (the original one, kept for tests, waLBerla style):
+  /// each node gathers its 18 slots in slot order through the neighbour table, every spring is
+  /// evaluated from both ends. Each bond force has the same bits as in compute_spring_forces();
+  /// only the order of the per-node sums differs.
+  void reference_spring_forces(const NodeArrays& positions, NodeArrays& forces) const;
+
+  /// True if the node order is sorted by site x, so the fast plane-sweep kernels apply
+  /// (otherwise compute_spring_forces and velocity_verlet use the reference kernel).
+  bool plane_sweep() const { return sweepable_; }
+
+  /// `substeps` velocity-Verlet steps (Eq. 11) of Δt = dt for nodes of mass M = node_mass()
+  /// under spring plus external forces, with the force pass fused with the position and velocity
+  /// updates (one sweep over the nodes per step, leapfrog form: the two half kicks between two
+  /// force evaluations are one kick of Δt). On entry spring_forces must be the spring forces at
+  /// the entry positions; on return positions and velocities are at t + substeps·Δt,
+  /// spring_forces = F(positions) (bit for bit compute_spring_forces) and accelerations =
+  /// (spring_forces + external_forces)/M. Algebraically identical to the textbook velocity Verlet
+  /// (r += vΔt + ½aΔt², v += ½aΔt, a = F/M, v += ½aΔt), equal to it to round-off.
+  void velocity_verlet(NodeArrays& positions, NodeArrays& velocities, NodeArrays& accelerations,
+                       NodeArrays& spring_forces, const NodeArrays& external_forces, double dt,
+                       int substeps) const;
 
   /// Elastic energy, Eq. (8) summed over nodes with each spring counted once:
   /// Σ_bonds (k/2)(|r_ij| − |r_ij⁰|)².
@@ -108,6 +140,24 @@ class SpringNetwork {
   /// out = D u; if block_dots is non-null, block_dots[b] = Σ_{i in force block b} u_i·out_i.
   void dynamical_matrix_kernel(const NodeArrays& u, NodeArrays& out, double* block_dots) const;
 
+  /// Bonds (i + l, j + l) for l < length, all of one even slot (so j + l is the positive-direction
+  /// neighbour of i + l).
+  struct BondRun {
+    std::int32_t i, j, length, slot;
+  };
+  /// Threads' plane ranges: thread t sweeps planes [bounds[t], bounds[t + 1]).
+  std::vector<std::size_t> plane_partition(int threads) const;
+  /// Sweeps planes [q_begin, q_end): for each plane, its forces in `force` (plane-local, 3
+  /// components of stride `stride`), then finish(q, fx, fy, fz). carry must hold the carry into
+  /// plane q_begin (see carry_into()); `next` is scratch of the same size.
+  template <class Finish>
+  void sweep_planes(const NodeArrays& positions, std::size_t q_begin, std::size_t q_end,
+                    double* carry, double* next, std::size_t stride, Finish&& finish) const;
+  /// carry = minus the forces of the springs from plane q − 1 into plane q (zero for q = 0), in
+  /// the order the sweep accumulates them.
+  void carry_into(const NodeArrays& positions, std::size_t q, double* carry,
+                  std::size_t stride) const;
+
   std::size_t node_count_ = 0;
   std::size_t bond_count_ = 0;
   double young_modulus_ = 0.0;
@@ -119,6 +169,14 @@ class SpringNetwork {
   NodeArrays reference_;
   /// kSlots entries per node, slot-major ([slot][node]); absent bonds point back at the node.
   std::vector<std::int32_t> neighbours_;
+  /// Plane-sweep structure (only if sweepable_): plane q holds nodes [plane_begin_[q],
+  /// plane_begin_[q + 1]); its in-plane bond runs are runs_[run_begin_[2q] .. run_begin_[2q+1])
+  /// and its runs into plane q + 1 are runs_[run_begin_[2q+1] .. run_begin_[2q+2]).
+  bool sweepable_ = false;
+  std::vector<std::size_t> plane_begin_;
+  std::vector<std::size_t> run_begin_;
+  std::vector<BondRun> runs_;
+  std::size_t max_plane_nodes_ = 0;
 };
 
 }  // namespace lbmlsm::solid
