@@ -1,3 +1,8 @@
 # bench_solid: throughput of the lattice spring solver on the paper's shell (R = 50, h = 10).
 add_executable(bench_solid bench_solid.cpp)
 target_link_libraries(bench_solid PRIVATE lbmlsm::solid OpenMP::OpenMP_CXX)
+# The bond-arithmetic limit loop must compile like the library's kernel (see solid_solver/):
+# std::sqrt without errno, so that it vectorises.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(bench_solid PRIVATE -fno-math-errno)
+endif()

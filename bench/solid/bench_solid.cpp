@@ -2,18 +2,28 @@
 // (Buxton et al. 2005, Sec. III A: R = 50, h = 10, E = 67.5, ρ_s = 11.25).
 //
 // One "spring update" is one {100}/{110} spring evaluated in one LSM (velocity Verlet) step:
-// bond_count() × substeps per coupling step. (The per-node gather evaluates every spring from
-// both ends, so the kernel actually does twice as many bond-force evaluations.) One "node
-// update" is one node advanced by one LSM step. Timings are wall clock (std::chrono), median of
-// the repetitions after one untimed warm-up repetition.
+// bond_count() × substeps per coupling step (the plane-sweep kernel evaluates each spring once;
+// the reference gather kernel evaluates it from both ends). One "node update" is one node
+// advanced by one LSM step. Timings are wall clock (std::chrono), median of the repetitions
+// after one untimed warm-up repetition.
+//
+// Machine limits measured in the same run, on the same threads:
+//  - state stream: the fused step must at least read r, v, F_ext and write r, v once per LSM
+//    step (15 doubles per node); the same in-place update without any spring force, timed over
+//    arrays of the network's size, is the memory floor of one LSM step.
+//  - bond arithmetic: the bond formula of Eq. (9) (3 differences, |d|², sqrt, division, 6
+//    multiply-adds into both ends) on L1-resident runs of 64 bonds, i.e. without memory or
+//    run-boundary cost: bond_count() evaluations at that rate are the arithmetic floor.
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <string>
 #include <vector>
 
@@ -95,6 +105,133 @@ Options parse(int argc, char** argv) {
   return o;
 }
 
+// CPU time of the whole process (all threads), seconds: unlike wall time it does not count the
+// time slices other processes take on a loaded machine.
+double cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+struct Cost {
+  double wall, cpu;  // seconds: best repetition of each (after one warm-up)
+};
+
+// On a loaded machine the best repetition is the one least disturbed, the right estimate of a
+// machine limit; CPU time divided by the thread count is the wall time of a quiet machine if the
+// threads are balanced (OMP_WAIT_POLICY=passive: waiting threads sleep and use no CPU).
+template <class F>
+Cost min_seconds(int repetitions, F&& f) {
+  Cost best{1e300, 1e300};
+  for (int rep = 0; rep <= repetitions; ++rep) {  // rep 0: warm-up
+    const Clock::time_point t0 = Clock::now();
+    const double c0 = cpu_seconds();
+    f();
+    const double cpu = cpu_seconds() - c0;
+    if (rep > 0) best = Cost{std::min(best.wall, seconds_since(t0)), std::min(best.cpu, cpu)};
+  }
+  return best;
+}
+
+struct KernelTimes {
+  Cost sweep, reference;  // per force evaluation
+};
+
+KernelTimes time_kernels(const lbmlsm::solid::LatticeSpringSolver& solver, int repetitions) {
+  lbmlsm::solid::NodeArrays f;
+  const auto& net = solver.network();
+  const auto& x = solver.positions();
+  KernelTimes k;
+  k.sweep = min_seconds(repetitions, [&] {
+    for (int i = 0; i < 10; ++i) net.compute_spring_forces(x, f);
+  });
+  k.reference = min_seconds(repetitions, [&] {
+    for (int i = 0; i < 10; ++i) net.reference_spring_forces(x, f);
+  });
+  for (Cost* c : {&k.sweep, &k.reference}) c->wall /= 10.0, c->cpu /= 10.0;
+  return k;
+}
+
+constexpr int kRun = 32;  // about the mean bond-run length of the paper's shell (21)
+
+// `runs` runs of kRun bonds of Eq. (9) on L1-resident data (r_i, r_j, F_i, F_j: 12 arrays of kRun
+// doubles in `buffer`, staggered by 64 bytes so that they do not alias in the cache).
+[[gnu::noinline]] double bond_formula_runs(long long runs, double* buffer) {
+  double* __restrict xi = buffer;
+  double* __restrict yi = xi + kRun + 8;
+  double* __restrict zi = yi + kRun + 8;
+  double* __restrict xj = zi + kRun + 8;
+  double* __restrict yj = xj + kRun + 8;
+  double* __restrict zj = yj + kRun + 8;
+  double* __restrict fix = zj + kRun + 8;
+  double* __restrict fiy = fix + kRun + 8;
+  double* __restrict fiz = fiy + kRun + 8;
+  double* __restrict fjx = fiz + kRun + 8;
+  double* __restrict fjy = fjx + kRun + 8;
+  double* __restrict fjz = fjy + kRun + 8;
+  const double k = 27.0;
+  for (long long r = 0; r < runs; ++r) {
+    const double r0 = (r & 1) ? 1.0 : 1.4142135623730951;
+#pragma omp simd
+    for (int l = 0; l < kRun; ++l) {
+      const double dx = xj[l] - xi[l];
+      const double dy = yj[l] - yi[l];
+      const double dz = zj[l] - zi[l];
+      const double c = k * (1.0 - r0 / std::sqrt(dx * dx + dy * dy + dz * dz + 1e-300));
+      fix[l] += c * dx, fiy[l] += c * dy, fiz[l] += c * dz;
+      fjx[l] -= c * dx, fjy[l] -= c * dy, fjz[l] -= c * dz;
+    }
+  }
+  return fix[0] + fjz[kRun - 1];
+}
+
+struct Limits {
+  Cost stream, arithmetic;  // per LSM step of the network
+};
+
+Limits measure_limits(std::size_t nodes, std::size_t bonds, int repetitions) {
+  Limits lim;
+  {
+    // r += vΔt; v += F_ext c: reads 9 and writes 6 arrays of `nodes` doubles, in place.
+    std::array<std::vector<double>, 9> a;
+    for (auto& v : a) v.assign(nodes + 64 * (&v - a.data()), 1e-3);  // staggered sizes
+    std::array<double*, 9> p;
+    for (int c = 0; c < 9; ++c) p[c] = a[c].data();
+    const long long n = static_cast<long long>(nodes);
+    lim.stream = min_seconds(repetitions, [&] {
+      for (int it = 0; it < 10; ++it) {
+#pragma omp parallel for schedule(static)
+        for (long long i = 0; i < n; ++i) {
+          for (int c = 0; c < 3; ++c) {
+            p[3 + c][i] += p[6 + c][i] * 1e-3;
+            p[c][i] += p[3 + c][i] * 0.25;
+          }
+        }
+      }
+    });
+    lim.stream.wall /= 10.0, lim.stream.cpu /= 10.0;
+  }
+  {
+    // The bond formula of Eq. (9) on runs of kRun bonds in L1, both ends updated.
+    const long long runs = static_cast<long long>((bonds + kRun - 1) / kRun);
+    double sink = 0.0;
+    lim.arithmetic = min_seconds(repetitions, [&] {
+#pragma omp parallel reduction(+ : sink)
+      {
+        const int threads = omp_get_num_threads(), t = omp_get_thread_num();
+        std::vector<double> buffer(12 * kRun + 64 * 8);
+        for (std::size_t l = 0; l < buffer.size(); ++l) buffer[l] = 1.0 + 0.37 * (l % 11);
+        const long long share = (runs + threads - 1) / threads;
+        const long long mine = std::max(0LL, std::min(runs, (t + 1) * share) - t * share);
+        for (int it = 0; it < 10; ++it) sink += bond_formula_runs(mine, buffer.data());
+      }
+    });
+    lim.arithmetic.wall /= 10.0, lim.arithmetic.cpu /= 10.0;
+    if (sink == 12345.0) std::printf(" ");  // keeps the result alive
+  }
+  return lim;
+}
+
 int run(const Options& o) {
   using namespace lbmlsm::solid;
   if (o.threads > 0) omp_set_num_threads(o.threads);
@@ -120,14 +257,18 @@ int run(const Options& o) {
   solver.apply_radial_strain(center, 0.01);  // the paper's breathing-mode start
 
   std::vector<double> times;
+  double min_cpu = 1e300;
   for (int rep = 0; rep <= o.repetitions; ++rep) {  // rep 0: warm-up
     t0 = Clock::now();
+    const double c0 = cpu_seconds();
     for (int s = 0; s < o.steps; ++s) solver.advance();
     const double t = seconds_since(t0);
-    if (rep > 0) times.push_back(t);
+    if (rep > 0) times.push_back(t), min_cpu = std::min(min_cpu, cpu_seconds() - c0);
   }
   std::sort(times.begin(), times.end());
   const double median = times[times.size() / 2];
+  const KernelTimes kernels = time_kernels(solver, o.repetitions);
+  const Limits limits = measure_limits(nodes, bonds, o.repetitions);
   const double lsm_steps = static_cast<double>(o.steps) * stability.substeps;
   const double spring_rate = static_cast<double>(bonds) * lsm_steps / median;
   const double node_rate = static_cast<double>(nodes) * lsm_steps / median;
@@ -141,6 +282,28 @@ int run(const Options& o) {
       "mean radial displacement now %.3e\n",
       o.steps, median, times.front(), times.back(),
       solver.observables(center).mean_radial_displacement);
+  const double substep_ms = 1e3 * median / lsm_steps;
+  const double substep_cpu_ms = 1e3 * min_cpu / lsm_steps;
+  std::printf(
+      "LSM step: %.3f ms wall (median), %.3f ms wall (min), %.3f ms CPU summed over threads "
+      "(min) = %.3g spring updates per CPU second\n",
+      substep_ms, 1e3 * times.front() / lsm_steps, substep_cpu_ms,
+      static_cast<double>(bonds) / (1e-3 * substep_cpu_ms));
+  std::printf(
+      "forces only (min of %d): plane-sweep kernel %.3f ms wall, %.3f ms CPU; reference gather "
+      "kernel %.3f ms wall, %.3f ms CPU\n",
+      o.repetitions, 1e3 * kernels.sweep.wall, 1e3 * kernels.sweep.cpu,
+      1e3 * kernels.reference.wall, 1e3 * kernels.reference.cpu);
+  std::printf(
+      "limits per LSM step (min of %d): state stream %.3f ms wall, %.3f ms CPU (%.1f GB/s wall, "
+      "15 doubles per node); bond arithmetic %.3f ms wall, %.3f ms CPU (%.3g bonds per CPU "
+      "second, L1 data)\n",
+      o.repetitions, 1e3 * limits.stream.wall, 1e3 * limits.stream.cpu,
+      120.0 * static_cast<double>(nodes) / limits.stream.wall * 1e-9, 1e3 * limits.arithmetic.wall,
+      1e3 * limits.arithmetic.cpu, static_cast<double>(bonds) / limits.arithmetic.cpu);
+  const double floor_cpu = std::max(limits.stream.cpu, limits.arithmetic.cpu);
+  std::printf("solid LSM step: %.3f ms CPU; floor %.3f ms CPU; ratio %.2f\n", substep_cpu_ms,
+              1e3 * floor_cpu, substep_cpu_ms / (1e3 * floor_cpu));
   return 0;
 }
 

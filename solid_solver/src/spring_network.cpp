@@ -63,7 +63,7 @@ constexpr std::int32_t kMaxRun = 256;
 // same). Adds t to fi[l] (if kAddI) and subtracts it from fj[l]; the two ranges must not
 // overlap (they may lie in the same buffer).
 template <bool kAddI>
-inline void run_disjoint(std::int32_t len, double k, double r0, const double* __restrict xi,
+[[gnu::always_inline]] inline void run_disjoint(std::int32_t len, double k, double r0, const double* __restrict xi,
                          const double* __restrict yi, const double* __restrict zi,
                          const double* __restrict xj, const double* __restrict yj,
                          const double* __restrict zj, double* __restrict fix,
@@ -88,11 +88,14 @@ inline void run_disjoint(std::int32_t len, double k, double r0, const double* __
 }
 
 // The same for a run whose i and j ranges overlap in one buffer (slot (0,0,1) along a row,
-// j = i + 1): the bond forces go to a stack buffer first, then all + and then all − updates.
-inline void run_overlapping(std::int32_t len, double k, double r0, const double* xi,
-                            const double* yi, const double* zi, const double* xj,
-                            const double* yj, const double* zj, double* fix, double* fiy,
-                            double* fiz, double* fjx, double* fjy, double* fjz) {
+// j = i + 1): the + ends are updated with the bond forces kept in a stack buffer, then all the
+// − ends (node m thus gets +t_m before −t_{m−1}; any fixed order is deterministic).
+[[gnu::always_inline]] inline void run_overlapping(std::int32_t len, double k, double r0,
+                                                   const double* xi, const double* yi,
+                                                   const double* zi, const double* xj,
+                                                   const double* yj, const double* zj,
+                                                   double* fix, double* fiy, double* fiz,
+                                                   double* fjx, double* fjy, double* fjz) {
   alignas(64) double tx[kMaxRun], ty[kMaxRun], tz[kMaxRun];
 #pragma omp simd
   for (std::int32_t l = 0; l < len; ++l) {
@@ -104,9 +107,6 @@ inline void run_overlapping(std::int32_t len, double k, double r0, const double*
     tx[l] = c * dx;
     ty[l] = c * dy;
     tz[l] = c * dz;
-  }
-#pragma omp simd
-  for (std::int32_t l = 0; l < len; ++l) {
     fix[l] += tx[l];
     fiy[l] += ty[l];
     fiz[l] += tz[l];
