@@ -8,5 +8,6 @@ lbmlsm_add_gtest(solid_tests
     test_shell_lattice.cpp
     test_stability.cpp
     test_breathing.cpp
+    test_kernels.cpp
   LIBS lbmlsm::solid
   LABELS solid)
