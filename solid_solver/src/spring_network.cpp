@@ -63,12 +63,12 @@ constexpr std::int32_t kMaxRun = 256;
 // same). Adds t to fi[l] (if kAddI) and subtracts it from fj[l]; the two ranges must not
 // overlap (they may lie in the same buffer).
 template <bool kAddI>
-[[gnu::always_inline]] inline void run_disjoint(std::int32_t len, double k, double r0, const double* __restrict xi,
-                         const double* __restrict yi, const double* __restrict zi,
-                         const double* __restrict xj, const double* __restrict yj,
-                         const double* __restrict zj, double* __restrict fix,
-                         double* __restrict fiy, double* __restrict fiz, double* __restrict fjx,
-                         double* __restrict fjy, double* __restrict fjz) {
+[[gnu::always_inline]] inline void run_disjoint(
+    std::int32_t len, double k, double r0, const double* __restrict xi, const double* __restrict yi,
+    const double* __restrict zi, const double* __restrict xj, const double* __restrict yj,
+    const double* __restrict zj, double* __restrict fix, double* __restrict fiy,
+    double* __restrict fiz, double* __restrict fjx, double* __restrict fjy,
+    double* __restrict fjz) {
 #pragma omp simd
   for (std::int32_t l = 0; l < len; ++l) {
     const double dx = xj[l] - xi[l];
@@ -93,9 +93,9 @@ template <bool kAddI>
 [[gnu::always_inline]] inline void run_overlapping(std::int32_t len, double k, double r0,
                                                    const double* xi, const double* yi,
                                                    const double* zi, const double* xj,
-                                                   const double* yj, const double* zj,
-                                                   double* fix, double* fiy, double* fiz,
-                                                   double* fjx, double* fjy, double* fjz) {
+                                                   const double* yj, const double* zj, double* fix,
+                                                   double* fiy, double* fiz, double* fjx,
+                                                   double* fjy, double* fjz) {
   alignas(64) double tx[kMaxRun], ty[kMaxRun], tz[kMaxRun];
 #pragma omp simd
   for (std::int32_t l = 0; l < len; ++l) {
@@ -322,8 +322,7 @@ int SpringNetwork::coordination(std::size_t node) const {
   return c;
 }
 
-void SpringNetwork::reference_spring_forces(const NodeArrays& positions,
-                                            NodeArrays& forces) const {
+void SpringNetwork::reference_spring_forces(const NodeArrays& positions, NodeArrays& forces) const {
   LBMLSM_CHECK(positions.size() == node_count_, "spring forces: positions hold "
                                                     << positions.size() << " nodes, network has "
                                                     << node_count_);
@@ -383,8 +382,8 @@ std::vector<std::size_t> SpringNetwork::plane_partition(int threads) const {
   // Verlet sweep defers the drift of a thread's first plane, which must not be the plane the
   // next thread reads for its carry), so fewer threads than planes / 2 are used.
   const std::size_t planes = plane_begin_.size() - 1;
-  const std::size_t used =
-      std::max<std::size_t>(1, std::min<std::size_t>(static_cast<std::size_t>(threads), planes / 2));
+  const std::size_t used = std::max<std::size_t>(
+      1, std::min<std::size_t>(static_cast<std::size_t>(threads), planes / 2));
   std::vector<std::size_t> bounds(static_cast<std::size_t>(threads) + 1, planes);
   bounds[0] = 0;
   std::size_t q = 0;
@@ -421,8 +420,8 @@ void SpringNetwork::carry_into(const NodeArrays& positions, std::size_t q, doubl
 
 template <class Finish>
 void SpringNetwork::sweep_planes(const NodeArrays& positions, std::size_t q_begin,
-                                 std::size_t q_end, double* carry, double* next,
-                                 std::size_t stride, Finish&& finish) const {
+                                 std::size_t q_end, double* carry, double* next, std::size_t stride,
+                                 Finish&& finish) const {
   const double* px = positions.x.data();
   const double* py = positions.y.data();
   const double* pz = positions.z.data();
@@ -445,9 +444,9 @@ void SpringNetwork::sweep_planes(const NodeArrays& positions, std::size_t q_begi
       double* fj = f + (static_cast<std::size_t>(b.j) - base);
       const bool disjoint = b.j >= b.i + b.length || b.i >= b.j + b.length;
       if (disjoint) {
-        run_disjoint<true>(b.length, k, kRestLength[b.slot], px + b.i, py + b.i, pz + b.i,
-                           px + b.j, py + b.j, pz + b.j, fi, fi + stride, fi + 2 * stride, fj,
-                           fj + stride, fj + 2 * stride);
+        run_disjoint<true>(b.length, k, kRestLength[b.slot], px + b.i, py + b.i, pz + b.i, px + b.j,
+                           py + b.j, pz + b.j, fi, fi + stride, fi + 2 * stride, fj, fj + stride,
+                           fj + 2 * stride);
       } else {
         run_overlapping(b.length, k, kRestLength[b.slot], px + b.i, py + b.i, pz + b.i, px + b.j,
                         py + b.j, pz + b.j, fi, fi + stride, fi + 2 * stride, fj, fj + stride,
@@ -485,8 +484,8 @@ void SpringNetwork::compute_spring_forces(const NodeArrays& positions, NodeArray
       PlaneBuffers buffers(max_plane_nodes_);
       carry_into(positions, bounds[t], buffers.first, buffers.stride);
       sweep_planes(positions, bounds[t], bounds[t + 1], buffers.first, buffers.second,
-                   buffers.stride, [&](std::size_t q, const double* fx, const double* fy,
-                                       const double* fz) {
+                   buffers.stride,
+                   [&](std::size_t q, const double* fx, const double* fy, const double* fz) {
                      const std::size_t base = plane_begin_[q];
                      const std::size_t len = plane_begin_[q + 1] - base;
                      std::copy(fx, fx + len, forces.x.data() + base);
@@ -504,12 +503,10 @@ void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocitie
   const std::size_t n = node_count_;
   LBMLSM_CHECK(positions.size() == n && velocities.size() == n && accelerations.size() == n &&
                    spring_forces.size() == n && external_forces.size() == n,
-               "velocity Verlet: state arrays hold " << positions.size() << ", "
-                                                     << velocities.size() << ", "
-                                                     << accelerations.size() << ", "
-                                                     << spring_forces.size() << ", "
-                                                     << external_forces.size()
-                                                     << " nodes, network has " << n);
+               "velocity Verlet: state arrays hold "
+                   << positions.size() << ", " << velocities.size() << ", " << accelerations.size()
+                   << ", " << spring_forces.size() << ", " << external_forces.size()
+                   << " nodes, network has " << n);
   LBMLSM_CHECK(substeps >= 1 && std::isfinite(dt) && dt > 0.0,
                "velocity Verlet: " << substeps << " steps of dt = " << dt);
   const double inv_m = 1.0 / node_mass_;

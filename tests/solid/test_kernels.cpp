@@ -81,8 +81,8 @@ void expect_sweep_matches_reference(const SpringNetwork& net, const NodeArrays& 
       const double bound = 40.0 * kUnitRoundoff * sum[c];
       if (sum[c] > 0.0) worst = std::max(worst, std::abs(diff[c]) / (kUnitRoundoff * sum[c]));
       if (!(std::abs(diff[c]) <= bound) && bad++ < 5) {
-        ADD_FAILURE() << what << ": node " << i << " component " << c << ": sweep - reference = "
-                      << diff[c] << ", bound " << bound;
+        ADD_FAILURE() << what << ": node " << i << " component " << c
+                      << ": sweep - reference = " << diff[c] << ", bound " << bound;
       }
     }
   }
@@ -128,8 +128,8 @@ TEST(SolidKernels, PlaneSweepForcesMatchReferenceKernel) {
 
 // Textbook velocity Verlet, Eq. (11), with the reference kernel: r += vΔt + ½aΔt², v += ½aΔt,
 // a = (F + F_ext)/M, v += ½aΔt, with a(t) refreshed from the current external force.
-void textbook_verlet(const SpringNetwork& net, NodeArrays& x, NodeArrays& v,
-                     const NodeArrays& e, double dt, int steps) {
+void textbook_verlet(const SpringNetwork& net, NodeArrays& x, NodeArrays& v, const NodeArrays& e,
+                     double dt, int steps) {
   NodeArrays f, a;
   net.reference_spring_forces(x, f);
   a.resize(x.size());
@@ -170,8 +170,8 @@ void textbook_verlet(const SpringNetwork& net, NodeArrays& x, NodeArrays& v,
 // = 0.8 u·max|r| per step. Bounds: 3 u·max|r| and 8 u·max|r| per LSM step (2.5e-13 and 6.8e-13,
 // 10–12x margins).
 TEST(SolidKernels, FusedVerletMatchesTextbookVelocityVerlet) {
-  const SpringNetwork net(spherical_shell_sites(12.0, 4.0), Eigen::Vector3d(50.5, 50.25, 49.75),
-                          kE, kRho);
+  const SpringNetwork net(spherical_shell_sites(12.0, 4.0), Eigen::Vector3d(50.5, 50.25, 49.75), kE,
+                          kRho);
   const int substeps = 4, coupling_steps = 3;
   const double dt = 1.0 / substeps;
   const NodeArrays x0 = test::perturbed(net.reference_positions(), 0.05, 21);
@@ -204,9 +204,10 @@ TEST(SolidKernels, FusedVerletMatchesTextbookVelocityVerlet) {
                      std::abs(solver.velocities().y[i] - v_ref.y[i]),
                      std::abs(solver.velocities().z[i] - v_ref.z[i])});
     }
-    LBMLSM_REPORT("fused vs textbook Verlet, %d threads, %d LSM steps: max |dr| = %.2e, "
-                  "max |dv| = %.2e (bounds %.2e, %.2e)",
-                  threads, substeps * coupling_steps, dr, dv, bound_r, bound_v);
+    LBMLSM_REPORT(
+        "fused vs textbook Verlet, %d threads, %d LSM steps: max |dr| = %.2e, "
+        "max |dv| = %.2e (bounds %.2e, %.2e)",
+        threads, substeps * coupling_steps, dr, dv, bound_r, bound_v);
     EXPECT_LT(dr, bound_r) << threads << " threads";
     EXPECT_LT(dv, bound_v) << threads << " threads";
     // The cached forces and accelerations are those of the final positions, exactly.
