@@ -70,9 +70,10 @@ void LatticeSpringSolver::set_state(const NodeArrays& positions, const NodeArray
 void LatticeSpringSolver::restore_state(const NodeArrays& positions, const NodeArrays& velocities,
                                         const NodeArrays& external_forces, long long lsm_steps) {
   LBMLSM_CHECK(external_forces.size() == network_.node_count() && lsm_steps >= 0,
-               "lattice spring solver: restored state with "
-                   << external_forces.size() << " external forces and " << lsm_steps
-                   << " steps, network has " << network_.node_count() << " nodes");
+               "lattice spring solver: restored state with " << external_forces.size()
+                                                             << " external forces and " << lsm_steps
+                                                             << " steps, network has "
+                                                             << network_.node_count() << " nodes");
   external_forces_ = external_forces;
   lsm_steps_ = lsm_steps;
   set_state(positions, velocities);
