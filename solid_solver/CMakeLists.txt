@@ -5,6 +5,7 @@ add_library(lbmlsm_solid
   src/node_arrays.cpp
   src/shell_lattice.cpp
   src/spring_network.cpp
+  src/spring_network_sweep.cpp
   src/lattice_spring_solver.cpp
   src/time_step_stability.cpp
 )

@@ -1,0 +1,377 @@
+/// @file spring_network_sweep.cpp
+/// The plane-sweep spring kernel and the fused velocity-Verlet sweep of SpringNetwork (see
+/// spring_network.hpp): bond runs evaluated once per spring, with a carry into the next plane.
+#include "lbmlsm/solid/spring_network.hpp"
+
+#include <omp.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numbers>
+#include <utility>
+
+#include "deterministic_sum.hpp"
+#include "lbmlsm/common/check.hpp"
+
+#include "spring_network_detail.hpp"
+
+namespace lbmlsm::solid {
+
+using namespace detail;
+
+namespace {
+
+
+// Eq. (9) for the bonds (i + l, j + l) of one run, l < len: t = k (1 − r0/|d|) d with
+// d = r_{j+l} − r_{i+l} is the force on i + l and −t the force on j + l. The arithmetic is that
+// of the reference kernel at the i end (tiny term included), so each bond force has the same
+// bits in both kernels; the j end gets exactly −t (its bond vector is exactly −d, its |d|² the
+// same). Adds t to fi[l] (if kAddI) and subtracts it from fj[l]; the two ranges must not
+// overlap (they may lie in the same buffer).
+template <bool kAddI>
+[[gnu::always_inline]] inline void run_disjoint(
+    std::int32_t len, double k, double r0, const double* __restrict xi, const double* __restrict yi,
+    const double* __restrict zi, const double* __restrict xj, const double* __restrict yj,
+    const double* __restrict zj, double* __restrict fix, double* __restrict fiy,
+    double* __restrict fiz, double* __restrict fjx, double* __restrict fjy,
+    double* __restrict fjz) {
+#pragma omp simd
+  for (std::int32_t l = 0; l < len; ++l) {
+    const double dx = xj[l] - xi[l];
+    const double dy = yj[l] - yi[l];
+    const double dz = zj[l] - zi[l];
+    const double r2 = dx * dx + dy * dy + dz * dz + kTinySquaredLength;
+    const double c = k * (1.0 - r0 / std::sqrt(r2));
+    if constexpr (kAddI) {
+      fix[l] += c * dx;
+      fiy[l] += c * dy;
+      fiz[l] += c * dz;
+    }
+    fjx[l] -= c * dx;
+    fjy[l] -= c * dy;
+    fjz[l] -= c * dz;
+  }
+}
+
+// The same for a run whose i and j ranges overlap in one buffer (slot (0,0,1) along a row,
+// j = i + 1): the + ends are updated with the bond forces kept in a stack buffer, then all the
+// − ends (node m thus gets +t_m before −t_{m−1}; any fixed order is deterministic).
+[[gnu::always_inline]] inline void run_overlapping(std::int32_t len, double k, double r0,
+                                                   const double* xi, const double* yi,
+                                                   const double* zi, const double* xj,
+                                                   const double* yj, const double* zj, double* fix,
+                                                   double* fiy, double* fiz, double* fjx,
+                                                   double* fjy, double* fjz) {
+  alignas(64) double tx[kMaxRun], ty[kMaxRun], tz[kMaxRun];
+#pragma omp simd
+  for (std::int32_t l = 0; l < len; ++l) {
+    const double dx = xj[l] - xi[l];
+    const double dy = yj[l] - yi[l];
+    const double dz = zj[l] - zi[l];
+    const double r2 = dx * dx + dy * dy + dz * dz + kTinySquaredLength;
+    const double c = k * (1.0 - r0 / std::sqrt(r2));
+    tx[l] = c * dx;
+    ty[l] = c * dy;
+    tz[l] = c * dz;
+    fix[l] += tx[l];
+    fiy[l] += ty[l];
+    fiz[l] += tz[l];
+  }
+#pragma omp simd
+  for (std::int32_t l = 0; l < len; ++l) {
+    fjx[l] -= tx[l];
+    fjy[l] -= ty[l];
+    fjz[l] -= tz[l];
+  }
+}
+
+// Two 64-byte-aligned per-thread plane buffers of 3 components each (x at 0, y at stride, z at
+// 2 stride). Alignment makes every plane-local address the same modulo 64 bytes for any thread
+// count, so even the compiler's vector/remainder split of each run is thread-count independent;
+// the stride is padded so the three components do not alias in the L1 cache.
+struct PlaneBuffers {
+  explicit PlaneBuffers(std::size_t max_plane_nodes) {
+    stride = (max_plane_nodes + 7) / 8 * 8 + 8;
+    if ((stride * sizeof(double)) % 4096 == 0) stride += 8;
+    storage.resize(6 * stride + 8);
+    const auto address = reinterpret_cast<std::uintptr_t>(storage.data());
+    first = storage.data() + ((64 - address % 64) % 64) / sizeof(double);
+    second = first + 3 * stride;
+  }
+  std::vector<double> storage;
+  std::size_t stride = 0;
+  double* first = nullptr;
+  double* second = nullptr;
+};
+
+}  // namespace
+
+std::vector<std::size_t> SpringNetwork::plane_partition(int threads) const {
+  // Contiguous plane ranges of about equal node counts, at least two planes each (the fused
+  // Verlet sweep defers the drift of a thread's first plane, which must not be the plane the
+  // next thread reads for its carry), so fewer threads than planes / 2 are used.
+  const std::size_t planes = plane_begin_.size() - 1;
+  const std::size_t used = std::max<std::size_t>(
+      1, std::min<std::size_t>(static_cast<std::size_t>(threads), planes / 2));
+  std::vector<std::size_t> bounds(static_cast<std::size_t>(threads) + 1, planes);
+  bounds[0] = 0;
+  std::size_t q = 0;
+  for (std::size_t t = 1; t < used; ++t) {
+    const std::size_t target = node_count_ * t / used;  // nodes before thread t
+    while (q < planes && plane_begin_[q] < target) ++q;
+    q = std::min(std::max(q, bounds[t - 1] + 2), planes - 2 * (used - t));
+    bounds[t] = q;
+  }
+  return bounds;
+}
+
+void SpringNetwork::carry_into(const NodeArrays& positions, std::size_t q, double* carry,
+                               std::size_t stride) const {
+  const std::size_t base = plane_begin_[q];
+  const std::size_t len = plane_begin_[q + 1] - base;
+  std::fill(carry, carry + len, 0.0);
+  std::fill(carry + stride, carry + stride + len, 0.0);
+  std::fill(carry + 2 * stride, carry + 2 * stride + len, 0.0);
+  if (q == 0) return;
+  const double* px = positions.x.data();
+  const double* py = positions.y.data();
+  const double* pz = positions.z.data();
+  const double k = spring_constant_;
+  // Exactly the j-end updates of the up runs of plane q − 1, in the sweep's order.
+  for (std::size_t r = run_begin_[2 * q - 1]; r < run_begin_[2 * q]; ++r) {
+    const BondRun& b = runs_[r];
+    double* g = carry + (static_cast<std::size_t>(b.j) - base);
+    run_disjoint<false>(b.length, k, kRestLength[b.slot], px + b.i, py + b.i, pz + b.i, px + b.j,
+                        py + b.j, pz + b.j, nullptr, nullptr, nullptr, g, g + stride,
+                        g + 2 * stride);
+  }
+}
+
+template <class Finish>
+void SpringNetwork::sweep_planes(const NodeArrays& positions, std::size_t q_begin,
+                                 std::size_t q_end, double* carry, double* next, std::size_t stride,
+                                 Finish&& finish) const {
+  const double* px = positions.x.data();
+  const double* py = positions.y.data();
+  const double* pz = positions.z.data();
+  const double k = spring_constant_;
+  const std::size_t planes = plane_begin_.size() - 1;
+  for (std::size_t q = q_begin; q < q_end; ++q) {
+    // Node i of plane q: its force starts as the carry (the − ends of the springs from plane
+    // q − 1, in run order), then the in-plane runs (+ and − ends, run order), then the + ends of
+    // its springs into plane q + 1, whose − ends start that plane's carry in `next`.
+    const std::size_t base = plane_begin_[q];
+    double* f = carry;
+    const std::size_t next_base = q + 1 < planes ? plane_begin_[q + 1] : node_count_;
+    const std::size_t next_len = q + 1 < planes ? plane_begin_[q + 2] - next_base : 0;
+    std::fill(next, next + next_len, 0.0);
+    std::fill(next + stride, next + stride + next_len, 0.0);
+    std::fill(next + 2 * stride, next + 2 * stride + next_len, 0.0);
+    for (std::size_t r = run_begin_[2 * q]; r < run_begin_[2 * q + 1]; ++r) {
+      const BondRun& b = runs_[r];
+      double* fi = f + (static_cast<std::size_t>(b.i) - base);
+      double* fj = f + (static_cast<std::size_t>(b.j) - base);
+      const bool disjoint = b.j >= b.i + b.length || b.i >= b.j + b.length;
+      if (disjoint) {
+        run_disjoint<true>(b.length, k, kRestLength[b.slot], px + b.i, py + b.i, pz + b.i, px + b.j,
+                           py + b.j, pz + b.j, fi, fi + stride, fi + 2 * stride, fj, fj + stride,
+                           fj + 2 * stride);
+      } else {
+        run_overlapping(b.length, k, kRestLength[b.slot], px + b.i, py + b.i, pz + b.i, px + b.j,
+                        py + b.j, pz + b.j, fi, fi + stride, fi + 2 * stride, fj, fj + stride,
+                        fj + 2 * stride);
+      }
+    }
+    for (std::size_t r = run_begin_[2 * q + 1]; r < run_begin_[2 * q + 2]; ++r) {
+      const BondRun& b = runs_[r];
+      double* fi = f + (static_cast<std::size_t>(b.i) - base);
+      double* fj = next + (static_cast<std::size_t>(b.j) - next_base);
+      run_disjoint<true>(b.length, k, kRestLength[b.slot], px + b.i, py + b.i, pz + b.i, px + b.j,
+                         py + b.j, pz + b.j, fi, fi + stride, fi + 2 * stride, fj, fj + stride,
+                         fj + 2 * stride);
+    }
+    finish(q, f, f + stride, f + 2 * stride);
+    std::swap(carry, next);
+  }
+}
+
+void SpringNetwork::compute_spring_forces(const NodeArrays& positions, NodeArrays& forces) const {
+  LBMLSM_CHECK(positions.size() == node_count_, "spring forces: positions hold "
+                                                    << positions.size() << " nodes, network has "
+                                                    << node_count_);
+  if (!sweepable_) {
+    reference_spring_forces(positions, forces);
+    return;
+  }
+  forces.resize(node_count_);  // no-op (no allocation) once sized
+  const bool parallel = node_count_ >= SpringNetwork::kMinParallelNodes;
+#pragma omp parallel if (parallel)
+  {
+    const std::vector<std::size_t> bounds = plane_partition(omp_get_num_threads());
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    if (bounds[t] < bounds[t + 1]) {
+      PlaneBuffers buffers(max_plane_nodes_);
+      carry_into(positions, bounds[t], buffers.first, buffers.stride);
+      sweep_planes(positions, bounds[t], bounds[t + 1], buffers.first, buffers.second,
+                   buffers.stride,
+                   [&](std::size_t q, const double* fx, const double* fy, const double* fz) {
+                     const std::size_t base = plane_begin_[q];
+                     const std::size_t len = plane_begin_[q + 1] - base;
+                     std::copy(fx, fx + len, forces.x.data() + base);
+                     std::copy(fy, fy + len, forces.y.data() + base);
+                     std::copy(fz, fz + len, forces.z.data() + base);
+                   });
+    }
+  }
+}
+
+void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocities,
+                                    NodeArrays& accelerations, NodeArrays& spring_forces,
+                                    const NodeArrays& external_forces, double dt,
+                                    int substeps) const {
+  const std::size_t n = node_count_;
+  LBMLSM_CHECK(positions.size() == n && velocities.size() == n && accelerations.size() == n &&
+                   spring_forces.size() == n && external_forces.size() == n,
+               "velocity Verlet: state arrays hold "
+                   << positions.size() << ", " << velocities.size() << ", " << accelerations.size()
+                   << ", " << spring_forces.size() << ", " << external_forces.size()
+                   << " nodes, network has " << n);
+  LBMLSM_CHECK(substeps >= 1 && std::isfinite(dt) && dt > 0.0,
+               "velocity Verlet: " << substeps << " steps of dt = " << dt);
+  const double inv_m = 1.0 / node_mass_;
+  const double half_dt = 0.5 * dt;
+  double* x = positions.x.data();
+  double* y = positions.y.data();
+  double* z = positions.z.data();
+  double* vx = velocities.x.data();
+  double* vy = velocities.y.data();
+  double* vz = velocities.z.data();
+  double* ax = accelerations.x.data();
+  double* ay = accelerations.y.data();
+  double* az = accelerations.z.data();
+  double* fx = spring_forces.x.data();
+  double* fy = spring_forces.y.data();
+  double* fz = spring_forces.z.data();
+  const double* ex = external_forces.x.data();
+  const double* ey = external_forces.y.data();
+  const double* ez = external_forces.z.data();
+  const bool parallel = n >= SpringNetwork::kMinParallelNodes;
+
+  if (!sweepable_) {
+    // Unfused textbook velocity Verlet with the reference kernel (node order not sorted by x).
+    const Index nn = static_cast<Index>(n);
+    const double half_dt2 = 0.5 * dt * dt;
+    for (int step = 0; step < substeps; ++step) {
+#pragma omp parallel for schedule(static) if (parallel)
+      for (Index i = 0; i < nn; ++i) {
+        ax[i] = (fx[i] + ex[i]) * inv_m;
+        ay[i] = (fy[i] + ey[i]) * inv_m;
+        az[i] = (fz[i] + ez[i]) * inv_m;
+        x[i] += vx[i] * dt + ax[i] * half_dt2;
+        y[i] += vy[i] * dt + ay[i] * half_dt2;
+        z[i] += vz[i] * dt + az[i] * half_dt2;
+        vx[i] += ax[i] * half_dt;
+        vy[i] += ay[i] * half_dt;
+        vz[i] += az[i] * half_dt;
+      }
+      reference_spring_forces(positions, spring_forces);
+#pragma omp parallel for schedule(static) if (parallel)
+      for (Index i = 0; i < nn; ++i) {
+        ax[i] = (fx[i] + ex[i]) * inv_m;
+        ay[i] = (fy[i] + ey[i]) * inv_m;
+        az[i] = (fz[i] + ez[i]) * inv_m;
+        vx[i] += ax[i] * half_dt;
+        vy[i] += ay[i] * half_dt;
+        vz[i] += az[i] * half_dt;
+      }
+    }
+    return;
+  }
+
+  // Leapfrog form of Eq. (11), one sweep per step: a = (F + F_ext)/M at the current positions,
+  // then v += aΔt (the last half kick of one step and the first of the next; ½aΔt on the
+  // first and last), then r += vΔt. A plane's force needs only its own and the next plane's
+  // positions (the springs to the previous plane were evaluated with the previous plane, into
+  // the carry), so a plane is drifted as soon as its force is known, except each thread's first
+  // plane, which the previous thread still reads: its drift waits for the next step's barrier.
+#pragma omp parallel if (parallel)
+  {
+    const std::vector<std::size_t> bounds = plane_partition(omp_get_num_threads());
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    const std::size_t q_begin = bounds[t], q_end = bounds[t + 1];
+    const bool active = q_begin < q_end;
+    const std::size_t i_begin = active ? plane_begin_[q_begin] : 0;
+    const std::size_t i_end = active ? plane_begin_[q_end] : 0;
+    const std::size_t first_end = active ? plane_begin_[q_begin + 1] : 0;
+    PlaneBuffers buffers(active ? max_plane_nodes_ : 0);
+    // First half kick and drift, with a(t) from the entry spring forces and this coupling
+    // step's external forces.
+#pragma omp simd
+    for (std::size_t i = i_begin; i < i_end; ++i) {
+      vx[i] += (fx[i] + ex[i]) * inv_m * half_dt;
+      vy[i] += (fy[i] + ey[i]) * inv_m * half_dt;
+      vz[i] += (fz[i] + ez[i]) * inv_m * half_dt;
+      x[i] += vx[i] * dt;
+      y[i] += vy[i] * dt;
+      z[i] += vz[i] * dt;
+    }
+    for (int step = 0; step < substeps; ++step) {
+      const bool last = step + 1 == substeps;
+      const double kick = last ? half_dt : dt;
+#pragma omp barrier
+      if (active) {
+        if (step > 0) {  // the deferred drift of the first plane
+#pragma omp simd
+          for (std::size_t i = i_begin; i < first_end; ++i) {
+            x[i] += vx[i] * dt;
+            y[i] += vy[i] * dt;
+            z[i] += vz[i] * dt;
+          }
+        }
+        carry_into(positions, q_begin, buffers.first, buffers.stride);
+      }
+#pragma omp barrier
+      if (active) {
+        sweep_planes(positions, q_begin, q_end, buffers.first, buffers.second, buffers.stride,
+                     [&](std::size_t q, const double* gx, const double* gy, const double* gz) {
+                       const std::size_t base = plane_begin_[q];
+                       const std::size_t len = plane_begin_[q + 1] - base;
+                       if (last) {  // keep F(r) and a(t) for the next coupling step
+#pragma omp simd
+                         for (std::size_t l = 0; l < len; ++l) {
+                           const std::size_t i = base + l;
+                           fx[i] = gx[l];
+                           fy[i] = gy[l];
+                           fz[i] = gz[l];
+                           ax[i] = (gx[l] + ex[i]) * inv_m;
+                           ay[i] = (gy[l] + ey[i]) * inv_m;
+                           az[i] = (gz[l] + ez[i]) * inv_m;
+                           vx[i] += ax[i] * kick;
+                           vy[i] += ay[i] * kick;
+                           vz[i] += az[i] * kick;
+                         }
+                         return;
+                       }
+                       const bool drift = q != q_begin;
+#pragma omp simd
+                       for (std::size_t l = 0; l < len; ++l) {
+                         const std::size_t i = base + l;
+                         vx[i] += (gx[l] + ex[i]) * inv_m * kick;
+                         vy[i] += (gy[l] + ey[i]) * inv_m * kick;
+                         vz[i] += (gz[l] + ez[i]) * inv_m * kick;
+                         if (drift) {
+                           x[i] += vx[i] * dt;
+                           y[i] += vy[i] * dt;
+                           z[i] += vz[i] * dt;
+                         }
+                       }
+                     });
+      }
+    }
+  }
+}
+
+}  // namespace lbmlsm::solid
