@@ -29,6 +29,7 @@ sys.path.insert(0, HERE)
 import mutants as mutant_list  # noqa: E402
 
 REPO = os.path.normpath(os.path.join(HERE, "..", ".."))
+TREE_LABEL = ".mutation_tree"  # in the copy: what it was copied from
 
 
 class MutantError(Exception):
@@ -87,7 +88,8 @@ def copy_tree(args, src):
     if args.working_tree:
         ignore = shutil.ignore_patterns(".git", "build", "__pycache__", "runs")
         shutil.copytree(REPO, src, ignore=ignore, symlinks=True)
-        log(f"copied the working tree {REPO} to {src}")
+        label = f"working tree of {REPO}"
+        log(f"copied the {label} to {src}")
     else:
         os.makedirs(src)
         archive = subprocess.run(["git", "-C", REPO, "archive", "--format=tar", args.rev],
@@ -95,7 +97,18 @@ def copy_tree(args, src):
         subprocess.run(["tar", "-x", "-C", src], input=archive, check=True)
         rev = subprocess.run(["git", "-C", REPO, "rev-parse", args.rev], check=True,
                              stdout=subprocess.PIPE, text=True).stdout.strip()
-        log(f"git archive of {args.rev} ({rev[:10]}) into {src}")
+        label = f"{args.rev} = {rev[:10]}"
+        log(f"git archive of {label} into {src}")
+    with open(os.path.join(src, TREE_LABEL), "w", encoding="utf-8") as f:
+        f.write(label)
+
+
+def tree_label(src):
+    path = os.path.join(src, TREE_LABEL)
+    if not os.path.isfile(path):
+        return "unknown (reused copy without " + TREE_LABEL + ")"
+    with open(path, encoding="utf-8") as f:
+        return f.read().strip()
 
 
 def environment(workdir):
@@ -150,7 +163,9 @@ def ctest(build_dir, label_args, timeout, env, log_path):
                     failed.append(line.split(":", 1)[1] if ":" in line else line)
     if code != 0 and not failed:
         failed = [f"(ctest exit code {code}, no test listed)"]
-    excerpt = [l.strip() for l in out.splitlines() if _EXCERPT.search(l)][:8]
+    excerpt = [l.strip() for l in out.splitlines()
+               if _EXCERPT.search(l) and "Passed" not in l and not l.strip().startswith("Start")]
+    excerpt = excerpt[:8]
     return failed, excerpt, seconds
 
 
@@ -311,10 +326,7 @@ def main():
 
         report = {"_start": time.monotonic(),
                   "started": datetime.datetime.now().strftime("%Y-%m-%d %H:%M"),
-                  "tree": ("working tree of " + REPO) if args.working_tree else
-                          f"{args.rev} = " + subprocess.run(
-                              ["git", "-C", REPO, "rev-parse", "--short", args.rev], check=True,
-                              stdout=subprocess.PIPE, text=True).stdout.strip(),
+                  "tree": tree_label(src),
                   "host": os.uname().nodename, "jobs": args.jobs,
                   "omp_num_threads": env["OMP_NUM_THREADS"], "max_listed": args.max_listed,
                   "baseline": None, "mutants": []}
