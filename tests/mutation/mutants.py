@@ -39,6 +39,13 @@ def edit(file, snippet, replacement):
 # +inf, pow(inf, 1.01) = inf, 1/inf = 0 as before; they are masked anyway).
 _POW_V4 = "[](V4 v) { for (int l = 0; l < 4; ++l) v[l] = std::pow(v[l], 1.01); return v; }(d2)"
 
+# The relaxation factors of the two AA half steps of the fast kernel (same line, told apart by
+# the line before it).
+_OMEGA_LINE = ("const double omega = 1.0 + relaxation_.lambda, "
+               "omega_bulk = 1.0 + relaxation_.lambda_bulk;")
+_EVEN_OMEGA = "stride_];\n  }\n  " + _OMEGA_LINE
+_ODD_OMEGA = "(streaming, Eq. 1).\n  " + _OMEGA_LINE
+
 MUTANTS = [
     # ---- solid: lattice spring model (Sec. II B, Eqs. 8-11) ----------------------------------
     {
@@ -108,6 +115,25 @@ MUTANTS = [
         "edits": [edit(RELAX,
                        "r.lambda_bulk = -2.0 / (3.0 * bulk_viscosity / (density * cs2) + 1.0);",
                        "r.lambda_bulk = -2.0 / (3.03 * bulk_viscosity / (density * cs2) + 1.0);")],
+    },
+    {
+        "id": "lambda_fast_kernel",
+        "description": "shear eigenvalue lambda as the fast kernel applies it (Eq. 5, 1 + lambda "
+                       "on the deviatoric stress) 1 % high in magnitude, both half steps (Eq. 7's "
+                       "formula itself untouched: a flow test must see it)",
+        "edits": [edit(FAST, _EVEN_OMEGA, _EVEN_OMEGA.replace(
+                           "1.0 + relaxation_.lambda,", "1.0 + 1.01 * relaxation_.lambda,")),
+                  edit(FAST, _ODD_OMEGA, _ODD_OMEGA.replace(
+                           "1.0 + relaxation_.lambda,", "1.0 + 1.01 * relaxation_.lambda,"))],
+    },
+    {
+        "id": "lambdaB_fast_kernel",
+        "description": "bulk eigenvalue lambda_B as the fast kernel applies it (Eq. 5, 1 + "
+                       "lambda_B on the trace) 1 % high in magnitude, both half steps",
+        "edits": [edit(FAST, _EVEN_OMEGA, _EVEN_OMEGA.replace(
+                           "1.0 + relaxation_.lambda_bulk;", "1.0 + 1.01 * relaxation_.lambda_bulk;")),
+                  edit(FAST, _ODD_OMEGA, _ODD_OMEGA.replace(
+                           "1.0 + relaxation_.lambda_bulk;", "1.0 + 1.01 * relaxation_.lambda_bulk;"))],
     },
     {
         "id": "cf2_header",

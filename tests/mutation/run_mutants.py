@@ -215,7 +215,7 @@ def markdown(report):
               "|---|---|---|---|---|"]
     for r in report["mutants"]:
         tests = r["unit_failed"] or r["integration_failed"]
-        shown = ", ".join(f"`{t}`" for t in tests[:report["max_listed"]])
+        shown = ", ".join(f"`{t.split('  # ')[0]}`" for t in tests[:report["max_listed"]])
         if len(tests) > report["max_listed"]:
             shown += f" (+{len(tests) - report['max_listed']} more)"
         if r["status"] == "did not build":
@@ -275,6 +275,9 @@ def main():
                    help="ctest --timeout of an integration test")
     p.add_argument("--max-listed", type=int, default=6,
                    help="failing tests listed per mutant in the markdown table (JSON has all)")
+    p.add_argument("--render", nargs="+", metavar="JSON",
+                   help="only rewrite the markdown (--out) from the JSON of earlier runs; the "
+                        "mutants of several JSON files are concatenated (header of the first)")
     p.add_argument("--check", action="store_true",
                    help="only check that every snippet occurs exactly once in the working tree")
     args = p.parse_args()
@@ -289,6 +292,22 @@ def main():
         if unknown:
             sys.exit(f"unknown mutant id(s): {', '.join(unknown)}; known: {', '.join(ids)}")
         selected = [m for m in selected if m["id"] in wanted]
+
+    if args.render:
+        reports = []
+        for path in args.render:
+            with open(path, encoding="utf-8") as f:
+                reports.append(json.load(f))
+        merged = reports[0]
+        for other in reports[1:]:
+            merged["mutants"] += other["mutants"]
+            merged["wall_seconds"] += other["wall_seconds"]
+            merged["finished"] = other["finished"]
+        merged["max_listed"] = args.max_listed
+        with open(args.out, "w", encoding="utf-8") as f:
+            f.write(markdown(merged))
+        print(f"wrote {args.out} ({len(merged['mutants'])} mutants)")
+        return
 
     if args.check:
         try:
