@@ -24,6 +24,7 @@ STABILITY = "solid_solver/src/time_step_stability.cpp"
 D3Q19 = "fluid_solver/include/lbmlsm/fluid/d3q19.hpp"
 RELAX = "fluid_solver/src/relaxation.cpp"
 FAST = "fluid_solver/src/fast_fluid_lattice.cpp"
+COLLISION = "fluid_solver/src/collision.cpp"
 COUPLING = "fluid_solver/src/shell_coupling.cpp"
 LATTICE = "fluid_solver/src/fluid_lattice.cpp"
 MODES = "coupler/src/analysis/breathing_modes.cpp"
@@ -134,6 +135,29 @@ MUTANTS = [
                            "1.0 + relaxation_.lambda_bulk;", "1.0 + 1.01 * relaxation_.lambda_bulk;")),
                   edit(FAST, _ODD_OMEGA, _ODD_OMEGA.replace(
                            "1.0 + relaxation_.lambda_bulk;", "1.0 + 1.01 * relaxation_.lambda_bulk;"))],
+    },
+    {
+        "id": "lambda_both_kernels",
+        "description": "lambda_fast_kernel and the same error in the reference kernel "
+                       "(collision.cpp): a misread of Eq. 5 that both kernels share, so that only "
+                       "a flow test against theory can see it",
+        "edits": [edit(FAST, _EVEN_OMEGA, _EVEN_OMEGA.replace(
+                           "1.0 + relaxation_.lambda,", "1.0 + 1.01 * relaxation_.lambda,")),
+                  edit(FAST, _ODD_OMEGA, _ODD_OMEGA.replace(
+                           "1.0 + relaxation_.lambda,", "1.0 + 1.01 * relaxation_.lambda,")),
+                  edit(COLLISION, "(1.0 + relaxation.lambda) * deviatoric",
+                       "(1.0 + 1.01 * relaxation.lambda) * deviatoric")],
+    },
+    {
+        "id": "lambdaB_both_kernels",
+        "description": "lambdaB_fast_kernel and the same error in the reference kernel "
+                       "(collision.cpp): only a flow test against theory (sound damping) can see it",
+        "edits": [edit(FAST, _EVEN_OMEGA, _EVEN_OMEGA.replace(
+                           "1.0 + relaxation_.lambda_bulk;", "1.0 + 1.01 * relaxation_.lambda_bulk;")),
+                  edit(FAST, _ODD_OMEGA, _ODD_OMEGA.replace(
+                           "1.0 + relaxation_.lambda_bulk;", "1.0 + 1.01 * relaxation_.lambda_bulk;")),
+                  edit(COLLISION, "(1.0 + relaxation.lambda_bulk) * trace * I",
+                       "(1.0 + 1.01 * relaxation.lambda_bulk) * trace * I")],
     },
     {
         "id": "cf2_header",

@@ -139,9 +139,26 @@ def build(build_dir, jobs, env):
     return code == 0, out, seconds
 
 
-# Lines of a ctest log worth quoting: GoogleTest and unittest failure messages.
-_EXCERPT = re.compile(r"(Failure|Expected|Which is|Value of|Actual|evaluates to|"
-                      r"AssertionError|Error|error|FAIL|Timeout|exceeds)")
+def failure_excerpt(output, limit=24):
+    """The lines of each failure in a ctest log: GoogleTest's 'file:line: Failure' block (the
+    assertion, the values, the tolerance), a Python traceback's last lines, ctest's timeouts."""
+    lines = output.splitlines()
+    out = []
+    for k, line in enumerate(lines):
+        text = line.strip()
+        if text.endswith(": Failure"):
+            block = [text]
+            for follow in lines[k + 1:k + 9]:
+                f = follow.strip()
+                if not f or f.startswith("[") or f.endswith(": Failure"):
+                    break
+                block.append(f)
+            out.append(" ".join(block))
+        elif re.match(r"(AssertionError|[A-Za-z.]*Error:|FAIL:)", text) or "***Timeout" in text:
+            out.append(text)
+        if len(out) >= limit:
+            break
+    return out
 
 
 def ctest(build_dir, label_args, timeout, env, log_path):
@@ -163,9 +180,7 @@ def ctest(build_dir, label_args, timeout, env, log_path):
                     failed.append(line.split(":", 1)[1] if ":" in line else line)
     if code != 0 and not failed:
         failed = [f"(ctest exit code {code}, no test listed)"]
-    excerpt = [l.strip() for l in out.splitlines()
-               if _EXCERPT.search(l) and "Passed" not in l and not l.strip().startswith("Start")]
-    excerpt = excerpt[:8]
+    excerpt = failure_excerpt(out)
     return failed, excerpt, seconds
 
 
@@ -187,6 +202,14 @@ def run_suite(build_dir, args, env, log_path, baseline_failures):
     result["integration_failed"] = [t for t in failed if t not in baseline_failures]
     result["excerpt"] = excerpt
     return result
+
+
+def headline(excerpt):
+    """The first failure of an excerpt in one line (how much the test missed by)."""
+    if not excerpt:
+        return ""
+    text = re.sub(r"^(\.\./)+", "", excerpt[0]).replace(": Failure ", ": ")
+    return text if len(text) <= 300 else text[:297] + "..."
 
 
 def markdown(report):
@@ -230,6 +253,12 @@ def markdown(report):
                      f"{r['seconds']:.0f} |")
     for mid, what, why in mutant_list.NOT_APPLICABLE:
         lines.append(f"| `{mid}` | {what} | {why} | | |")
+    details = [(r["id"], headline(r["excerpt"])) for r in report["mutants"]
+               if r["status"] != "survived" and r["excerpt"]]
+    if details:
+        lines += ["", "First failure message per mutant (from the ctest output; all failing tests "
+                      "and more lines in the JSON):", ""]
+        lines += [f"- `{mid}`: {text}" for mid, text in details if text]
     caught = sum(r["status"] == "caught" for r in report["mutants"])
     survived = [r["id"] for r in report["mutants"] if r["status"] == "survived"]
     broken = [r["id"] for r in report["mutants"] if r["status"] == "did not build"]
@@ -298,6 +327,13 @@ def main():
         for path in args.render:
             with open(path, encoding="utf-8") as f:
                 reports.append(json.load(f))
+        for path, r in zip(args.render, reports):  # re-read the excerpts from the logs
+            logs = os.path.splitext(path)[0] + "_logs"
+            for m in r["mutants"]:
+                log_file = os.path.join(logs, m["id"] + ".log")
+                if os.path.isfile(log_file) and m["status"] == "caught":
+                    with open(log_file, encoding="utf-8", errors="replace") as f:
+                        m["excerpt"] = failure_excerpt(f.read())
         merged = reports[0]
         for other in reports[1:]:
             merged["mutants"] += other["mutants"]
@@ -306,7 +342,11 @@ def main():
         merged["max_listed"] = args.max_listed
         with open(args.out, "w", encoding="utf-8") as f:
             f.write(markdown(merged))
-        print(f"wrote {args.out} ({len(merged['mutants'])} mutants)")
+        out_json = os.path.splitext(args.out)[0] + ".json"
+        if os.path.abspath(out_json) not in [os.path.abspath(r) for r in args.render]:
+            with open(out_json, "w", encoding="utf-8") as f:
+                json.dump(merged, f, indent=1)
+        print(f"wrote {args.out} and {out_json} ({len(merged['mutants'])} mutants)")
         return
 
     if args.check:
