@@ -139,7 +139,7 @@ def build(build_dir, jobs, env):
     return code == 0, out, seconds
 
 
-def failure_excerpt(output, limit=24):
+def failure_excerpt(output, limit=8, width=400):
     """The lines of each failure in a ctest log: GoogleTest's 'file:line: Failure' block (the
     assertion, the values, the tolerance), a Python traceback's last lines, ctest's timeouts."""
     lines = output.splitlines()
@@ -153,9 +153,9 @@ def failure_excerpt(output, limit=24):
                 if not f or f.startswith("[") or f.endswith(": Failure"):
                     break
                 block.append(f)
-            out.append(" ".join(block))
+            out.append(" ".join(block)[:width])
         elif re.match(r"(AssertionError|[A-Za-z.]*Error:|FAIL:)", text) or "***Timeout" in text:
-            out.append(text)
+            out.append(text[:width])
         if len(out) >= limit:
             break
     return out
@@ -265,6 +265,8 @@ def markdown(report):
     lines += ["", f"{caught} of {len(report['mutants'])} caught"
               + (f"; survived: {', '.join(survived)}" if survived else "")
               + (f"; did not build: {', '.join(broken)}" if broken else "") + "."]
+    for note in report.get("notes", []):
+        lines += ["", note]
     return "\n".join(lines) + "\n"
 
 
@@ -307,6 +309,8 @@ def main():
     p.add_argument("--render", nargs="+", metavar="JSON",
                    help="only rewrite the markdown (--out) from the JSON of earlier runs; the "
                         "mutants of several JSON files are concatenated (header of the first)")
+    p.add_argument("--note", action="append", default=[],
+                   help="with --render: a paragraph appended to the markdown (repeatable)")
     p.add_argument("--check", action="store_true",
                    help="only check that every snippet occurs exactly once in the working tree")
     args = p.parse_args()
@@ -340,6 +344,7 @@ def main():
             merged["wall_seconds"] += other["wall_seconds"]
             merged["finished"] = other["finished"]
         merged["max_listed"] = args.max_listed
+        merged["notes"] = args.note
         with open(args.out, "w", encoding="utf-8") as f:
             f.write(markdown(merged))
         out_json = os.path.splitext(args.out)[0] + ".json"
