@@ -20,6 +20,7 @@ which only verifies that every snippet occurs exactly once in the working tree.
 
 SPRING = "solid_solver/src/spring_network.cpp"
 SOLVER = "solid_solver/src/lattice_spring_solver.cpp"
+SOLID_APP = "solid_solver/app/solid_process.cpp"
 STABILITY = "solid_solver/src/time_step_stability.cpp"
 D3Q19 = "fluid_solver/include/lbmlsm/fluid/d3q19.hpp"
 RELAX = "fluid_solver/src/relaxation.cpp"
@@ -274,6 +275,26 @@ MUTANTS = [
                        "its square 1 % high (0.75 -> 0.7575)",
         "edits": [edit(COUPLING, "constexpr double kCover2 = 0.75;",
                        "constexpr double kCover2 = 0.7575;")],
+    },
+    # ---- the exchange between the processes (Fig. 2) ------------------------------------------
+    {
+        "id": "fluid_force_on_solid",
+        "description": "the fluid force of Eq. 16 as the solid applies it (solid_process.cpp) 1 % "
+                       "high: action and reaction no longer equal",
+        "edits": [edit(SOLID_APP, "external.x[i] = forces[3 * k];",
+                       "external.x[i] = 1.01 * forces[3 * k];"),
+                  edit(SOLID_APP, "external.y[i] = forces[3 * k + 1];",
+                       "external.y[i] = 1.01 * forces[3 * k + 1];"),
+                  edit(SOLID_APP, "external.z[i] = forces[3 * k + 2];",
+                       "external.z[i] = 1.01 * forces[3 * k + 2];")],
+    },
+    {
+        "id": "wall_velocity_sent",
+        "description": "the interface node velocities the solid sends to the fluid (input of "
+                       "Eq. 13) 1 % high",
+        "edits": [edit(SOLID_APP, "u[3 * k] = v.x[i], u[3 * k + 1] = v.y[i], u[3 * k + 2] = v.z[i];",
+                       "u[3 * k] = 1.01 * v.x[i], u[3 * k + 1] = 1.01 * v.y[i], "
+                       "u[3 * k + 2] = 1.01 * v.z[i];")],
     },
     # ---- analytic solutions (Appendix B), used by the coupler's report and the tests ---------
     {
