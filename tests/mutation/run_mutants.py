@@ -161,10 +161,11 @@ def failure_excerpt(output, limit=8, width=400):
     return out
 
 
-def ctest(build_dir, label_args, timeout, env, log_path):
-    """Runs ctest -j1; returns (failed test names, excerpt of the failure output, seconds)."""
+def ctest(build_dir, label_args, timeout, env, log_path, keep_failed=False):
+    """Runs ctest -j1; returns (failed test names, excerpt of the failure output, seconds).
+    keep_failed: leave ctest's list of the last failures in place (for --rerun-failed)."""
     failed_log = os.path.join(build_dir, "Testing", "Temporary", "LastTestsFailed.log")
-    if os.path.exists(failed_log):
+    if os.path.exists(failed_log) and not keep_failed:
         os.remove(failed_log)
     cmd = ["ctest", "--test-dir", build_dir, "-j1", "--timeout", str(timeout),
            "--output-on-failure"] + label_args
@@ -184,14 +185,27 @@ def ctest(build_dir, label_args, timeout, env, log_path):
     return failed, excerpt, seconds
 
 
+def confirm(build_dir, failed, timeout, env, log_path):
+    """Reruns the failed tests once (ctest --rerun-failed): returns (still failing, flaky).
+    A mutant's failure is deterministic; a test that passes on the rerun failed by chance (a
+    timing race of the failure-handling tests, for instance) and is not counted."""
+    if not failed:
+        return [], []
+    again, _, _ = ctest(build_dir, ["--rerun-failed"], timeout, env, log_path, keep_failed=True)
+    still = [t for t in failed if t in again]
+    return still, [t for t in failed if t not in again]
+
+
 def run_suite(build_dir, args, env, log_path, baseline_failures):
     """Unit tests, then (if none failed) the integration tests. Returns a result dict."""
     result = {"unit_failed": [], "integration_failed": [], "excerpt": [], "integration_run": False,
-              "unit_seconds": 0.0, "integration_seconds": 0.0}
+              "unit_seconds": 0.0, "integration_seconds": 0.0, "flaky": []}
     failed, excerpt, seconds = ctest(build_dir, ["-LE", "integration"], args.unit_timeout, env,
                                      log_path)
     result["unit_seconds"] = seconds
-    result["unit_failed"] = [t for t in failed if t not in baseline_failures]
+    failed, flaky = confirm(build_dir, [t for t in failed if t not in baseline_failures],
+                            args.unit_timeout, env, log_path)
+    result["unit_failed"], result["flaky"] = failed, flaky
     result["excerpt"] = excerpt
     if result["unit_failed"] or args.unit_only:
         return result
@@ -199,7 +213,10 @@ def run_suite(build_dir, args, env, log_path, baseline_failures):
                                      env, log_path)
     result["integration_run"] = True
     result["integration_seconds"] = seconds
-    result["integration_failed"] = [t for t in failed if t not in baseline_failures]
+    failed, flaky = confirm(build_dir, [t for t in failed if t not in baseline_failures],
+                            args.integration_timeout, env, log_path)
+    result["integration_failed"] = failed
+    result["flaky"] += flaky
     result["excerpt"] = excerpt
     return result
 
@@ -249,6 +266,9 @@ def markdown(report):
                   "did not build": "did not build"}[r["status"]]
         if r["status"] == "caught":
             status += " (unit)" if r["unit_failed"] else " (integration)"
+        if r.get("flaky"):
+            shown += (" " if shown else "") + "(failed once, passed on the rerun, not counted: " + \
+                ", ".join(f"`{t}`" for t in r["flaky"]) + ")"
         lines.append(f"| `{r['id']}` | {r['description']} | {status} | {shown} | "
                      f"{r['seconds']:.0f} |")
     for mid, what, why in mutant_list.NOT_APPLICABLE:
