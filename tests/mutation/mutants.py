@@ -20,6 +20,7 @@ which only verifies that every snippet occurs exactly once in the working tree.
 
 SPRING = "solid_solver/src/spring_network.cpp"
 SOLVER = "solid_solver/src/lattice_spring_solver.cpp"
+SWEEP = "solid_solver/src/spring_network_sweep.cpp"  # fused velocity Verlet (issue 9)
 SOLID_APP = "solid_solver/app/solid_process.cpp"
 STABILITY = "solid_solver/src/time_step_stability.cpp"
 D3Q19 = "fluid_solver/include/lbmlsm/fluid/d3q19.hpp"
@@ -70,8 +71,9 @@ MUTANTS = [
     },
     {
         "id": "verlet_half_kick",
-        "description": "velocity Verlet half kick v += a dt/2 (Eq. 11) 1 % high: 0.5 dt -> 0.505 dt",
-        "edits": [edit(SOLVER, "const double half_dt = 0.5 * dt;",
+        "description": "velocity Verlet half kick v += a dt/2 (Eq. 11) 1 % high: 0.5 dt -> 0.505 dt "
+                       "(in the fused leapfrog form: the first and last half kicks of a coupling step)",
+        "edits": [edit(SWEEP, "const double half_dt = 0.5 * dt;",
                        "const double half_dt = 0.505 * dt;")],
     },
     {
@@ -85,8 +87,8 @@ MUTANTS = [
         "id": "lsm_one_fewer_substep",
         "description": "the Verlet loop runs one substep fewer than chosen (off by one; dt stays "
                        "coupling step / substeps, so the shell lags the fluid)",
-        "edits": [edit(SOLVER, "for (int step = 0; step < substeps_; ++step) {",
-                       "for (int step = 1; step < substeps_; ++step) {")],
+        "edits": [edit(SOLVER, "external_forces_, time_step_, substeps_);",
+                       "external_forces_, time_step_, substeps_ - 1);")],
     },
     {
         "id": "substeps_chosen_one_fewer",
