@@ -208,6 +208,27 @@ TEST(ShellCoupling, ClassifiesStaticShellAndRefusesLeaks) {
               "asserted\n", static_cast<long long>(fluid));
   EXPECT_TRUE(coupling.unmapped_links().empty());
 
+  // The √3/2 radius itself (Sec. II C): the brute-force check above can only see an error in the
+  // radius if some LBM–LSM distance lies near it. With the centre's fractional part (0.7, 0.2,
+  // 0.88) the nearest squared distances include 0.3² + 0.8² + 0.12² = 0.7444 (inside), with
+  // (0.7, 0.2, 0.85) 0.3² + 0.8² + 0.15² = 0.7525 (outside): a 1 % error in (√3/2)² either way
+  // (0.7425 or 0.7575) misclassifies nodes of one of them (the mutation check's cover_radius).
+  for (const double cz : {14.88, 14.85}) {
+    const Eigen::Vector3d c2(14.7, 15.2, cz);
+    std::vector<double> x2, v2;
+    apply(Motion{c2}, offsets, x2, v2);
+    auto lattice3 = make_lattice(Kernel::Fast, grid, 1.0, kRelax);
+    ShellCoupling near_radius(*lattice3, x2, 3.0, c2);
+    near_radius.initialize(x2.data());
+    expect_classification(*lattice3, x2);
+    Index probes = 0;  // nodes within 1 % of the radius (in d²) on the side this centre tests
+    for (Index n = 0; n < grid.size(); ++n) {
+      const double d2 = min_distance2(grid.position(n), x2);
+      if (cz == 14.88 ? (d2 > 0.7425 && d2 <= 0.75) : (d2 > 0.75 && d2 < 0.7575)) ++probes;
+    }
+    EXPECT_GT(probes, 0) << "no LBM-LSM distance within 1 % of the radius at centre z " << cz;
+  }
+
   // A hole (LSM nodes removed in a cylinder of radius 1.5 along +x) lets the fluid reach the box.
   std::vector<Eigen::Vector3d> leaky;
   for (const auto& X : offsets)
