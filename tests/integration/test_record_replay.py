@@ -36,6 +36,33 @@ class RecordReplay(unittest.TestCase):
         if cls.result.returncode != 0:
             print(cls.result.stdout, cls.result.stderr)
 
+    def test_exchanged_arrays_obey_velocity_verlet(self):
+        """The exchanged arrays themselves against the solid's integrator (Eq. 11), node by node.
+
+        With one LSM substep per coupling step (Δt = 1; this scene's shell has ω_max Δt ≈ 0.83)
+        and the fluid force G_n of step n → n+1 held constant over the step (Fig. 2), velocity
+        Verlet gives exactly, whatever the spring forces:
+            (x_{n+1} − x_{n−1}) / 2 − v_n = (G_n − G_{n−1}) / (4 M),
+        G_n = /fluid_forces/forces of step n (the solid's input of step n + 1), G_0 = 0. So the
+        velocities the solid sends must be those of its positions, and the force it applies must
+        be the force the fluid sent: a 1 % error in either (the mutation check's
+        wall_velocity_sent, fluid_force_on_solid) breaks this by 1.8e-4 and 1.1e-7, against
+        round-off of a few ulps of |x| ≈ 14 (measured 8.9e-16)."""
+        self.assertEqual(self.result.returncode, 0, self.result.stderr)
+        with h5py.File(self.trace, "r") as f:
+            m = float(f["interface"].attrs["node_mass"])
+            x = np.concatenate([f["interface/initial_positions"][:][None], f["solid_state/positions"][:]])
+            v = np.concatenate([f["interface/initial_velocities"][:][None], f["solid_state/velocities"][:]])
+            forces = f["fluid_forces/forces"][:]
+            self.assertEqual(list(f["steps/step"][:]), list(range(1, 31)))
+        self.assertEqual(m, 11.25)  # M = ρ_s Δx³ of the scene
+        g = np.concatenate([np.zeros_like(forces[:1]), forces])
+        n = np.arange(1, len(x) - 1)
+        residual = (x[n + 1] - x[n - 1]) / 2 - v[n] - (g[n] - g[n - 1]) / (4 * m)
+        self.assertGreater(np.abs(g[n] - g[n - 1]).max() / (4 * m), 1e-6)  # the force term is seen
+        self.assertLess(np.abs(residual).max(), 2e-14, "velocities or forces inconsistent with Eq. 11 "
+                        "(or the scene no longer runs one LSM substep per coupling step)")
+
     def test_replay_from_a_checkpoint(self):
         # --record-steps 11:30 of a run that checkpoints at step 10: replay needs --restart.
         out = os.path.join(self.dir, "checkpointed")
