@@ -102,6 +102,11 @@ proto::Envelope Channel::receive(std::chrono::milliseconds timeout) {
   while (true) {
     poll_monitor();
     if (peer_gone_) {
+      // A message the peer sent before it disconnected (its Goodbye or Error) is still queued:
+      // deliver it; only an empty queue means the peer is gone.
+      zmq::pollitem_t queued[] = {{socket_.handle(), 0, ZMQ_POLLIN, 0}};
+      zmq::poll(queued, 1, std::chrono::milliseconds(0));
+      if (queued[0].revents & ZMQ_POLLIN) break;
       statistics_.wait_seconds += waiting.seconds();
       throw PeerGone(peer_name_ + " disconnected (process ended, was killed, or stopped answering "
                                   "heartbeats)");

@@ -12,6 +12,9 @@ protocol rule broken, by overriding the one Participant method that implements i
     accepts-nan            computes with NaN inputs                    -> non-finite fails
     no-goodbye             exits on Shutdown without Goodbye           -> shutdown fails
     hangs-on-coupler-loss  never notices that the coupler vanished     -> coupler-gone fails
+    exits-1-on-shutdown    exits with code 1 on Shutdown, no Goodbye   -> shutdown fails
+                           (used by test_protocol_page.py: the coupler's exit code is the
+                           run's verdict, not this participant's)
 """
 import os
 import sys
@@ -23,7 +26,7 @@ from lbmlsm_client import Participant, main  # noqa: E402
 from prescribed_solid import PrescribedSolid  # noqa: E402
 
 BUGS = ["wrong-version", "ignores-step-order", "wrong-array-size", "accepts-nan", "no-goodbye",
-        "hangs-on-coupler-loss"]
+        "hangs-on-coupler-loss", "exits-1-on-shutdown"]
 
 
 class WrongVersion(Participant):
@@ -50,13 +53,19 @@ class NoGoodbye(Participant):
         pass  # and exits 0 as if all was well
 
 
+class Exits1OnShutdown(Participant):
+    def send_goodbye(self, steps):
+        sys.stderr.flush()
+        os._exit(1)
+
+
 class HangsOnCouplerLoss(Participant):
     def __init__(self, *args, **kwargs):
         super().__init__(*args, detect_disconnect=False, **kwargs)
 
 
 PARTICIPANTS = dict(zip(BUGS, [WrongVersion, IgnoresStepOrder, WrongArraySize, AcceptsNan,
-                               NoGoodbye, HangsOnCouplerLoss]))
+                               NoGoodbye, HangsOnCouplerLoss, Exits1OnShutdown]))
 
 
 class BrokenSolid(PrescribedSolid):

@@ -121,9 +121,9 @@ class KilledProcesses(unittest.TestCase):
             process, out, lambda: os.kill(pids["fluid_solver"], signal.SIGKILL))
         self.assertLess(elapsed, 10.0, stderr)
         self.assertNotEqual(process.returncode, 0)
-        # The launcher names it as the culprit, or, when it saw the coupler's exit first (code 3,
-        # peer gone), in the list of how the others ended.
-        self.assertRegex(stderr, r"lbmlsm: (run failed: |  )fluid_solver was killed by signal SIGKILL")
+        # The launcher names it as the culprit, even when it saw the coupler's exit (code 3,
+        # peer gone) first: a process killed by a signal is the cause, the others follow.
+        self.assertIn("lbmlsm: run failed: fluid_solver was killed by signal SIGKILL", stderr)
         self.assert_dead_solver_reported(stderr, out, "fluid_solver", "solid_solver", before, margin,
                                          elapsed)
 
@@ -133,9 +133,9 @@ class KilledProcesses(unittest.TestCase):
             process, out, lambda: os.kill(pids["solid_solver"], signal.SIGKILL))
         self.assertLess(elapsed, 10.0, stderr)
         self.assertNotEqual(process.returncode, 0)
-        # The launcher names it as the culprit, or, when it saw the coupler's exit first (code 3,
-        # peer gone), in the list of how the others ended.
-        self.assertRegex(stderr, r"lbmlsm: (run failed: |  )solid_solver was killed by signal SIGKILL")
+        # The launcher names it as the culprit, even when it saw the coupler's exit (code 3,
+        # peer gone) first: a process killed by a signal is the cause, the others follow.
+        self.assertIn("lbmlsm: run failed: solid_solver was killed by signal SIGKILL", stderr)
         self.assert_dead_solver_reported(stderr, out, "solid_solver", "fluid_solver", before, margin,
                                          elapsed)
 

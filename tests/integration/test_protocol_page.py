@@ -1,0 +1,119 @@
+"""docs/protocol.md against what the coupler and the launcher do (issue 12).
+
+Each test checks one statement of the page that an outside implementer found wrong, with
+scripted participants (python3-zmq + the generated protocol modules) talking to the real
+coupler, or the launcher with tests/integration/broken_participant.py as one side:
+
+- Shutdown: a participant that says Goodbye is recorded with said_goodbye: true, whatever the
+  other one does; the run's verdict is the coupler's exit code (a participant that exits 1 after
+  the last step does not make the launcher report "run failed").
+"""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+
+import zmq
+
+from lbmlsm_testing import REPO, SCENARIOS, lbmlsm, protocol_modules, receive, scratch, send, summary
+
+BUILD = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(REPO, "build"))
+coupling_pb2 = protocol_modules()
+FILLED = f"{SCENARIOS}/breathing_filled.textproto"
+PRESCRIBED = f"{SCENARIOS}/prescribed_oscillation.textproto"
+SMALL = "shell { middle_radius: 8 thickness: 3 } output { progress_every_seconds: 0 }"
+BROKEN = f"{sys.executable} {os.path.join(REPO, 'tests', 'integration', 'broken_participant.py')}"
+
+
+def start_coupler(name, scene, fragment, fluid=True, *extra):
+    out = scratch(name)
+    directory = tempfile.mkdtemp(prefix="lbmlsm-")
+    endpoints = {"solid": f"ipc://{directory}/solid.sock", "fluid": f"ipc://{directory}/fluid.sock"}
+    command = [os.path.join(BUILD, "bin", "coupler"), "--scene", scene, "--set", fragment,
+               "--out", out, "--solid-endpoint", endpoints["solid"], "--quiet",
+               "--connect-timeout", "20"]
+    if fluid:
+        command += ["--fluid-endpoint", endpoints["fluid"]]
+    coupler = subprocess.Popen(command + list(extra), stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    return coupler, out, endpoints, directory
+
+
+def dealer(endpoint):
+    socket = zmq.Context.instance().socket(zmq.DEALER)
+    socket.setsockopt(zmq.LINGER, 1000)
+    socket.setsockopt(zmq.RCVTIMEO, 20000)
+    socket.connect(endpoint)
+    return socket
+
+
+def hello(socket, role, name):
+    send(socket, hello=coupling_pb2.Hello(role=role, implementation=f"{name} 1",
+                                          protocol_version=coupling_pb2.PROTOCOL_VERSION_CURRENT))
+    return receive(socket)
+
+
+XYZ = [0.0, 0.0, 2.0, 0.0, 0.0, -2.0]  # a two-node interface
+
+
+def ready_solid(solid):
+    send(solid, ready=coupling_pb2.Ready(interface=coupling_pb2.InterfaceNodes(
+        node_ids=[1, 2], reference_positions=XYZ, initial_positions=XYZ,
+        initial_velocities=[0.0] * 6, node_mass=1.0)))
+
+
+class Shutdown(unittest.TestCase):
+    def test_goodbye_is_recorded_for_the_participant_that_said_it(self):
+        # The fluid says Goodbye and disconnects first; the solid then disconnects without one.
+        # The coupler reads the solid's reply first, so by the time it reads the fluid's the
+        # fluid is gone: its Goodbye, queued before the disconnect, must still count.
+        coupler, out, endpoints, directory = start_coupler("goodbye", FILLED, "steps: 2 " + SMALL)
+        solid, fluid = dealer(endpoints["solid"]), dealer(endpoints["fluid"])
+        self.assertEqual(hello(solid, coupling_pb2.ROLE_SOLID, "scripted_solid").WhichOneof("body"),
+                         "welcome")
+        self.assertEqual(hello(fluid, coupling_pb2.ROLE_FLUID, "scripted_fluid").WhichOneof("body"),
+                         "welcome")
+        self.assertEqual(receive(solid).WhichOneof("body"), "setup")
+        ready_solid(solid)
+        self.assertEqual(receive(fluid).WhichOneof("body"), "setup")
+        send(fluid, ready=coupling_pb2.Ready())
+        for step in (1, 2):
+            self.assertEqual(receive(solid).solid_step.step, step)
+            send(solid, solid_state=coupling_pb2.SolidState(step=step, positions=XYZ,
+                                                            velocities=[0.0] * 6))
+            self.assertEqual(receive(fluid).fluid_step.step, step)
+            send(fluid, fluid_forces=coupling_pb2.FluidForces(step=step, forces=[0.0] * 6))
+        for socket in (solid, fluid):
+            self.assertEqual(receive(socket).WhichOneof("body"), "shutdown")
+        send(fluid, goodbye=coupling_pb2.Goodbye(steps=2))
+        fluid.close()  # lingers until the Goodbye is delivered
+        time.sleep(0.5)
+        solid.close()  # no Goodbye
+        _, stderr = coupler.communicate(timeout=30)
+        self.assertEqual(coupler.returncode, 0, stderr)
+        timing = summary(out)["timing"]
+        self.assertEqual(summary(out)["status"], "completed")
+        self.assertTrue(timing["scripted_fluid"]["said_goodbye"], timing)
+        self.assertFalse(timing["scripted_solid"]["said_goodbye"], timing)
+
+    def test_the_coupler_exit_code_is_the_verdict(self):
+        # A solid that exits 1 on Shutdown without Goodbye, after a completed run: the coupler
+        # exits 0, so does the launcher, with a warning naming the solid.
+        out = scratch("verdict")
+        r = lbmlsm("run", PRESCRIBED, "--out", out, "--set", "steps: 3 " + SMALL,
+                   "--solid-command", f"{BROKEN} --bug exits-1-on-shutdown", timeout=120)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertNotIn("run failed", r.stderr)
+        self.assertIn("lbmlsm: warning: solid_command exited with code 1 (the run completed: the "
+                      "coupler exited 0)", r.stderr)
+        s = summary(out)
+        self.assertEqual(s["status"], "completed")
+        self.assertFalse(s["timing"]["broken_participant"]["said_goodbye"])
+        self.assertTrue(s["timing"]["fluid_solver"]["said_goodbye"])
+
+
+if __name__ == "__main__":
+    unittest.main()
