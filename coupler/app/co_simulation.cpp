@@ -23,6 +23,9 @@ namespace lbmlsm::coupler {
 
 namespace {
 
+/// How long the coupler waits for each Goodbye after Shutdown (docs/protocol.md, Shutdown).
+constexpr double kGoodbyeWaitSeconds = 5.0;
+
 volatile std::sig_atomic_t g_stop_signal = 0;
 void on_signal(int signal) { g_stop_signal = signal; }
 
@@ -170,14 +173,22 @@ CoSimulation::CoSimulation(LoadedScene scene, CouplerOptions options)
 
 CoSimulation::~CoSimulation() = default;
 
-void CoSimulation::handshake(Peer& peer) {
+void CoSimulation::handshake(Peer& peer, double timeout_seconds) {
   proto::Envelope hello;
   try {
-    hello = peer.channel->receive(seconds_to_ms(options_.connect_timeout_seconds));
+    hello = peer.channel->receive(seconds_to_ms(timeout_seconds));
   } catch (const PeerTimeout&) {
-    throw PeerTimeout(peer.process + " did not connect to " + peer.channel->endpoint() +
-                      " within " + std::to_string(options_.connect_timeout_seconds) +
-                      " s (was it started?)");
+    peer.alive = false;  // never connected: nobody to shut down
+    std::ostringstream s;
+    s << peer.process << " did not connect to " << peer.channel->endpoint() << " within "
+      << timeout_seconds << " s (was it started?)";
+    throw PeerTimeout(s.str());
+  }
+  // Named after its Hello from here on, refused or not.
+  if (hello.has_hello() && !hello.hello().implementation().empty()) {
+    const std::string& implementation = hello.hello().implementation();
+    peer.process = implementation.substr(0, implementation.find(' '));
+    peer.channel->set_peer_name(peer.process);
   }
   auto refuse = [&](const std::string& reason) {
     proto::Envelope error;
@@ -202,8 +213,6 @@ void CoSimulation::handshake(Peer& peer) {
   peer.capabilities.assign(h.capabilities().begin(), h.capabilities().end());
   peer.last_message = "hello";
   peer.since_last_message.restart();
-  if (!h.implementation().empty()) peer.process = h.implementation().substr(0, h.implementation().find(' '));
-  peer.channel->set_peer_name(peer.process);
   proto::Envelope welcome;
   welcome.mutable_welcome()->set_protocol_version(proto::PROTOCOL_VERSION_CURRENT);
   welcome.mutable_welcome()->set_run_id(std::to_string(::getpid()));
@@ -437,8 +446,8 @@ void CoSimulation::shutdown_participants(bool success, const std::string& reason
     if (peer == nullptr || !peer->alive || !peer->channel) continue;
     try {
       // A participant may still be sending an Error; the Goodbye follows within seconds.
-      proto::Envelope bye = peer->channel->receive(seconds_to_ms(5.0));
-      while (bye.body_case() != proto::Envelope::kGoodbye) bye = peer->channel->receive(seconds_to_ms(5.0));
+      proto::Envelope bye = peer->channel->receive(seconds_to_ms(kGoodbyeWaitSeconds));
+      while (bye.body_case() != proto::Envelope::kGoodbye) bye = peer->channel->receive(seconds_to_ms(kGoodbyeWaitSeconds));
       peer->goodbye = bye.goodbye();
       peer->said_goodbye = true;
     } catch (...) {
@@ -555,6 +564,7 @@ int CoSimulation::run() {
   Stopwatch wall;
   std::string status = "completed", error;
   int exit_code = kExitSuccess;
+  bool stepping = false;  // false while the handshake and set-up are in progress
   try {
     const auto heartbeat = seconds_to_ms(options_.heartbeat_timeout_seconds);
     solid_ = std::make_unique<Peer>();
@@ -573,8 +583,22 @@ int CoSimulation::run() {
                                                   "fluid_solver", heartbeat);
     }
     if (!options_.restart_file.empty()) read_restart();
-    handshake(*solid_);
-    if (fluid_) handshake(*fluid_);
+    try {
+      handshake(*solid_, options_.connect_timeout_seconds);
+    } catch (const std::exception&) {
+      // Symmetric with a fluid that fails its handshake (the solid then gets Shutdown in place
+      // of Setup): a fluid that connects within the Goodbye wait is welcomed and shut down, so
+      // it exits 0 after its Goodbye instead of finding the coupler gone.
+      if (fluid_) {
+        try {
+          handshake(*fluid_, kGoodbyeWaitSeconds);
+        } catch (const std::exception&) {
+          fluid_->alive = false;
+        }
+      }
+      throw;
+    }
+    if (fluid_) handshake(*fluid_, options_.connect_timeout_seconds);
     const bool checkpointing = scenario.output().checkpoint_every() > 0;
     for (const Peer* peer : {solid_.get(), fluid_.get()}) {
       if (peer == nullptr || peer->has_capability("checkpoint")) continue;
@@ -614,6 +638,7 @@ int CoSimulation::run() {
     }
     const int every = scenario.output().observables_every();
     const int checkpoint_every = scenario.output().checkpoint_every();
+    stepping = true;
     for (std::int64_t step = restart_step_ + 1; step <= scenario.steps(); ++step) {
       if (g_stop_signal != 0) {
         throw Error("interrupted by signal " + std::to_string(g_stop_signal) + " after step " +
@@ -645,8 +670,11 @@ int CoSimulation::run() {
   }
   if (exit_code != kExitSuccess) {
     shutdown_participants(false, error);
-    std::fprintf(stderr, "coupler: run %s at step %lld: %s\n", status.c_str(),
-                 static_cast<long long>(steps_done_ + 1), error.c_str());
+    // "at step S": the step in progress; a failure in the handshake or set-up names no step.
+    const std::string when = stepping ? "at step " + std::to_string(steps_done_ + 1)
+                                      : "before the first step (" + std::to_string(steps_done_) +
+                                            " steps done)";
+    std::fprintf(stderr, "coupler: run %s %s: %s\n", status.c_str(), when.c_str(), error.c_str());
   }
   wall_seconds_ = wall.seconds();
   try {

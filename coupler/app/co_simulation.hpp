@@ -44,7 +44,7 @@ class CoSimulation {
 
  private:
   struct Peer;
-  void handshake(Peer& peer);
+  void handshake(Peer& peer, double timeout_seconds);
   void setup_participants();
   void advance(std::int64_t step, bool want_observables, bool checkpoint);
   void shutdown_participants(bool success, const std::string& reason);

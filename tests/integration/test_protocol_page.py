@@ -7,6 +7,9 @@ coupler, or the launcher with tests/integration/broken_participant.py as one sid
 - Shutdown: a participant that says Goodbye is recorded with said_goodbye: true, whatever the
   other one does; the run's verdict is the coupler's exit code (a participant that exits 1 after
   the last step does not make the launcher report "run failed").
+- Handshake: when the solid is refused, the already connected fluid gets Shutdown in place of
+  Setup and exits 0 after its Goodbye; the refused solid is named after its Hello; a failure
+  before any step names no step.
 """
 import json
 import os
@@ -113,6 +116,36 @@ class Shutdown(unittest.TestCase):
         self.assertEqual(s["status"], "completed")
         self.assertFalse(s["timing"]["broken_participant"]["said_goodbye"])
         self.assertTrue(s["timing"]["fluid_solver"]["said_goodbye"])
+
+
+
+class HandshakeFailure(unittest.TestCase):
+    def test_a_refused_solid_shuts_the_connected_fluid_down(self):
+        # The real fluid_solver connects first; the solid announces protocol version 2. The
+        # fluid gets Welcome and Shutdown in place of Setup (as the solid does when the fluid
+        # fails), answers Goodbye{steps: 0} and exits 0; the coupler exits 1 naming the solid
+        # by its Hello, and no step.
+        coupler, out, endpoints, _ = start_coupler("refused-solid", FILLED, "steps: 2 " + SMALL)
+        fluid = subprocess.Popen([os.path.join(BUILD, "bin", "fluid_solver"), "--coupler",
+                                  endpoints["fluid"]], stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True)
+        time.sleep(0.5)
+        solid = dealer(endpoints["solid"])
+        send(solid, hello=coupling_pb2.Hello(role=coupling_pb2.ROLE_SOLID, protocol_version=2,
+                                             implementation="refused_solid 7"))
+        self.assertEqual(receive(solid).WhichOneof("body"), "error")
+        solid.close()
+        _, fluid_stderr = fluid.communicate(timeout=30)
+        _, stderr = coupler.communicate(timeout=30)
+        self.assertEqual(fluid.returncode, 0, fluid_stderr)
+        self.assertNotIn("went away", fluid_stderr)
+        self.assertEqual(coupler.returncode, 1, stderr)
+        self.assertIn("coupler: run failed before the first step (0 steps done): refused "
+                      "refused_solid: protocol version 2 is not supported", stderr)
+        s = summary(out)
+        self.assertEqual(s["processes"], ["refused_solid", "fluid_solver"])
+        self.assertTrue(s["timing"]["fluid_solver"]["said_goodbye"])
+        self.assertEqual(s["steps"], 0)
 
 
 if __name__ == "__main__":
