@@ -12,6 +12,7 @@ protocol rule broken, by overriding the one Participant method that implements i
     accepts-nan            computes with NaN inputs                    -> non-finite fails
     no-goodbye             exits on Shutdown without Goodbye           -> shutdown fails
     hangs-on-coupler-loss  never notices that the coupler vanished     -> coupler-gone fails
+    no-description         --check prints a plan without "description" -> `lbmlsm run` refuses
     exits-1-on-shutdown    exits with code 1 on Shutdown, no Goodbye   -> shutdown fails
                            (used by test_protocol_page.py: the coupler's exit code is the
                            run's verdict, not this participant's)
@@ -26,7 +27,7 @@ from lbmlsm_client import Participant, main  # noqa: E402
 from prescribed_solid import PrescribedSolid  # noqa: E402
 
 BUGS = ["wrong-version", "ignores-step-order", "wrong-array-size", "accepts-nan", "no-goodbye",
-        "hangs-on-coupler-loss", "exits-1-on-shutdown"]
+        "hangs-on-coupler-loss", "exits-1-on-shutdown", "no-description"]
 
 
 class WrongVersion(Participant):
@@ -65,7 +66,7 @@ class HangsOnCouplerLoss(Participant):
 
 
 PARTICIPANTS = dict(zip(BUGS, [WrongVersion, IgnoresStepOrder, WrongArraySize, AcceptsNan,
-                               NoGoodbye, HangsOnCouplerLoss, Exits1OnShutdown]))
+                               NoGoodbye, HangsOnCouplerLoss, Exits1OnShutdown, Participant]))
 
 
 class BrokenSolid(PrescribedSolid):
@@ -80,8 +81,15 @@ conformance suite only."""
 
     def __init__(self, args):
         super().__init__(args)
+        self.bug = args.bug if args is not None else None
         if args is not None:
             self.participant_class = PARTICIPANTS[args.bug]
+
+    def check(self, scenario):
+        plan = super().check(scenario)
+        if self.bug == "no-description":
+            del plan["description"]
+        return plan
 
 
 if __name__ == "__main__":

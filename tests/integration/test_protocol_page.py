@@ -10,6 +10,9 @@ coupler, or the launcher with tests/integration/broken_participant.py as one sid
 - Handshake: when the solid is refused, the already connected fluid gets Shutdown in place of
   Setup and exits 0 after its Goodbye; the refused solid is named after its Hello; a failure
   before any step names no step.
+- Page statements: the --check plan's required `description`, the exit code 1 when the other
+  side does not answer within --connect-timeout, the refusal of checkpoint_every for a
+  participant without the `checkpoint` capability, the --step-timeout default.
 """
 import json
 import os
@@ -26,18 +29,19 @@ from lbmlsm_testing import REPO, SCENARIOS, lbmlsm, protocol_modules, receive, s
 BUILD = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(REPO, "build"))
 coupling_pb2 = protocol_modules()
 FILLED = f"{SCENARIOS}/breathing_filled.textproto"
+VACUO = f"{SCENARIOS}/breathing_vacuo.textproto"
 PRESCRIBED = f"{SCENARIOS}/prescribed_oscillation.textproto"
 SMALL = "shell { middle_radius: 8 thickness: 3 } output { progress_every_seconds: 0 }"
 BROKEN = f"{sys.executable} {os.path.join(REPO, 'tests', 'integration', 'broken_participant.py')}"
 
 
-def start_coupler(name, scene, fragment, fluid=True, *extra):
+def start_coupler(name, scene, fragment, fluid=True, *extra, connect_timeout=20):
     out = scratch(name)
     directory = tempfile.mkdtemp(prefix="lbmlsm-")
     endpoints = {"solid": f"ipc://{directory}/solid.sock", "fluid": f"ipc://{directory}/fluid.sock"}
     command = [os.path.join(BUILD, "bin", "coupler"), "--scene", scene, "--set", fragment,
                "--out", out, "--solid-endpoint", endpoints["solid"], "--quiet",
-               "--connect-timeout", "20"]
+               "--connect-timeout", str(connect_timeout)]
     if fluid:
         command += ["--fluid-endpoint", endpoints["fluid"]]
     coupler = subprocess.Popen(command + list(extra), stdout=subprocess.PIPE,
@@ -146,6 +150,55 @@ class HandshakeFailure(unittest.TestCase):
         self.assertEqual(s["processes"], ["refused_solid", "fluid_solver"])
         self.assertTrue(s["timing"]["fluid_solver"]["said_goodbye"])
         self.assertEqual(s["steps"], 0)
+
+
+
+class PageStatements(unittest.TestCase):
+    def test_a_plan_without_description_is_refused(self):
+        # The page calls `description` the one required key of the --check plan.
+        r = lbmlsm("run", PRESCRIBED, "--out", scratch("no-description"), "--set", "steps: 2 " + SMALL,
+                   "--solid-command", f"{BROKEN} --bug no-description", timeout=60)
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertIn('has no "description"', r.stderr)
+
+    def test_no_hello_or_no_welcome_within_the_connect_timeout_exits_1(self):
+        coupler, out, endpoints, _ = start_coupler("no-hello", VACUO, "steps: 2 " + SMALL, False,
+                                                   connect_timeout=1)
+        _, stderr = coupler.communicate(timeout=30)
+        self.assertEqual(coupler.returncode, 1, stderr)
+        self.assertIn(f"solid_solver did not connect to {endpoints['solid']} within 1 s", stderr)
+        endpoint = f"ipc://{tempfile.mkdtemp(prefix='lbmlsm-')}/nobody.sock"
+        for command in ([os.path.join(BUILD, "bin", "fluid_solver")],
+                        [sys.executable, os.path.join(REPO, "clients", "python", "prescribed_solid.py")]):
+            participant = subprocess.run(command + ["--coupler", endpoint, "--connect-timeout", "1"],
+                                         capture_output=True, text=True, timeout=30,
+                                         env=dict(os.environ, LBMLSM_PYTHON_PATH=os.path.join(BUILD, "python")))
+            self.assertEqual(participant.returncode, 1, participant.stderr)
+            self.assertIn(f"no answer from the coupler at {endpoint} within 1 s", participant.stderr)
+
+    def test_checkpoints_without_the_capability_are_refused_after_the_handshake(self):
+        coupler, out, endpoints, _ = start_coupler(
+            "no-checkpoint", VACUO, "steps: 4 output { checkpoint_every: 2 } " + SMALL, False)
+        solid = dealer(endpoints["solid"])
+        self.assertEqual(hello(solid, coupling_pb2.ROLE_SOLID, "plain_solid").WhichOneof("body"),
+                         "welcome")
+        shutdown = receive(solid)  # in place of Setup
+        self.assertEqual(shutdown.WhichOneof("body"), "shutdown")
+        self.assertFalse(shutdown.shutdown.success)
+        send(solid, goodbye=coupling_pb2.Goodbye())
+        _, stderr = coupler.communicate(timeout=30)
+        self.assertEqual(coupler.returncode, 1, stderr)
+        self.assertIn("output.checkpoint_every = 2, but plain_solid cannot write checkpoints", stderr)
+
+    def test_the_step_timeout_default_is_the_pages(self):
+        usage = subprocess.run([os.path.join(BUILD, "bin", "coupler"), "--help"], capture_output=True,
+                               text=True).stdout
+        self.assertIn("auto = 20 x the slowest reply so far, at least 30 s; 0 = no limit (default: auto)",
+                      " ".join(usage.split()))
+        with open(os.path.join(REPO, "docs", "protocol.md")) as f:
+            page = " ".join(f.read().split())
+        self.assertIn("`--step-timeout` for each step reply (default `auto`: 20 × the slowest step "
+                      "reply so far, at least 30 s; `0` = no limit", page)
 
 
 if __name__ == "__main__":
