@@ -12,7 +12,8 @@ coupler, or the launcher with tests/integration/broken_participant.py as one sid
   before any step names no step.
 - Page statements: the --check plan's required `description`, the exit code 1 when the other
   side does not answer within --connect-timeout, the refusal of checkpoint_every for a
-  participant without the `checkpoint` capability, the --step-timeout default.
+  participant without the `checkpoint` capability, the --step-timeout default, the usage of
+  `lbmlsm conformance`, ipc endpoints named after the side (solid.sock, fluid.sock).
 """
 import json
 import os
@@ -120,7 +121,11 @@ class Shutdown(unittest.TestCase):
         self.assertEqual(s["status"], "completed")
         self.assertFalse(s["timing"]["broken_participant"]["said_goodbye"])
         self.assertTrue(s["timing"]["fluid_solver"]["said_goodbye"])
-
+        # The endpoints are named after the sides, not after our programs.
+        with open(os.path.join(out, "processes.json")) as f:
+            commands = {name: p["command"] for name, p in json.load(f).items()}
+        self.assertRegex(commands["solid_command"][-1], r"^ipc://.*/lbmlsm-[^/]*/solid\.sock$")
+        self.assertRegex(commands["fluid_solver"][-1], r"^ipc://.*/lbmlsm-[^/]*/fluid\.sock$")
 
 
 class HandshakeFailure(unittest.TestCase):
@@ -150,7 +155,6 @@ class HandshakeFailure(unittest.TestCase):
         self.assertEqual(s["processes"], ["refused_solid", "fluid_solver"])
         self.assertTrue(s["timing"]["fluid_solver"]["said_goodbye"])
         self.assertEqual(s["steps"], 0)
-
 
 
 class PageStatements(unittest.TestCase):
@@ -189,6 +193,11 @@ class PageStatements(unittest.TestCase):
         _, stderr = coupler.communicate(timeout=30)
         self.assertEqual(coupler.returncode, 1, stderr)
         self.assertIn("output.checkpoint_every = 2, but plain_solid cannot write checkpoints", stderr)
+
+    def test_conformance_usage_shows_the_command(self):
+        r = lbmlsm("conformance", "--help")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("-- COMMAND [ARGS...]", " ".join(r.stdout.split()))
 
     def test_the_step_timeout_default_is_the_pages(self):
         usage = subprocess.run([os.path.join(BUILD, "bin", "coupler"), "--help"], capture_output=True,
