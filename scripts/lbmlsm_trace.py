@@ -3,6 +3,7 @@
 Kept apart from scripts/lbmlsm so the launcher only holds small hooks. Standard library only,
 like the launcher: the trace is read by the C++ `replay` executable, not here.
 """
+import atexit
 import json
 import os
 import shlex
@@ -100,6 +101,9 @@ def cmd_replay(args, executable, child_class, child_environment):
     out = tempfile.mkdtemp(prefix="lbmlsm-replay-") if temporary else os.path.abspath(args.out)
     os.makedirs(os.path.join(out, "logs"), exist_ok=True)
     socket_dir = tempfile.mkdtemp(prefix="lbmlsm-")  # short path: ipc names are length-limited
+    atexit.register(shutil.rmtree, socket_dir, True)  # also on an exception before the finally
+    if temporary:
+        atexit.register(shutil.rmtree, out, True)
     endpoint = f"ipc://{socket_dir}/{args.side}.sock"
 
     env = child_environment(args)
@@ -148,7 +152,7 @@ def cmd_replay(args, executable, child_class, child_environment):
             time.sleep(0.05)
         participant.signal(9)
         participant.process.wait()
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemExit):  # Ctrl-C, SIGTERM, SIGHUP (scripts/lbmlsm)
         replay_process.kill()
         participant.signal(9)
         code = 130

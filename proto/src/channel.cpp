@@ -1,5 +1,7 @@
 #include "lbmlsm/common/channel.hpp"
 
+#include <unistd.h>
+
 #include <atomic>
 #include <cstring>
 #include <sstream>
@@ -52,6 +54,9 @@ Channel::Channel(Side side, const std::string& endpoint, std::string peer_name,
 
 Channel::~Channel() {
   zmq_socket_monitor(socket_.handle(), nullptr, 0);
+  // libzmq leaves the file of a bound ipc endpoint behind: the binding side removes it (the
+  // launcher then removes its directory; docs/protocol.md, Topology).
+  if (side_ == Side::kCoupler && endpoint_.rfind("ipc://", 0) == 0) ::unlink(endpoint_.substr(6).c_str());
 }
 
 void Channel::poll_monitor() {

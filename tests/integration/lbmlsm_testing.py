@@ -1,6 +1,12 @@
-"""Helpers for the end-to-end tests: run scripts/lbmlsm, read its outputs."""
+"""Helpers for the end-to-end tests: run scripts/lbmlsm, read its outputs.
+
+Nothing is left in the temporary directory: scratch() outputs go to a directory of this test
+process (or to $LBMLSM_TEST_OUTPUT, kept), socket_directory() makes the short private
+directories for ipc endpoints; both are removed when the test process exits."""
+import atexit
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -16,11 +22,29 @@ def lbmlsm(*args, timeout=600, **kwargs):
                           timeout=timeout, **kwargs)
 
 
+def removed_at_exit(path):
+    atexit.register(shutil.rmtree, path, True)
+    return path
+
+
+_OUTPUTS = []
+
+
 def scratch(name):
-    base = os.environ.get("LBMLSM_TEST_OUTPUT", tempfile.gettempdir())
+    """An output directory for one run; under $LBMLSM_TEST_OUTPUT (kept) or removed at exit."""
+    base = os.environ.get("LBMLSM_TEST_OUTPUT")
+    if not base:
+        if not _OUTPUTS:
+            _OUTPUTS.append(removed_at_exit(tempfile.mkdtemp(prefix="lbmlsm-it-")))
+        base = _OUTPUTS[0]
     path = os.path.join(base, f"lbmlsm-it-{os.getpid()}-{name}")
     os.makedirs(path, exist_ok=True)
     return path
+
+
+def socket_directory():
+    """A fresh directory for ipc endpoints (short: ipc paths are length-limited), removed at exit."""
+    return removed_at_exit(tempfile.mkdtemp(prefix="lbmlsm-"))
 
 
 def write_scene(directory, name, text):

@@ -7,22 +7,28 @@ case's FAIL line, exit 1, and pass the others (so a failure points at the broken
 everything after it). Scenes are small (R = 8, h = 3, the suite's default shell): one case
 takes a fraction of a second, except coupler-gone against a participant that hangs (10 s).
 """
+import itertools
 import os
 import re
 import sys
 import unittest
 
-from lbmlsm_testing import REPO, SCENARIOS, lbmlsm
+from lbmlsm_testing import REPO, SCENARIOS, lbmlsm, scratch
 
 BUILD = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(REPO, "build"))
 PRESCRIBED = ["--scene", f"{SCENARIOS}/prescribed_oscillation.textproto"]
 BROKEN = [sys.executable, os.path.join(REPO, "tests", "integration", "broken_participant.py")]
+RUNS = itertools.count()
 CASES = ["handshake", "version-refusal", "setup", "step-order", "array-size", "non-finite",
          "shutdown", "early-shutdown", "coupler-gone"]
 
 
 def conformance(role, command, scene_args=()):
-    return lbmlsm("conformance", "--role", role, *scene_args, "--", *command, timeout=300)
+    # The participant logs go to a scratch directory (removed at exit), not to a temporary
+    # directory the suite would keep on failure.
+    logs = scratch(f"conformance-{next(RUNS)}")
+    return lbmlsm("conformance", "--role", role, *scene_args, "--logs", logs, "--", *command,
+                  timeout=300)
 
 
 def verdicts(output):

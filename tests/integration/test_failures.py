@@ -19,14 +19,14 @@ import re
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 import unittest
 
 import h5py
 import zmq
 
-from lbmlsm_testing import LAUNCHER, REPO, SCENARIOS, protocol_modules, receive, scratch, send
+from lbmlsm_testing import (LAUNCHER, REPO, SCENARIOS, protocol_modules, receive, scratch, send,
+                            socket_directory)
 
 BUILD = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(REPO, "build"))
 coupling_pb2 = protocol_modules()
@@ -208,7 +208,7 @@ def connect(endpoint, role, name):
 class NonFiniteValues(unittest.TestCase):
     def start_coupler(self, name, scene, fragment, fluid, *extra):
         out = scratch(name)
-        directory = tempfile.mkdtemp(prefix="lbmlsm-")
+        directory = socket_directory()
         endpoints = {"solid": f"ipc://{directory}/solid.sock", "fluid": f"ipc://{directory}/fluid.sock"}
         command = [os.path.join(BUILD, "bin", "coupler"), "--scene", scene, "--set", fragment,
                    "--out", out, "--solid-endpoint", endpoints["solid"], "--quiet", "--connect-timeout", "20"]

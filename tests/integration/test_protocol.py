@@ -7,13 +7,12 @@ answers the wrong step is a protocol error naming both steps.
 import os
 import subprocess
 import sys
-import tempfile
 import time
 import unittest
 
 import zmq
 
-from lbmlsm_testing import REPO, SCENARIOS, receive, scratch, send
+from lbmlsm_testing import REPO, SCENARIOS, receive, scratch, send, socket_directory
 
 BUILD = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(REPO, "build"))
 sys.path.insert(0, os.path.join(REPO, "clients", "python"))
@@ -22,7 +21,7 @@ from lbmlsm_client.protocol import coupling_pb2  # noqa: E402
 
 def start_coupler(name):
     out = scratch(name)
-    endpoint = f"ipc://{tempfile.mkdtemp(prefix='lbmlsm-')}/solid.sock"
+    endpoint = f"ipc://{socket_directory()}/solid.sock"
     coupler = subprocess.Popen(
         [os.path.join(BUILD, "bin", "coupler"), "--scene", f"{SCENARIOS}/breathing_vacuo.textproto",
          "--set", "steps: 5 shell { middle_radius: 8 thickness: 3 }", "--out", out,

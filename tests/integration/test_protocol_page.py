@@ -14,18 +14,20 @@ coupler, or the launcher with tests/integration/broken_participant.py as one sid
   side does not answer within --connect-timeout, the refusal of checkpoint_every for a
   participant without the `checkpoint` capability, the --step-timeout default, the usage of
   `lbmlsm conformance`, ipc endpoints named after the side (solid.sock, fluid.sock).
+- Nothing left behind: however a run or the conformance suite ends, its TMPDIR is empty after.
 """
 import json
 import os
+import signal
 import subprocess
 import sys
-import tempfile
 import time
 import unittest
 
 import zmq
 
-from lbmlsm_testing import REPO, SCENARIOS, lbmlsm, protocol_modules, receive, scratch, send, summary
+from lbmlsm_testing import (LAUNCHER, REPO, SCENARIOS, lbmlsm, protocol_modules, receive, scratch,
+                            send, socket_directory, summary)
 
 BUILD = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(REPO, "build"))
 coupling_pb2 = protocol_modules()
@@ -38,7 +40,7 @@ BROKEN = f"{sys.executable} {os.path.join(REPO, 'tests', 'integration', 'broken_
 
 def start_coupler(name, scene, fragment, fluid=True, *extra, connect_timeout=20):
     out = scratch(name)
-    directory = tempfile.mkdtemp(prefix="lbmlsm-")
+    directory = socket_directory()
     endpoints = {"solid": f"ipc://{directory}/solid.sock", "fluid": f"ipc://{directory}/fluid.sock"}
     command = [os.path.join(BUILD, "bin", "coupler"), "--scene", scene, "--set", fragment,
                "--out", out, "--solid-endpoint", endpoints["solid"], "--quiet",
@@ -166,12 +168,13 @@ class PageStatements(unittest.TestCase):
         self.assertIn('has no "description"', r.stderr)
 
     def test_no_hello_or_no_welcome_within_the_connect_timeout_exits_1(self):
-        coupler, out, endpoints, _ = start_coupler("no-hello", VACUO, "steps: 2 " + SMALL, False,
-                                                   connect_timeout=1)
+        coupler, out, endpoints, directory = start_coupler("no-hello", VACUO, "steps: 2 " + SMALL,
+                                                           False, connect_timeout=1)
         _, stderr = coupler.communicate(timeout=30)
         self.assertEqual(coupler.returncode, 1, stderr)
         self.assertIn(f"solid_solver did not connect to {endpoints['solid']} within 1 s", stderr)
-        endpoint = f"ipc://{tempfile.mkdtemp(prefix='lbmlsm-')}/nobody.sock"
+        self.assertEqual(os.listdir(directory), [])  # the coupler removed its socket file
+        endpoint = f"ipc://{socket_directory()}/nobody.sock"
         for command in ([os.path.join(BUILD, "bin", "fluid_solver")],
                         [sys.executable, os.path.join(REPO, "clients", "python", "prescribed_solid.py")]):
             participant = subprocess.run(command + ["--coupler", endpoint, "--connect-timeout", "1"],
@@ -208,6 +211,67 @@ class PageStatements(unittest.TestCase):
             page = " ".join(f.read().split())
         self.assertIn("`--step-timeout` for each step reply (default `auto`: 20 × the slowest step "
                       "reply so far, at least 30 s; `0` = no limit", page)
+
+
+
+class NothingLeftBehind(unittest.TestCase):
+    """Runs that end every way (completed, a killed peer, a connect timeout, SIGTERM to the
+    launcher, the conformance suite passed and interrupted) with their own TMPDIR: each process
+    that made an lbmlsm-* directory there removed it."""
+
+    def test_the_temporary_directory_is_empty_afterwards(self):
+        tmp = socket_directory()
+        env = dict(os.environ, TMPDIR=tmp)
+        long_run = "steps: 1000000 " + SMALL
+
+        def start(name, scene, *extra):
+            out = scratch(name)  # outside tmp
+            process = subprocess.Popen([sys.executable, LAUNCHER, "run", scene, "--out", out,
+                                        *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                       text=True, env=env)
+            return process, out
+
+        def pids_once_running(out):
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline and not os.path.exists(os.path.join(out, "observables.h5")):
+                time.sleep(0.1)
+            with open(os.path.join(out, "processes.json")) as f:
+                return {name: p["pid"] for name, p in json.load(f).items()}
+
+        r = lbmlsm("run", VACUO, "--out", scratch("left-completed"), "--set", "steps: 3 " + SMALL,
+                   env=env, timeout=60)
+        self.assertEqual(r.returncode, 0, r.stderr)
+
+        killed, out = start("left-killed", FILLED, "--set", long_run, "--heartbeat-timeout", "2")
+        os.kill(pids_once_running(out)["fluid_solver"], signal.SIGKILL)
+        _, stderr = killed.communicate(timeout=60)
+        self.assertIn("run failed: fluid_solver was killed by signal SIGKILL", stderr)
+
+        r = lbmlsm("run", VACUO, "--out", scratch("left-timeout"), "--external", "solid",
+                   "--connect-timeout", "1", env=env, timeout=60)
+        self.assertEqual(r.returncode, 1, r.stderr)
+
+        terminated, out = start("left-sigterm", VACUO, "--set", long_run)
+        pids_once_running(out)
+        terminated.send_signal(signal.SIGTERM)
+        _, stderr = terminated.communicate(timeout=60)
+        self.assertEqual(summary(out)["status"], "interrupted", stderr)
+
+        solid = [os.path.join(BUILD, "bin", "solid_solver")]
+        r = lbmlsm("conformance", "--role", "solid", "--case", "handshake", "--", *solid, env=env,
+                   timeout=60)
+        self.assertEqual(r.returncode, 0, r.stdout)
+        # Interrupted while a case waits for a participant that hangs (coupler-gone: 10 s).
+        suite = subprocess.Popen([sys.executable, LAUNCHER, "conformance", "--role", "solid",
+                                  "--scene", PRESCRIBED, "--case", "coupler-gone", "--",
+                                  *BROKEN.split(), "--bug", "hangs-on-coupler-loss"],
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        time.sleep(2.0)
+        suite.send_signal(signal.SIGTERM)
+        suite.communicate(timeout=30)
+        self.assertEqual(suite.returncode, 128 + signal.SIGTERM)
+
+        self.assertEqual(os.listdir(tmp), [])
 
 
 if __name__ == "__main__":

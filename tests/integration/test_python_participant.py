@@ -18,14 +18,14 @@ import os
 import shlex
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 import unittest
 
 import numpy as np
 
-from lbmlsm_testing import LAUNCHER, REPO, SCENARIOS, lbmlsm, observables, scratch, summary
+from lbmlsm_testing import (LAUNCHER, REPO, SCENARIOS, lbmlsm, observables, scratch,
+                            socket_directory, summary)
 
 sys.path.insert(0, os.path.join(REPO, "clients", "python"))
 from lbmlsm_client import conformance, load_scene  # noqa: E402
@@ -44,7 +44,7 @@ MOTIONS = {
 def drive(command, scenario, steps):
     """Ready and the SolidStates of `steps` requests (zero forces, observables wanted)."""
     ctx = conformance.Context(conformance.ROLE_SOLID, scenario)
-    session = conformance.Session(command, conformance.ROLE_SOLID, tempfile.mkdtemp(), "solid")
+    session = conformance.Session(command, conformance.ROLE_SOLID, socket_directory(), "solid")
     try:
         ready, _, interface = conformance.set_up(session, ctx)
         states = [conformance.step(session, ctx, interface, k) for k in range(1, steps + 1)]

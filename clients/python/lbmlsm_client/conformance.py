@@ -446,6 +446,21 @@ def run_suite(role, command, scene=None, fragments=(), cases=None, logs=None):
     os.makedirs(logs, exist_ok=True)
     # ipc paths are limited to ~100 bytes: the sockets live in a short private directory.
     socket_dir = tempfile.mkdtemp(prefix="lbmlsm-cf-")
+    try:
+        return _run_cases(command, role, scene, ctx, cases, logs, keep_logs, socket_dir)
+    except BaseException:
+        # Interrupted (a signal raises SystemExit in scripts/lbmlsm, Ctrl-C KeyboardInterrupt):
+        # the participant of the case in progress has been closed by its Session; no verdict,
+        # so no temporary logs to point at either.
+        if not keep_logs:
+            shutil.rmtree(logs, ignore_errors=True)
+        raise
+    finally:
+        shutil.rmtree(socket_dir, ignore_errors=True)
+
+
+def _run_cases(command, role, scene, ctx, cases, logs, keep_logs, socket_dir):
+    role_value = {"solid": ROLE_SOLID, "fluid": ROLE_FLUID}[role]
     shown = " ".join(shlex.quote(w) for w in command)
     print(f"conformance: {shown} as {role} (protocol version {PROTOCOL_VERSION}), scene "
           f"{os.path.basename(scene)}", flush=True)
@@ -466,10 +481,6 @@ def run_suite(role, command, scene=None, fragments=(), cases=None, logs=None):
                 session.close()
                 os.replace(session.log_path, os.path.join(logs, f"{name}.log"))
         print(f"{verdict} [{time.monotonic() - start:.1f} s]", flush=True)
-    try:
-        os.rmdir(socket_dir)
-    except OSError:
-        pass
     if failed:
         print(f"conformance: FAILED {len(failed)} of {len(selected)} cases "
               f"({', '.join(failed)}); participant logs in {logs}")
