@@ -59,6 +59,12 @@ class OurParticipantsConform(unittest.TestCase):
     def test_prescribed_solid(self):
         self.check_passes("solid", [os.path.join(BUILD, "bin", "prescribed_solid")], PRESCRIBED)
 
+    def test_prescribed_solid_at_rest(self):
+        # docs/protocol.md: a solid that implements only the shell at rest is tested with the
+        # rigid cavity scene (prescribed { kind: REST }).
+        self.check_passes("solid", [os.path.join(BUILD, "bin", "prescribed_solid")],
+                          ["--scene", f"{SCENARIOS}/rigid_cavity.textproto"])
+
     def test_python_prescribed_solid(self):
         self.check_passes("solid", [sys.executable, os.path.join(REPO, "clients", "python",
                                                                  "prescribed_solid.py")],
@@ -99,7 +105,8 @@ class BrokenParticipantsFail(unittest.TestCase):
         self.assertIn("unknown case nonsense", r.stdout)
 
     def test_a_program_that_is_not_a_participant(self):
-        r = lbmlsm("conformance", "--role", "solid", "--case", "handshake", "--", "true")
+        r = lbmlsm("conformance", "--role", "solid", "--case", "handshake", "--logs",
+                   scratch("conformance-true"), "--", "true")
         self.assertEqual(r.returncode, 1)
         self.assertIn("FAIL handshake: the participant exited with code 0", r.stdout)
 
