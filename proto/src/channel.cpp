@@ -1,5 +1,7 @@
 #include "lbmlsm/common/channel.hpp"
 
+#include <unistd.h>
+
 #include <atomic>
 #include <cstring>
 #include <sstream>
@@ -52,6 +54,9 @@ Channel::Channel(Side side, const std::string& endpoint, std::string peer_name,
 
 Channel::~Channel() {
   zmq_socket_monitor(socket_.handle(), nullptr, 0);
+  // libzmq leaves the file of a bound ipc endpoint behind: the binding side removes it (the
+  // launcher then removes its directory; docs/protocol.md, Topology).
+  if (side_ == Side::kCoupler && endpoint_.rfind("ipc://", 0) == 0) ::unlink(endpoint_.substr(6).c_str());
 }
 
 void Channel::poll_monitor() {
@@ -102,6 +107,11 @@ proto::Envelope Channel::receive(std::chrono::milliseconds timeout) {
   while (true) {
     poll_monitor();
     if (peer_gone_) {
+      // A message the peer sent before it disconnected (its Goodbye or Error) is still queued:
+      // deliver it; only an empty queue means the peer is gone.
+      zmq::pollitem_t queued[] = {{socket_.handle(), 0, ZMQ_POLLIN, 0}};
+      zmq::poll(queued, 1, std::chrono::milliseconds(0));
+      if (queued[0].revents & ZMQ_POLLIN) break;
       statistics_.wait_seconds += waiting.seconds();
       throw PeerGone(peer_name_ + " disconnected (process ended, was killed, or stopped answering "
                                   "heartbeats)");

@@ -7,22 +7,28 @@ case's FAIL line, exit 1, and pass the others (so a failure points at the broken
 everything after it). Scenes are small (R = 8, h = 3, the suite's default shell): one case
 takes a fraction of a second, except coupler-gone against a participant that hangs (10 s).
 """
+import itertools
 import os
 import re
 import sys
 import unittest
 
-from lbmlsm_testing import REPO, SCENARIOS, lbmlsm
+from lbmlsm_testing import REPO, SCENARIOS, lbmlsm, scratch
 
 BUILD = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(REPO, "build"))
 PRESCRIBED = ["--scene", f"{SCENARIOS}/prescribed_oscillation.textproto"]
 BROKEN = [sys.executable, os.path.join(REPO, "tests", "integration", "broken_participant.py")]
+RUNS = itertools.count()
 CASES = ["handshake", "version-refusal", "setup", "step-order", "array-size", "non-finite",
          "shutdown", "early-shutdown", "coupler-gone"]
 
 
 def conformance(role, command, scene_args=()):
-    return lbmlsm("conformance", "--role", role, *scene_args, "--", *command, timeout=300)
+    # The participant logs go to a scratch directory (removed at exit), not to a temporary
+    # directory the suite would keep on failure.
+    logs = scratch(f"conformance-{next(RUNS)}")
+    return lbmlsm("conformance", "--role", role, *scene_args, "--logs", logs, "--", *command,
+                  timeout=300)
 
 
 def verdicts(output):
@@ -52,6 +58,12 @@ class OurParticipantsConform(unittest.TestCase):
 
     def test_prescribed_solid(self):
         self.check_passes("solid", [os.path.join(BUILD, "bin", "prescribed_solid")], PRESCRIBED)
+
+    def test_prescribed_solid_at_rest(self):
+        # docs/protocol.md: a solid that implements only the shell at rest is tested with the
+        # rigid cavity scene (prescribed { kind: REST }).
+        self.check_passes("solid", [os.path.join(BUILD, "bin", "prescribed_solid")],
+                          ["--scene", f"{SCENARIOS}/rigid_cavity.textproto"])
 
     def test_python_prescribed_solid(self):
         self.check_passes("solid", [sys.executable, os.path.join(REPO, "clients", "python",
@@ -93,7 +105,8 @@ class BrokenParticipantsFail(unittest.TestCase):
         self.assertIn("unknown case nonsense", r.stdout)
 
     def test_a_program_that_is_not_a_participant(self):
-        r = lbmlsm("conformance", "--role", "solid", "--case", "handshake", "--", "true")
+        r = lbmlsm("conformance", "--role", "solid", "--case", "handshake", "--logs",
+                   scratch("conformance-true"), "--", "true")
         self.assertEqual(r.returncode, 1)
         self.assertIn("FAIL handshake: the participant exited with code 0", r.stdout)
 
