@@ -7,6 +7,22 @@
 
 namespace lbmlsm::coupler {
 
+namespace {
+/// Every fitted mode of the matrix-pencil estimate, as written to summary.json.
+std::vector<JsonObject> modes_json(const analysis::FrequencyEstimate& estimate) {
+  std::vector<JsonObject> modes;
+  for (const auto& m : estimate.modes) {
+    JsonObject mode;
+    mode.set("angular_frequency", m.angular_frequency)
+        .set("damping_rate", m.damping_rate)
+        .set("amplitude", m.amplitude)
+        .set("phase", m.phase);
+    modes.push_back(mode);
+  }
+  return modes;
+}
+}  // namespace
+
 bool is_breathing_scene(const proto::Scenario& scenario) {
   return scenario.has_shell() && scenario.shell().initial_radial_strain() != 0.0 &&
          !scenario.has_wall();
@@ -75,17 +91,8 @@ void add_breathing_report(const proto::Scenario& scenario, const std::vector<dou
       branches.push_back(b);
     }
     summary.set("branches", branches);
-    std::vector<JsonObject> modes;
-    for (const auto& m : estimate.modes) {
-      JsonObject mode;
-      mode.set("angular_frequency", m.angular_frequency)
-          .set("damping_rate", m.damping_rate)
-          .set("amplitude", m.amplitude)
-          .set("phase", m.phase);
-      modes.push_back(mode);
-    }
     JsonObject fit;
-    fit.set("modes", modes)
+    fit.set("modes", modes_json(estimate))
         .set("offset", estimate.offset)
         .set("residual_rms", estimate.residual_rms)
         .set("signal_rms", estimate.signal_rms)
@@ -132,16 +139,7 @@ void add_cavity_report(const proto::Scenario& scenario, const std::vector<double
     cavity.set("frequency_measured", measured)
         .set("damping_rate_measured", mode.damping_rate)
         .set("relative_error", (measured - analytic.front()) / analytic.front());
-    std::vector<JsonObject> modes;
-    for (const auto& m : estimate.modes) {
-      JsonObject fitted;
-      fitted.set("angular_frequency", m.angular_frequency)
-          .set("damping_rate", m.damping_rate)
-          .set("amplitude", m.amplitude)
-          .set("phase", m.phase);
-      modes.push_back(fitted);
-    }
-    cavity.set("modes", modes);
+    cavity.set("modes", modes_json(estimate));
     // Sound absorption of the mode: Γ = (4η/3 + η_B) k² / (2ρ), k = ω / c_f.
     const proto::Fluid& f = scenario.fluid();
     const double k = analytic.front() / c_f;
