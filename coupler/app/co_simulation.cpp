@@ -103,6 +103,21 @@ void check_finite_array(const google::protobuf::RepeatedField<double>& values, c
   throw Error(s.str());
 }
 
+/// The CURVE settings of the endpoint of `role`: from --curve-keys, or none (ipc, --insecure).
+CurveSecurity endpoint_security(const CouplerOptions& options, const std::string& endpoint,
+                                const std::string& role) {
+  if (!options.curve_key_file.empty()) return coupler_curve_security(options.curve_key_file, role);
+  if (endpoint.rfind("tcp://", 0) == 0) {
+    LBMLSM_CHECK(options.insecure, "coupler: tcp endpoint " << endpoint << " without --curve-keys FILE: anyone "
+                                   "who reaches the port could join the run as the " << role
+                                   << " or read its traffic; give the run's key file (docs/protocol.md, "
+                                      "Security) or --insecure");
+    std::fprintf(stderr, "coupler: warning: %s is plain tcp (--insecure): not authenticated, not encrypted\n",
+                 endpoint.c_str());
+  }
+  return {};
+}
+
 }  // namespace
 
 struct CoSimulation::Peer {
@@ -182,6 +197,9 @@ void CoSimulation::handshake(Peer& peer, double timeout_seconds) {
     std::ostringstream s;
     s << peer.process << " did not connect to " << peer.channel->endpoint() << " within "
       << timeout_seconds << " s (was it started?)";
+    const std::vector<std::string> refused = peer.channel->refused_connections();
+    for (std::size_t i = 0; i < refused.size(); ++i)
+      s << (i == 0 ? "; refused instead: " : "; ") << refused[i];
     throw PeerTimeout(s.str());
   }
   // Named after its Hello from here on, refused or not.
@@ -572,7 +590,8 @@ int CoSimulation::run() {
     solid_->role = proto::ROLE_SOLID;
     LBMLSM_CHECK(!options_.solid_endpoint.empty(), "coupler: --solid-endpoint is required");
     solid_->channel = std::make_unique<Channel>(Channel::Side::kCoupler, options_.solid_endpoint,
-                                                solid_->process, heartbeat);
+                                                solid_->process, heartbeat,
+                                                endpoint_security(options_, options_.solid_endpoint, "solid"));
     if (scenario.has_fluid()) {
       LBMLSM_CHECK(!options_.fluid_endpoint.empty(),
                    "coupler: the scene has a fluid, so --fluid-endpoint is required");
@@ -580,7 +599,8 @@ int CoSimulation::run() {
       fluid_->process = "fluid_solver";
       fluid_->role = proto::ROLE_FLUID;
       fluid_->channel = std::make_unique<Channel>(Channel::Side::kCoupler, options_.fluid_endpoint,
-                                                  "fluid_solver", heartbeat);
+                                                  "fluid_solver", heartbeat,
+                                                  endpoint_security(options_, options_.fluid_endpoint, "fluid"));
     }
     if (!options_.restart_file.empty()) read_restart();
     try {

@@ -21,6 +21,8 @@ struct CouplerOptions {
   std::string output_directory;
   std::string solid_endpoint;
   std::string fluid_endpoint;
+  std::string curve_key_file;            // --curve-keys: admit only this run's participants
+  bool insecure = false;                 // --insecure: plain tcp allowed (warned)
   double connect_timeout_seconds = 60;   // participants must say Hello within this
   double step_timeout_seconds = -1;      // < 0: auto (20 x the slowest reply so far, at least
                                          // 30 s); 0 = wait as long as the peer lives

@@ -31,6 +31,10 @@ int main(int argc, char** argv) {
   cli.add_option("solid-endpoint", "ENDPOINT", "endpoint to bind for the solid (ipc:// or tcp://)", "");
   cli.add_option("fluid-endpoint", "ENDPOINT", "endpoint to bind for the fluid", "");
   cli.add_option("connect-timeout", "SECONDS", "participants must connect within this", "60");
+  cli.add_option("curve-keys", "FILE",
+                 "CURVE keys of a tcp run (server key pair, the participants' public keys; mode 0600): "
+                 "only those participants get in, encrypted (docs/protocol.md, Security)", "");
+  cli.add_flag("insecure", "allow tcp endpoints without --curve-keys (anyone reaching the port can join)");
   cli.add_option("step-timeout", "SECONDS|auto",
                  "fail if a step reply takes longer: auto = 20 x the slowest reply so far, at least 30 s; "
                  "0 = no limit", "auto");
@@ -61,6 +65,8 @@ int main(int argc, char** argv) {
     options.solid_endpoint = cli.get("solid-endpoint");
     options.fluid_endpoint = cli.get("fluid-endpoint");
     options.connect_timeout_seconds = cli.get_double("connect-timeout");
+    options.curve_key_file = cli.get("curve-keys");
+    options.insecure = cli.flag("insecure");
     options.step_timeout_seconds =
         cli.get("step-timeout") == "auto" ? -1.0 : cli.get_double("step-timeout");
     require_usage(cli.get("step-timeout") == "auto" || options.step_timeout_seconds >= 0,

@@ -327,9 +327,9 @@ std::vector<double> FluidModel::restore_checkpoint(const std::string& path, std:
   return forces;
 }
 
-int run_fluid_participant(const std::string& endpoint, double connect_timeout_seconds) {
+int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_seconds) {
   return run_participant(
-      "fluid_solver", proto::ROLE_FLUID, endpoint, {"d3q19", "ladd_mrt", "checkpoint"},
+      "fluid_solver", proto::ROLE_FLUID, coupler, {"d3q19", "ladd_mrt", "checkpoint"},
       connect_timeout_seconds,
       [](Participant& link, const proto::Setup& setup, std::int64_t& step) {
         FluidModel model(setup.scenario(), setup.interface());

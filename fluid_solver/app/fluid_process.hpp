@@ -7,6 +7,7 @@
 #include <memory>
 #include <string>
 
+#include "lbmlsm/common/participant.hpp"
 #include "lbmlsm/fluid/fluid_lattice.hpp"
 #include "lbmlsm/fluid/relaxation.hpp"
 #include "lbmlsm/fluid/shell_coupling.hpp"
@@ -67,6 +68,6 @@ class FluidModel {
 };
 
 /// Runs the participant loop against the coupler at `endpoint`; returns the exit code.
-int run_fluid_participant(const std::string& endpoint, double connect_timeout_seconds);
+int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_seconds);
 
 }  // namespace lbmlsm::fluid

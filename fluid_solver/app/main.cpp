@@ -46,7 +46,7 @@ int main(int argc, char** argv) {
       return kExitSuccess;
     }
     require_usage(cli.has("coupler"), "fluid_solver: --coupler ENDPOINT or --check SCENE is required");
-    return fluid::run_fluid_participant(cli.get("coupler"), cli.get_double("connect-timeout"));
+    return fluid::run_fluid_participant(coupler_address_from(cli), cli.get_double("connect-timeout"));
   } catch (const UsageError& e) {
     std::fprintf(stderr, "%s\n", e.what());
     return kExitUsage;

@@ -8,6 +8,11 @@
 
 #include "lbmlsm/common/stopwatch.hpp"
 
+// A draft option in zmq.h 4.3, but implemented (and set-able) in Debian's libzmq 4.3.4.
+#ifndef ZMQ_ZAP_ENFORCE_DOMAIN
+#define ZMQ_ZAP_ENFORCE_DOMAIN 93
+#endif
+
 namespace lbmlsm {
 
 namespace {
@@ -21,7 +26,7 @@ std::string body_name(proto::Envelope::BodyCase body) {
 }
 
 Channel::Channel(Side side, const std::string& endpoint, std::string peer_name,
-                 std::chrono::milliseconds heartbeat_timeout)
+                 std::chrono::milliseconds heartbeat_timeout, const CurveSecurity& curve)
     : side_(side), endpoint_(endpoint), peer_name_(std::move(peer_name)), context_(1) {
   socket_ = zmq::socket_t(context_, side == Side::kCoupler ? zmq::socket_type::router
                                                            : zmq::socket_type::dealer);
@@ -31,12 +36,16 @@ Channel::Channel(Side side, const std::string& endpoint, std::string peer_name,
   socket_.set(zmq::sockopt::heartbeat_timeout, static_cast<int>(heartbeat_timeout.count()));
   socket_.set(zmq::sockopt::heartbeat_ttl, static_cast<int>(heartbeat_timeout.count()));
   if (side == Side::kCoupler) socket_.set(zmq::sockopt::router_mandatory, 1);
+  curve_ = curve.enabled();
+  if (curve_) set_curve_options(curve);
 
   const std::string monitor_address =
       "inproc://lbmlsm-monitor-" + std::to_string(monitor_counter.fetch_add(1));
   LBMLSM_CHECK(zmq_socket_monitor(socket_.handle(), monitor_address.c_str(),
-                                  ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_CONNECTED |
-                                      ZMQ_EVENT_DISCONNECTED) == 0,
+                                  ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_CONNECTED | ZMQ_EVENT_DISCONNECTED |
+                                      ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL |
+                                      ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL |
+                                      ZMQ_EVENT_HANDSHAKE_FAILED_AUTH) == 0,
                "cannot monitor ZeroMQ socket: " << zmq_strerror(zmq_errno()));
   monitor_ = zmq::socket_t(context_, zmq::socket_type::pair);
   monitor_.connect(monitor_address);
@@ -50,6 +59,57 @@ Channel::Channel(Side side, const std::string& endpoint, std::string peer_name,
     LBMLSM_CHECK(false, "cannot " << (side == Side::kCoupler ? "bind" : "connect to")
                                   << " endpoint '" << endpoint << "': " << e.what());
   }
+}
+
+void Channel::set_curve_options(const CurveSecurity& curve) {
+  // Set before bind/connect: ZeroMQ applies security options to the connections made after.
+  const auto binary = [](const std::string& z85) {
+    std::string key(32, '\0');
+    LBMLSM_CHECK(zmq_z85_decode(reinterpret_cast<std::uint8_t*>(key.data()), z85.c_str()) != nullptr,
+                 "invalid Z85 CURVE key");
+    return key;
+  };
+  const auto set = [&](int option, const std::string& value, const char* name) {
+    LBMLSM_CHECK(zmq_setsockopt(socket_.handle(), option, value.data(), value.size()) == 0,
+                 "cannot set " << name << ": " << zmq_strerror(zmq_errno()));
+  };
+  require_curve(side_ == Side::kCoupler ? "coupler" : peer_name_ + " connection");
+  if (side_ == Side::kCoupler) {
+    // The ZAP handler first: with ZMQ_ZAP_ENFORCE_DOMAIN a missing handler refuses everyone
+    // (libzmq's default would admit any client that knows the server key).
+    const std::string role_endpoint = peer_name_ + " endpoint";
+    authenticator_ = std::make_unique<CurveAuthenticator>(context_, curve.client_public_key, role_endpoint);
+    const int one = 1;
+    LBMLSM_CHECK(zmq_setsockopt(socket_.handle(), ZMQ_CURVE_SERVER, &one, sizeof one) == 0,
+                 "cannot make the socket a CURVE server: " << zmq_strerror(zmq_errno()));
+    set(ZMQ_CURVE_SECRETKEY, binary(curve.server_secret_key), "ZMQ_CURVE_SECRETKEY");
+    set(ZMQ_ZAP_DOMAIN, "lbmlsm", "ZMQ_ZAP_DOMAIN");
+    LBMLSM_CHECK(zmq_setsockopt(socket_.handle(), ZMQ_ZAP_ENFORCE_DOMAIN, &one, sizeof one) == 0,
+                 "cannot set ZMQ_ZAP_ENFORCE_DOMAIN: " << zmq_strerror(zmq_errno()));
+  } else {
+    set(ZMQ_CURVE_SERVERKEY, binary(curve.server_public_key), "ZMQ_CURVE_SERVERKEY");
+    set(ZMQ_CURVE_PUBLICKEY, binary(curve.client_public_key), "ZMQ_CURVE_PUBLICKEY");
+    set(ZMQ_CURVE_SECRETKEY, binary(curve.client_secret_key), "ZMQ_CURVE_SECRETKEY");
+  }
+}
+
+std::vector<std::string> Channel::refused_connections() const {
+  return authenticator_ ? authenticator_->refusals() : std::vector<std::string>{};
+}
+
+void Channel::note_peer_connection(zmq::message_t& frame) {
+  if (side_ != Side::kCoupler || peer_fd_ >= 0) return;
+  // Every event of connections older than this message is already queued on the monitor
+  // (libzmq emits DISCONNECTED before it closes, hence before the descriptor can be reused):
+  // take them in first, so that a refused client's disconnection on the same descriptor
+  // number is not mistaken for the peer's.
+  poll_monitor();
+  peer_fd_ = zmq_msg_get(frame.handle(), ZMQ_SRCFD);
+  if (peer_fd_ >= 0 && open_connections_[peer_fd_] <= 0) peer_gone_ = true;  // already left
+}
+
+void Channel::check_handshake_refusal() const {
+  if (!handshake_refusal_.empty()) throw Error(handshake_refusal_);
 }
 
 Channel::~Channel() {
@@ -67,11 +127,48 @@ void Channel::poll_monitor() {
     (void)monitor_.recv(address, zmq::recv_flags::dontwait);
     if (event.size() < 6) continue;
     std::uint16_t id = 0;
+    std::int32_t value = 0;  // the descriptor, or the handshake's error code
     std::memcpy(&id, event.data(), sizeof id);
-    if (id == ZMQ_EVENT_ACCEPTED || id == ZMQ_EVENT_CONNECTED) {
+    std::memcpy(&value, static_cast<const char*>(event.data()) + sizeof id, sizeof value);
+    if (side_ == Side::kCoupler) {
+      // Several clients may connect to a bound endpoint; only the peer's own connection counts.
+      if (id == ZMQ_EVENT_ACCEPTED) {
+        open_connections_[value] += 1;
+      } else if (id == ZMQ_EVENT_DISCONNECTED) {
+        open_connections_[value] -= 1;
+        if (value == peer_fd_) peer_gone_ = true;
+      } else if (id == ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL && authenticator_) {
+        // A refusal by the ZAP handler is recorded there, with the peer's address; these never
+        // reach it (no address is known here).
+        authenticator_->record_refusal(
+            value == ZMQ_PROTOCOL_ERROR_ZMTP_MECHANISM_MISMATCH
+                ? "a client without CURVE (plain ZMTP, no keys): security mechanism mismatch"
+            : value == ZMQ_PROTOCOL_ERROR_ZMTP_CRYPTOGRAPHIC
+                ? "a CURVE client whose handshake could not be decrypted (it does not have this run's "
+                  "server key)"
+                : "a client whose CURVE handshake failed (ZMTP protocol error " + std::to_string(value) + ")");
+      } else if (id == ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL && authenticator_) {
+        authenticator_->record_refusal("a client that closed the connection during the CURVE handshake");
+      }
+    } else if (id == ZMQ_EVENT_ACCEPTED || id == ZMQ_EVENT_CONNECTED) {
       peer_connected_ = true;
     } else if (id == ZMQ_EVENT_DISCONNECTED && peer_connected_) {
       peer_gone_ = true;
+    } else if (id == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH && handshake_refusal_.empty()) {
+      handshake_refusal_ = "the coupler at " + endpoint_ + " refused this participant's CURVE key (ZAP status " +
+                           std::to_string(value) + "): start it with this run's --curve-keys file";
+    } else if (id == ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL && curve_ && handshake_refusal_.empty()) {
+      // What a client with the wrong server key sees: the coupler cannot decrypt its HELLO.
+      handshake_refusal_ = "the coupler at " + endpoint_ + " closed the connection during the CURVE "
+                           "handshake: the server key in --curve-keys is not this run's coupler's";
+    } else if (id == ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL && handshake_refusal_.empty()) {
+      handshake_refusal_ =
+          value == ZMQ_PROTOCOL_ERROR_ZMTP_MECHANISM_MISMATCH
+              ? "the coupler at " + endpoint_ + " uses another security mechanism: a tcp run is encrypted "
+                                                "with CURVE, start this participant with the run's --curve-keys "
+                                                "FILE (or both sides --insecure)"
+              : "the CURVE handshake with the coupler at " + endpoint_ + " failed (ZMTP protocol error " +
+                    std::to_string(value) + "): is the --curve-keys file this run's?";
     }
   }
 }
@@ -106,6 +203,7 @@ proto::Envelope Channel::receive(std::chrono::milliseconds timeout) {
   const bool forever = timeout.count() <= 0;
   while (true) {
     poll_monitor();
+    check_handshake_refusal();
     if (peer_gone_) {
       // A message the peer sent before it disconnected (its Goodbye or Error) is still queued:
       // deliver it; only an empty queue means the peer is gone.
@@ -145,6 +243,7 @@ proto::Envelope Channel::receive(std::chrono::milliseconds timeout) {
                                                                             << " endpoint " << endpoint_);
   }
   (void)socket_.recv(frame);
+  note_peer_connection(frame);
   while (socket_.get(zmq::sockopt::rcvmore)) {
     zmq::message_t extra;
     (void)socket_.recv(extra);

@@ -8,12 +8,23 @@
 
 namespace lbmlsm {
 
+CurveSecurity CouplerAddress::curve() const {
+  if (curve_key_file.empty()) {
+    // Plain tcp can be read and joined by anyone on the network path (docs/protocol.md).
+    if (endpoint.rfind("tcp://", 0) == 0)
+      std::fprintf(stderr, "warning: connecting to %s without --curve-keys: the connection is neither "
+                           "authenticated nor encrypted\n", endpoint.c_str());
+    return {};
+  }
+  return participant_curve_security(curve_key_file);
+}
+
 Participant::Participant(proto::Role role, const std::string& endpoint, std::string implementation,
-                         std::vector<std::string> capabilities)
+                         std::vector<std::string> capabilities, const CurveSecurity& curve)
     : role_(role),
       implementation_(std::move(implementation)),
       capabilities_(std::move(capabilities)),
-      channel_(Channel::Side::kParticipant, endpoint, "coupler") {}
+      channel_(Channel::Side::kParticipant, endpoint, "coupler", std::chrono::milliseconds(5000), curve) {}
 
 void Participant::handshake(std::chrono::milliseconds timeout) {
   proto::Envelope hello;
@@ -142,19 +153,26 @@ void check_finite_input(const char* field, const google::protobuf::RepeatedField
 
 void add_participant_options(CommandLine& cli, const std::string& what) {
   cli.add_option("coupler", "ENDPOINT", "coupler endpoint to connect to (ipc://... or tcp://...)");
+  cli.add_option("curve-keys", "FILE",
+                 "CURVE key file of a tcp run (made by `lbmlsm run`, mode 0600; docs/protocol.md, Security)", "");
   cli.add_option("check", "SCENE", "validate SCENE's " + what + " and print the plan as JSON, then exit");
   cli.add_option("set", "FRAGMENT", "textproto fragment merged over the scene (with --check)",
                  std::nullopt, true);
   cli.add_option("connect-timeout", "SECONDS", "give up if the coupler does not answer", "60");
 }
 
-int run_participant(const std::string& name, proto::Role role, const std::string& endpoint,
+CouplerAddress coupler_address_from(const CommandLine& cli) {
+  return CouplerAddress{cli.get("coupler"), cli.get("curve-keys")};
+}
+
+int run_participant(const std::string& name, proto::Role role, const CouplerAddress& coupler,
                     const std::vector<std::string>& capabilities, double connect_timeout_seconds,
                     const std::function<int(Participant&, const proto::Setup&, std::int64_t&)>& body) {
   std::int64_t steps_done = 0;
   std::unique_ptr<Participant> link;
   try {
-    link = std::make_unique<Participant>(role, endpoint, name + " " LBMLSM_VERSION, capabilities);
+    link = std::make_unique<Participant>(role, coupler.endpoint, name + " " LBMLSM_VERSION, capabilities,
+                                         coupler.curve());
     const auto timeout = std::chrono::milliseconds(static_cast<long>(1000 * connect_timeout_seconds));
     link->handshake(timeout);
     const std::optional<proto::Setup> setup = link->receive_setup(timeout);

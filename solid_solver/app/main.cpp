@@ -51,7 +51,7 @@ int main(int argc, char** argv) {
     }
     require_usage(cli.has("coupler"), "solid_solver: --coupler ENDPOINT or --check SCENE is required "
                                       "(see solid_solver --help)");
-    return solid::run_solid_participant(cli.get("coupler"), cli.get_double("connect-timeout"));
+    return solid::run_solid_participant(coupler_address_from(cli), cli.get_double("connect-timeout"));
   } catch (const UsageError& e) {
     std::fprintf(stderr, "%s\n", e.what());
     return kExitUsage;

@@ -154,9 +154,9 @@ class PrescribedShell {
   std::vector<std::int64_t> interface_;
 };
 
-int run(const std::string& endpoint, double connect_timeout_seconds) {
+int run(const CouplerAddress& coupler, double connect_timeout_seconds) {
   return run_participant(
-      "prescribed_solid", proto::ROLE_SOLID, endpoint, {"prescribed_motion"}, connect_timeout_seconds,
+      "prescribed_solid", proto::ROLE_SOLID, coupler, {"prescribed_motion"}, connect_timeout_seconds,
       [](Participant& link, const proto::Setup& setup, std::int64_t& step) {
         PrescribedShell shell(setup.scenario(), setup.fluid_present());
         proto::Ready ready;
@@ -216,7 +216,7 @@ int main(int argc, char** argv) {
       return kExitSuccess;
     }
     require_usage(cli.has("coupler"), "prescribed_solid: --coupler ENDPOINT or --check SCENE is required");
-    return run(cli.get("coupler"), cli.get_double("connect-timeout"));
+    return run(coupler_address_from(cli), cli.get_double("connect-timeout"));
   } catch (const UsageError& e) {
     std::fprintf(stderr, "%s\n", e.what());
     return kExitUsage;

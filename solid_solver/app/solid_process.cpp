@@ -174,9 +174,9 @@ void restore_solid_checkpoint(SolidModelSetup& model, const std::string& path, s
                               file.int_attribute("lsm_steps"));
 }
 
-int run_solid_participant(const std::string& endpoint, double connect_timeout_seconds) {
+int run_solid_participant(const CouplerAddress& coupler, double connect_timeout_seconds) {
   return run_participant(
-      "solid_solver", proto::ROLE_SOLID, endpoint, {"lattice_spring", "checkpoint"},
+      "solid_solver", proto::ROLE_SOLID, coupler, {"lattice_spring", "checkpoint"},
       connect_timeout_seconds,
       [](Participant& link, const proto::Setup& setup, std::int64_t& step) {
         SolidModelSetup model = build_solid_model(setup.scenario(), setup.fluid_present());

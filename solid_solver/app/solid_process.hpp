@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "lbmlsm/common/participant.hpp"
 #include "lbmlsm/proto/coupling.pb.h"
 #include "lbmlsm/solid/lattice_spring_solver.hpp"
 #include "lbmlsm/solid/time_step_stability.hpp"
@@ -45,6 +46,6 @@ void write_solid_checkpoint(const SolidModelSetup& model, std::int64_t step, con
 void restore_solid_checkpoint(SolidModelSetup& model, const std::string& path, std::int64_t step);
 
 /// Runs the participant loop against the coupler at `endpoint`; returns the process exit code.
-int run_solid_participant(const std::string& endpoint, double connect_timeout_seconds);
+int run_solid_participant(const CouplerAddress& coupler, double connect_timeout_seconds);
 
 }  // namespace lbmlsm::solid

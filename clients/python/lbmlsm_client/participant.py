@@ -32,6 +32,7 @@ Interface:
 
 Command-line contract (what scripts/lbmlsm relies on, = add_participant_options in C++):
     --coupler ENDPOINT         connect to the coupler and run (ipc://PATH or tcp://HOST:PORT)
+    --curve-keys FILE          a tcp run's CURVE keys (lbmlsm_client.curve; docs/protocol.md)
     --check SCENE [--set FRAGMENT]...   validate the scene, print the plan as one JSON line, exit
     --connect-timeout SECONDS  give up when the coupler does not answer (default 60)
     --help
@@ -48,6 +49,7 @@ import time
 import zmq
 from zmq.utils.monitor import parse_monitor_message
 
+from .curve import apply_participant_keys
 from .protocol import (PROTOCOL_VERSION, ROLE_FLUID, ROLE_SOLID, ExitCode, body_name,
                        coupling_pb2, envelope, role_name)
 from .scene import SceneError, load_scene
@@ -92,7 +94,7 @@ class Channel:
     """
 
     def __init__(self, endpoint, heartbeat_timeout_ms=HEARTBEAT_TIMEOUT_MS,
-                 detect_disconnect=True):
+                 detect_disconnect=True, curve_keys=None):
         self.endpoint = endpoint
         self.detect_disconnect = detect_disconnect
         self.wait_seconds = 0.0      # blocked in receive()
@@ -103,11 +105,20 @@ class Channel:
         self._socket.setsockopt(zmq.HEARTBEAT_IVL, HEARTBEAT_INTERVAL_MS)
         self._socket.setsockopt(zmq.HEARTBEAT_TIMEOUT, heartbeat_timeout_ms)
         self._socket.setsockopt(zmq.HEARTBEAT_TTL, heartbeat_timeout_ms)
+        if curve_keys:  # a tcp run's CURVE keys (docs/protocol.md, Security), before connect()
+            apply_participant_keys(self._socket, curve_keys)
+        elif endpoint.startswith("tcp://"):
+            print(f"warning: connecting to {endpoint} without --curve-keys: the connection is "
+                  "neither authenticated nor encrypted", file=sys.stderr)
         # The monitor must exist before connect() so that the CONNECTED event is not missed.
         self._monitor = self._socket.get_monitor_socket(
-            zmq.EVENT_CONNECTED | zmq.EVENT_ACCEPTED | zmq.EVENT_DISCONNECTED)
+            zmq.EVENT_CONNECTED | zmq.EVENT_ACCEPTED | zmq.EVENT_DISCONNECTED
+            | zmq.EVENT_HANDSHAKE_FAILED_NO_DETAIL | zmq.EVENT_HANDSHAKE_FAILED_PROTOCOL
+            | zmq.EVENT_HANDSHAKE_FAILED_AUTH)
+        self._curve = bool(curve_keys)
         self._connected = False
         self._gone = False
+        self._refusal = None  # why the coupler refused our CURVE handshake
         try:
             self._socket.connect(endpoint)
         except zmq.ZMQError as e:
@@ -115,11 +126,32 @@ class Channel:
 
     def _poll_monitor(self):
         while self._monitor.poll(0):
-            event = parse_monitor_message(self._monitor.recv_multipart())["event"]
+            parsed = parse_monitor_message(self._monitor.recv_multipart())
+            event, value = parsed["event"], parsed["value"]
             if event in (zmq.EVENT_CONNECTED, zmq.EVENT_ACCEPTED):
                 self._connected = True
             elif event == zmq.EVENT_DISCONNECTED and self._connected and self.detect_disconnect:
                 self._gone = True
+            elif event == zmq.EVENT_HANDSHAKE_FAILED_AUTH and self._refusal is None:
+                self._refusal = (f"the coupler at {self.endpoint} refused this participant's CURVE "
+                                 f"key (ZAP status {value}): start it with this run's --curve-keys "
+                                 "file")
+            elif (event == zmq.EVENT_HANDSHAKE_FAILED_NO_DETAIL and self._curve
+                  and self._refusal is None):
+                # What a client with the wrong server key sees (the coupler cannot decrypt it).
+                self._refusal = (f"the coupler at {self.endpoint} closed the connection during "
+                                 "the CURVE handshake: the server key in --curve-keys is not "
+                                 "this run's coupler's")
+            elif event == zmq.EVENT_HANDSHAKE_FAILED_PROTOCOL and self._refusal is None:
+                self._refusal = (
+                    f"the coupler at {self.endpoint} uses another security mechanism: a tcp run "
+                    "is encrypted with CURVE, start this participant with the run's --curve-keys "
+                    "FILE (or both sides --insecure)"
+                    if value == zmq.PROTOCOL_ERROR_ZMTP_MECHANISM_MISMATCH else
+                    f"the CURVE handshake with the coupler at {self.endpoint} failed (ZMTP "
+                    f"protocol error {value:#x}): is the --curve-keys file this run's?")
+        if self._refusal is not None:
+            raise ParticipantError(self._refusal)
 
     def send(self, message):
         start = time.perf_counter()
@@ -199,11 +231,13 @@ class Participant:
 
     protocol_version = PROTOCOL_VERSION  # what Hello announces
 
-    def __init__(self, role, endpoint, implementation, capabilities=(), detect_disconnect=True):
+    def __init__(self, role, endpoint, implementation, capabilities=(), detect_disconnect=True,
+                 curve_keys=None):
         self.role = role
         self.implementation = implementation
         self.capabilities = list(capabilities)
-        self.channel = Channel(endpoint, detect_disconnect=detect_disconnect)
+        self.channel = Channel(endpoint, detect_disconnect=detect_disconnect,
+                               curve_keys=curve_keys)
         self.totals = coupling_pb2.StepTiming()
         self.value_count = None  # 3n once known: Ready (solid) or Setup.interface (fluid)
         self._last_wait = 0.0
@@ -334,10 +368,11 @@ def _on_terminate(_signal, _frame):
     raise _Interrupted()
 
 
-def run_participant(solver, endpoint, connect_timeout, participant_class=None):
+def run_participant(solver, endpoint, connect_timeout, participant_class=None, curve_keys=None):
     """The life of a participant process; returns its exit code (see the module docstring).
     The connection is a `participant_class` (default: the solver's `participant_class`
-    attribute, else Participant), so a solver may refine one protocol rule."""
+    attribute, else Participant), so a solver may refine one protocol rule. `curve_keys` is
+    a tcp run's key file (--curve-keys)."""
     participant_class = participant_class or getattr(solver, "participant_class", Participant)
     name = solver.name
     steps_done = 0
@@ -345,7 +380,7 @@ def run_participant(solver, endpoint, connect_timeout, participant_class=None):
     signal.signal(signal.SIGTERM, _on_terminate)
     try:
         link = participant_class(solver.role, endpoint, f"{solver.name} {solver.version}",
-                                 solver.capabilities)
+                                 solver.capabilities, curve_keys=curve_keys)
         link.handshake(connect_timeout)
         setup = link.receive_setup(connect_timeout)
         if setup is None:
@@ -386,6 +421,9 @@ def participant_arguments(prog, description):
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--coupler", metavar="ENDPOINT",
                         help="coupler endpoint to connect to (ipc://... or tcp://...)")
+    parser.add_argument("--curve-keys", metavar="FILE",
+                        help="CURVE key file of a tcp run (made by `lbmlsm run`, mode 0600; "
+                             "docs/protocol.md, Security)")
     parser.add_argument("--check", metavar="SCENE",
                         help="validate SCENE and print the plan as JSON, then exit")
     parser.add_argument("--set", action="append", default=[], metavar="FRAGMENT",
@@ -418,4 +456,4 @@ def main(solver_class, argv=None):
         print(f"{solver.name}: --coupler ENDPOINT or --check SCENE is required (see --help)",
               file=sys.stderr)
         return ExitCode.USAGE
-    return run_participant(solver, args.coupler, args.connect_timeout)
+    return run_participant(solver, args.coupler, args.connect_timeout, curve_keys=args.curve_keys)

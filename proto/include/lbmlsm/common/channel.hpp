@@ -8,13 +8,21 @@
 /// run in ZeroMQ's I/O thread, so a peer that is busy computing still answers them, while a
 /// peer that was killed or stopped is noticed within seconds: a socket monitor reports the
 /// disconnection and receive() throws PeerGone.
+///
+/// With CurveSecurity (tcp runs, docs/protocol.md, Security) the connection is authenticated
+/// and encrypted with ZeroMQ CURVE: the coupler end is the CURVE server and admits, through
+/// its CurveAuthenticator, only the one participant key it was given; a refused connection
+/// never delivers a message and does not count as the peer (nor as its disconnection).
 #include <chrono>
+#include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <zmq.hpp>
 
 #include "lbmlsm/common/check.hpp"
+#include "lbmlsm/common/curve_auth.hpp"
 #include "lbmlsm/proto/coupling.pb.h"
 
 namespace lbmlsm {
@@ -47,8 +55,10 @@ class Channel {
 
   /// Binds (coupler) or connects (participant) to `endpoint` (ipc://... or tcp://...).
   /// `peer_name` names the other side in error messages ("solid_solver", "coupler").
+  /// `curve` enables CURVE (all empty: plain ZMTP, as over ipc).
   Channel(Side side, const std::string& endpoint, std::string peer_name,
-          std::chrono::milliseconds heartbeat_timeout = std::chrono::milliseconds(5000));
+          std::chrono::milliseconds heartbeat_timeout = std::chrono::milliseconds(5000),
+          const CurveSecurity& curve = {});
   ~Channel();
   Channel(const Channel&) = delete;
   Channel& operator=(const Channel&) = delete;
@@ -67,21 +77,36 @@ class Channel {
   const std::string& endpoint() const { return endpoint_; }
   const std::string& peer_name() const { return peer_name_; }
 
+  /// Coupler side with CURVE: the connections refused so far (address and reason each).
+  std::vector<std::string> refused_connections() const;
+
   /// Receives an envelope and checks its body case, turning a peer's Error into lbmlsm::Error.
   proto::Envelope expect(proto::Envelope::BodyCase body, std::chrono::milliseconds timeout);
 
  private:
   void poll_monitor();
+  void set_curve_options(const CurveSecurity& curve);
+  /// Coupler side: remembers which connection the peer's first message came on.
+  void note_peer_connection(zmq::message_t& frame);
+  /// Participant side: throws lbmlsm::Error when the coupler refused our CURVE handshake.
+  void check_handshake_refusal() const;
 
   Side side_;
   std::string endpoint_;
   std::string peer_name_;
   zmq::context_t context_;
+  std::unique_ptr<CurveAuthenticator> authenticator_;  // coupler side with CURVE
   zmq::socket_t socket_;
   zmq::socket_t monitor_;
   std::string peer_identity_;  // coupler side: the ROUTER identity of the participant
   bool peer_connected_ = false;
   bool peer_gone_ = false;
+  // Coupler side: the peer is the connection its first message came on (ZMQ_SRCFD); other
+  // connections (refused or probing clients) come and go without making the peer "gone".
+  int peer_fd_ = -1;
+  std::map<int, int> open_connections_;  // descriptor -> accepted minus disconnected
+  std::string handshake_refusal_;        // participant side: why the coupler refused us
+  bool curve_ = false;                   // CURVE enabled on this end
   ChannelStatistics statistics_;
 };
 

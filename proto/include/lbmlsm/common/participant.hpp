@@ -11,15 +11,25 @@
 
 #include "lbmlsm/common/channel.hpp"
 #include "lbmlsm/common/command_line.hpp"
+#include "lbmlsm/common/curve_auth.hpp"
 #include "lbmlsm/common/stopwatch.hpp"
 
 namespace lbmlsm {
 
+/// Where a participant finds the coupler: `--coupler ENDPOINT [--curve-keys FILE]`.
+struct CouplerAddress {
+  std::string endpoint;
+  std::string curve_key_file;  // a tcp run's CURVE keys (docs/protocol.md, Security); empty: none
+
+  /// The key file's settings (plain when no file is given).
+  CurveSecurity curve() const;
+};
+
 class Participant {
  public:
-  /// Connects to the coupler at `endpoint` as `role`.
+  /// Connects to the coupler at `endpoint` as `role` (with CURVE when `curve` is enabled).
   Participant(proto::Role role, const std::string& endpoint, std::string implementation,
-              std::vector<std::string> capabilities);
+              std::vector<std::string> capabilities, const CurveSecurity& curve = {});
 
   /// Hello -> Welcome. A refusal (e.g. protocol version mismatch) throws lbmlsm::Error.
   void handshake(std::chrono::milliseconds timeout);
@@ -65,16 +75,19 @@ class Participant {
 };
 
 /// The command-line contract every participant executable honours, because the launcher relies
-/// on it: `--coupler ENDPOINT` (run), `--check SCENE [--set FRAGMENT]...` (validate `what` and
-/// print the plan as JSON), `--connect-timeout SECONDS`.
+/// on it: `--coupler ENDPOINT` (run), `--curve-keys FILE` (a tcp run's keys), `--check SCENE
+/// [--set FRAGMENT]...` (validate `what` and print the plan as JSON), `--connect-timeout SECONDS`.
 void add_participant_options(CommandLine& cli, const std::string& what);
+
+/// `--coupler` and `--curve-keys` of a command line made by add_participant_options.
+CouplerAddress coupler_address_from(const CommandLine& cli);
 
 /// The whole life of a participant process: connect as `role`, handshake, receive Setup, then
 /// `body(link, setup, steps_done)`, which builds the model (answering Ready or Error) and runs
 /// the step loop, returning the exit code. Failures are mapped alike for every participant:
 /// a vanished coupler gives kExitPeerGone and "NAME: the coupler went away at step N", any other
 /// error is reported to the coupler (best effort) and gives kExitError.
-int run_participant(const std::string& name, proto::Role role, const std::string& endpoint,
+int run_participant(const std::string& name, proto::Role role, const CouplerAddress& coupler,
                     const std::vector<std::string>& capabilities, double connect_timeout_seconds,
                     const std::function<int(Participant& link, const proto::Setup& setup,
                                             std::int64_t& steps_done)>& body);
