@@ -176,6 +176,7 @@ void Channel::poll_monitor() {
 void Channel::send(const proto::Envelope& message) {
   Stopwatch clock;
   poll_monitor();
+  check_handshake_refusal();
   if (peer_gone_) {
     throw PeerGone("cannot send " + body_name(message.body_case()) + " to " + peer_name_ +
                    ": it has disconnected");

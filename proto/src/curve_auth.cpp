@@ -77,8 +77,8 @@ std::map<std::string, std::string> read_curve_key_file(const std::string& path) 
   int number = 0;
   while (std::getline(in, line)) {
     ++number;
-    const std::string text = trim(line.substr(0, line.find('#')));
-    if (text.empty()) continue;
+    const std::string text = trim(line);
+    if (text.empty() || text[0] == '#') continue;  // whole-line comments only: Z85 has # and =
     const auto equals = text.find('=');
     LBMLSM_CHECK(equals != std::string::npos,
                  path << ":" << number << ": expected 'name = key', got '" << text << "'");

@@ -3,9 +3,10 @@
 `scripts/lbmlsm run --transport tcp` makes fresh keys for every run and hands each participant
 a key file (`--curve-keys FILE`, mode 0600):
 
-    server-public-key = <40 Z85 characters>   # the coupler's, which is the CURVE server
-    public-key = <40 Z85 characters>          # this participant's pair; the coupler admits
-    secret-key = <40 Z85 characters>          #   only this public key on this endpoint
+    # comment lines start with '#' (Z85 itself has '#' and '=')
+    server-public-key = <40 Z85 characters>   (the coupler's, which is the CURVE server)
+    public-key = <40 Z85 characters>          (this participant's pair; the coupler admits
+    secret-key = <40 Z85 characters>           only this public key on this endpoint)
 
     read_key_file(path) -> {name: key}   KeyFileError for a file other users can access, a bad
                                          line or key
@@ -44,8 +45,8 @@ def read_key_file(path):
         text = f.read()
     keys = {}
     for number, line in enumerate(text.splitlines(), start=1):
-        line = line.split("#", 1)[0].strip()
-        if not line:
+        line = line.strip()
+        if not line or line.startswith("#"):  # whole-line comments only: Z85 has '#' and '='
             continue
         if "=" not in line:
             raise KeyFileError(f"{path}:{number}: expected 'name = key', got '{line}'")

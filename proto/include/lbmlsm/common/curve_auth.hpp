@@ -11,7 +11,7 @@
 /// counted with its peer address so that a run that times out can name it.
 ///
 /// Key file format: text, one `name = Z85 key` per line (40 characters, zmq_z85_encode of the
-/// 32-byte key), `#` starts a comment. The coupler's file has server-public-key,
+/// 32-byte key); a line starting with `#` is a comment (Z85 itself has '#' and '='). The coupler's file has server-public-key,
 /// server-secret-key and one ROLE-public-key per participant (solid-public-key,
 /// fluid-public-key); a participant's file has server-public-key, public-key and secret-key.
 #include <atomic>
