@@ -1,5 +1,6 @@
 #include "lbmlsm/common/participant.hpp"
 
+#include <malloc.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -168,6 +169,12 @@ CouplerAddress coupler_address_from(const CommandLine& cli) {
 int run_participant(const std::string& name, proto::Role role, const CouplerAddress& coupler,
                     const std::vector<std::string>& capabilities, double connect_timeout_seconds,
                     const std::function<int(Participant&, const proto::Setup&, std::int64_t&)>& body) {
+  // Keep the multi-MB message buffers of every step on the heap for reuse, as the coupler does
+  // (coupler/app/main.cpp), instead of letting glibc map and unmap them per message: the fresh
+  // pages' faults and clearing dominate a tcp run's encryption (ZeroMQ's CURVE copies each
+  // message twice; bench/curve_overhead.py: 150 -> 27 ms CPU per paper-scale round trip).
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum (64-bit)
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   std::int64_t steps_done = 0;
   std::unique_ptr<Participant> link;
   try {
