@@ -43,7 +43,7 @@ Channel::Channel(Side side, const std::string& endpoint, std::string peer_name,
       "inproc://lbmlsm-monitor-" + std::to_string(monitor_counter.fetch_add(1));
   LBMLSM_CHECK(zmq_socket_monitor(socket_.handle(), monitor_address.c_str(),
                                   ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_CONNECTED | ZMQ_EVENT_DISCONNECTED |
-                                      ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL |
+                                      ZMQ_EVENT_HANDSHAKE_SUCCEEDED | ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL |
                                       ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL |
                                       ZMQ_EVENT_HANDSHAKE_FAILED_AUTH) == 0,
                "cannot monitor ZeroMQ socket: " << zmq_strerror(zmq_errno()));
@@ -148,12 +148,28 @@ void Channel::poll_monitor() {
                   "server key)"
                 : "a client whose CURVE handshake failed (ZMTP protocol error " + std::to_string(value) + ")");
       } else if (id == ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL && authenticator_) {
-        authenticator_->record_refusal("a client that closed the connection during the CURVE handshake");
+        // E.g. a client without CURVE that noticed the mechanism mismatch before this end did.
+        authenticator_->record_refusal("a client that broke off the handshake (no CURVE, or not this run's keys)");
       }
     } else if (id == ZMQ_EVENT_ACCEPTED || id == ZMQ_EVENT_CONNECTED) {
       peer_connected_ = true;
+    } else if (id == ZMQ_EVENT_HANDSHAKE_SUCCEEDED) {
+      handshake_done_ = true;
     } else if (id == ZMQ_EVENT_DISCONNECTED && peer_connected_) {
-      peer_gone_ = true;
+      // Over tcp, a coupler that closes the connection before any handshake completed refused
+      // it (the mechanism-mismatch event may be lost in the race with the close); the coupler
+      // itself has not gone away.
+      const bool refused = !handshake_done_ && endpoint_.rfind("tcp://", 0) == 0;
+      if (refused && handshake_refusal_.empty()) {
+        handshake_refusal_ = "the coupler at " + endpoint_ + " closed the connection before the ZMTP handshake " +
+                             (curve_ ? std::string("completed: the server key in --curve-keys is not this run's "
+                                                   "coupler's")
+                                     : std::string("completed: a tcp run is encrypted with CURVE, start this "
+                                                   "participant with the run's --curve-keys FILE (or both sides "
+                                                   "--insecure)"));
+      } else if (!refused) {
+        peer_gone_ = true;
+      }
     } else if (id == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH && handshake_refusal_.empty()) {
       handshake_refusal_ = "the coupler at " + endpoint_ + " refused this participant's CURVE key (ZAP status " +
                            std::to_string(value) + "): start it with this run's --curve-keys file";

@@ -80,10 +80,11 @@ class ExternalRun:
         with open(os.path.join(self.out, "logs", "coupler.log")) as f:
             return f.read()
 
-    def wait_for_log(self, text, seconds=10):
+    def wait_for_log(self, *texts, seconds=10):
+        """Waits until the coupler's log holds one of `texts`."""
         deadline = time.monotonic() + seconds
         while time.monotonic() < deadline:
-            if text in self.coupler_log():
+            if any(text in self.coupler_log() for text in texts):
                 return True
             time.sleep(0.05)
         return False
@@ -166,7 +167,10 @@ class SecurityTest(unittest.TestCase):
                              name)
         self.assertEqual(sorted(os.listdir(directory)), ["coupler.key", "solid.key"])
         intruder = Intruder(run.endpoint)
-        self.assertTrue(run.wait_for_log("a client without CURVE"), run.coupler_log())
+        # Either end may notice the mechanism mismatch first (a race).
+        self.assertTrue(run.wait_for_log("a client without CURVE",
+                                         "a client that broke off the handshake"),
+                        run.coupler_log())
         time.sleep(0.3)  # it would have had its Welcome by now: the coupler answers Hello at once
         self.assertFalse(intruder.received_anything())
         self.assert_completed_and_clean(run, [intruder])
@@ -217,8 +221,10 @@ class SecurityTest(unittest.TestCase):
         error = summary(run.out)["error"]
         self.assertIn("solid_solver did not connect to tcp://127.0.0.1:", error)
         self.assertIn("(was it started?); refused instead: ", error)
-        self.assertRegex(error, r"a client without CURVE \(plain ZMTP, no keys\): security mechanism "
-                                r"mismatch \(at [0-9:]+ UTC(, [0-9]+ attempts)?\)")
+        # The plain intruder: either end may notice the mechanism mismatch first (a race).
+        self.assertRegex(error, r"(a client without CURVE \(plain ZMTP, no keys\): security mechanism "
+                                r"mismatch|a client that broke off the handshake \(no CURVE, or not "
+                                r"this run's keys\)) \(at [0-9:]+ UTC(, [0-9]+ attempts)?\)")
         self.assertRegex(error, r"a client at 127\.0\.0\.1: its CURVE public key is not the key "
                                 r"this run made for the solid_solver endpoint \(at [0-9:]+ UTC")
         self.assertIn(error, stderr)  # the launcher prints the coupler's reason

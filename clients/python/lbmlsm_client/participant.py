@@ -113,9 +113,10 @@ class Channel:
         # The monitor must exist before connect() so that the CONNECTED event is not missed.
         self._monitor = self._socket.get_monitor_socket(
             zmq.EVENT_CONNECTED | zmq.EVENT_ACCEPTED | zmq.EVENT_DISCONNECTED
-            | zmq.EVENT_HANDSHAKE_FAILED_NO_DETAIL | zmq.EVENT_HANDSHAKE_FAILED_PROTOCOL
+            | zmq.EVENT_HANDSHAKE_SUCCEEDED | zmq.EVENT_HANDSHAKE_FAILED_NO_DETAIL | zmq.EVENT_HANDSHAKE_FAILED_PROTOCOL
             | zmq.EVENT_HANDSHAKE_FAILED_AUTH)
         self._curve = bool(curve_keys)
+        self._handshake_done = False
         self._connected = False
         self._gone = False
         self._refusal = None  # why the coupler refused our CURVE handshake
@@ -130,6 +131,20 @@ class Channel:
             event, value = parsed["event"], parsed["value"]
             if event in (zmq.EVENT_CONNECTED, zmq.EVENT_ACCEPTED):
                 self._connected = True
+            elif event == zmq.EVENT_HANDSHAKE_SUCCEEDED:
+                self._handshake_done = True
+            elif (event == zmq.EVENT_DISCONNECTED and self._connected and not self._handshake_done
+                  and self.endpoint.startswith("tcp://")):
+                # Closed before any handshake completed: refused (the mechanism-mismatch event
+                # may be lost in the race with the close), not a coupler that went away.
+                if self._refusal is None:
+                    self._refusal = (
+                        f"the coupler at {self.endpoint} closed the connection before the ZMTP "
+                        "handshake completed: " + (
+                            "the server key in --curve-keys is not this run's coupler's"
+                            if self._curve else
+                            "a tcp run is encrypted with CURVE, start this participant with the "
+                            "run's --curve-keys FILE (or both sides --insecure)"))
             elif event == zmq.EVENT_DISCONNECTED and self._connected and self.detect_disconnect:
                 self._gone = True
             elif event == zmq.EVENT_HANDSHAKE_FAILED_AUTH and self._refusal is None:

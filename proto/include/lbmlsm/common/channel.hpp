@@ -107,6 +107,7 @@ class Channel {
   std::map<int, int> open_connections_;  // descriptor -> accepted minus disconnected
   std::string handshake_refusal_;        // participant side: why the coupler refused us
   bool curve_ = false;                   // CURVE enabled on this end
+  bool handshake_done_ = false;          // participant side: a ZMTP handshake has succeeded
   ChannelStatistics statistics_;
 };
 
