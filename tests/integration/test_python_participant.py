@@ -12,7 +12,8 @@
    deterministic, so equal inputs give equal forces.
 3. tcp on loopback with `--external fluid`: the launcher starts the coupler (bound on
    127.0.0.1) and the Python solid, prints the fluid's command line, the test starts it; the
-   run completes and matches the ipc run.
+   run, encrypted with CURVE (both participants get --curve-keys), completes and matches the
+   ipc run.
 """
 import os
 import shlex
@@ -113,6 +114,8 @@ class CoupledWithFluid(unittest.TestCase):
                 command = line.split("start it with: ", 1)[1].strip()
         self.assertIsNotNone(command, "".join(lines))
         self.assertIn("--coupler tcp://127.0.0.1:", command)
+        # Encrypted (docs/protocol.md, Security): the Python solid and the fluid got key files.
+        self.assertIn(" --curve-keys ", command)
         rest = []
         drain = threading.Thread(target=lambda: rest.extend(launcher.stderr), daemon=True)
         drain.start()
@@ -126,6 +129,10 @@ class CoupledWithFluid(unittest.TestCase):
         with open(os.path.join(out, "logs", "external_fluid.command")) as f:
             self.assertEqual(f.read().strip(), command)
         self.assertEqual(summary(out)["processes"], ["prescribed_solid_py", "fluid_solver"])
+        with open(os.path.join(out, "logs", "solid_command.log")) as f:
+            solid_log = f.read()
+        self.assertIn("--curve-keys", solid_log)  # the command line the log starts with
+        self.assertNotIn("without --curve-keys", solid_log)
         assert_same_observables(self, observables(self.py_out), observables(out))
 
 
