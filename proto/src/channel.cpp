@@ -108,10 +108,6 @@ void Channel::note_peer_connection(zmq::message_t& frame) {
   if (peer_fd_ >= 0 && open_connections_[peer_fd_] <= 0) peer_gone_ = true;  // already left
 }
 
-void Channel::check_handshake_refusal() const {
-  if (!handshake_refusal_.empty()) throw Error(handshake_refusal_);
-}
-
 Channel::~Channel() {
   zmq_socket_monitor(socket_.handle(), nullptr, 0);
   // libzmq leaves the file of a bound ipc endpoint behind: the binding side removes it (the
@@ -122,7 +118,11 @@ Channel::~Channel() {
 void Channel::poll_monitor() {
   while (true) {
     zmq::message_t event;
-    if (!monitor_.recv(event, zmq::recv_flags::dontwait)) return;
+    if (!monitor_.recv(event, zmq::recv_flags::dontwait)) {
+      // Refused by the coupler: say why, rather than wait or report it gone.
+      if (!handshake_refusal_.empty()) throw Error(handshake_refusal_);
+      return;
+    }
     zmq::message_t address;
     (void)monitor_.recv(address, zmq::recv_flags::dontwait);
     if (event.size() < 6) continue;
@@ -192,7 +192,6 @@ void Channel::poll_monitor() {
 void Channel::send(const proto::Envelope& message) {
   Stopwatch clock;
   poll_monitor();
-  check_handshake_refusal();
   if (peer_gone_) {
     throw PeerGone("cannot send " + body_name(message.body_case()) + " to " + peer_name_ +
                    ": it has disconnected");
@@ -220,7 +219,6 @@ proto::Envelope Channel::receive(std::chrono::milliseconds timeout) {
   const bool forever = timeout.count() <= 0;
   while (true) {
     poll_monitor();
-    check_handshake_refusal();
     if (peer_gone_) {
       // A message the peer sent before it disconnected (its Goodbye or Error) is still queued:
       // deliver it; only an empty queue means the peer is gone.
@@ -260,7 +258,7 @@ proto::Envelope Channel::receive(std::chrono::milliseconds timeout) {
                                                                             << " endpoint " << endpoint_);
   }
   (void)socket_.recv(frame);
-  note_peer_connection(frame);
+  note_peer_connection(frame);  // the payload: the identity frame does not carry ZMQ_SRCFD
   while (socket_.get(zmq::sockopt::rcvmore)) {
     zmq::message_t extra;
     (void)socket_.recv(extra);

@@ -21,11 +21,16 @@ CurveSecurity CouplerAddress::curve() const {
 }
 
 Participant::Participant(proto::Role role, const std::string& endpoint, std::string implementation,
-                         std::vector<std::string> capabilities, const CurveSecurity& curve)
+                         std::vector<std::string> capabilities)
+    : Participant(role, CouplerAddress{endpoint, ""}, std::move(implementation), std::move(capabilities)) {}
+
+Participant::Participant(proto::Role role, const CouplerAddress& coupler, std::string implementation,
+                         std::vector<std::string> capabilities)
     : role_(role),
       implementation_(std::move(implementation)),
       capabilities_(std::move(capabilities)),
-      channel_(Channel::Side::kParticipant, endpoint, "coupler", std::chrono::milliseconds(5000), curve) {}
+      channel_(Channel::Side::kParticipant, coupler.endpoint, "coupler", std::chrono::milliseconds(5000),
+               coupler.curve()) {}
 
 void Participant::handshake(std::chrono::milliseconds timeout) {
   proto::Envelope hello;
@@ -178,8 +183,7 @@ int run_participant(const std::string& name, proto::Role role, const CouplerAddr
   std::int64_t steps_done = 0;
   std::unique_ptr<Participant> link;
   try {
-    link = std::make_unique<Participant>(role, coupler.endpoint, name + " " LBMLSM_VERSION, capabilities,
-                                         coupler.curve());
+    link = std::make_unique<Participant>(role, coupler, name + " " LBMLSM_VERSION, capabilities);
     const auto timeout = std::chrono::milliseconds(static_cast<long>(1000 * connect_timeout_seconds));
     link->handshake(timeout);
     const std::optional<proto::Setup> setup = link->receive_setup(timeout);

@@ -44,6 +44,14 @@ std::string loopback_endpoint() {
   return "tcp://127.0.0.1:" + std::to_string(ntohs(address.sin_port));
 }
 
+/// The coupler end's refusals once at least one is recorded (its events are taken in while it
+/// waits; nothing may arrive meanwhile), or empty after 5 s.
+std::vector<std::string> refusals_seen_by(Channel& coupler) {
+  for (int i = 0; i < 50 && coupler.refused_connections().empty(); ++i)
+    EXPECT_THROW(coupler.receive(100ms), PeerTimeout);  // nothing arrived, nobody "went away"
+  return coupler.refused_connections();
+}
+
 proto::Envelope hello() {
   proto::Envelope e;
   e.mutable_hello()->set_role(proto::ROLE_SOLID);
@@ -112,8 +120,8 @@ TEST(Curve, WrongKeyIsRefusedOnBothEndsAndIsNotThePeer) {
       EXPECT_NE(std::string(e.what()).find("refused this participant's CURVE key"), std::string::npos) << e.what();
     }
   }  // the intruder's connection closes: not the peer's disconnection
-  EXPECT_THROW(coupler.receive(500ms), PeerTimeout);  // nothing arrived, nobody "went away"
-  const auto refused = coupler.refused_connections();
+  EXPECT_THROW(coupler.receive(300ms), PeerTimeout);  // nothing arrived, nobody "went away"
+  const auto refused = refusals_seen_by(coupler);
   ASSERT_EQ(refused.size(), 1u);
   EXPECT_NE(refused[0].find("a client at 127.0.0.1: its CURVE public key is not the key this run made"),
             std::string::npos)
@@ -146,8 +154,8 @@ TEST(Curve, PlainClientIsRefusedWithoutDeliveringAnything) {
                           "--curve-keys FILE") != std::string::npos)
         << what;
   }
-  EXPECT_THROW(coupler.receive(500ms), PeerTimeout);
-  const auto refused = coupler.refused_connections();
+  EXPECT_THROW(coupler.receive(300ms), PeerTimeout);
+  const auto refused = refusals_seen_by(coupler);
   ASSERT_GE(refused.size(), 1u);
   // Either end may notice the mechanism mismatch first (a race): then this end sees the client
   // break off the handshake.

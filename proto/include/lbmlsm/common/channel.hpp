@@ -21,8 +21,8 @@
 
 #include <zmq.hpp>
 
+#include "lbmlsm/common/curve_auth.hpp"  // before check.hpp: keeps merges apart
 #include "lbmlsm/common/check.hpp"
-#include "lbmlsm/common/curve_auth.hpp"
 #include "lbmlsm/proto/coupling.pb.h"
 
 namespace lbmlsm {
@@ -63,6 +63,9 @@ class Channel {
   Channel(const Channel&) = delete;
   Channel& operator=(const Channel&) = delete;
 
+  /// Coupler side with CURVE: the connections refused so far (address and reason each).
+  std::vector<std::string> refused_connections() const;
+
   /// Renames the peer in error messages (the coupler learns the implementation from Hello).
   void set_peer_name(std::string name) { peer_name_ = std::move(name); }
 
@@ -77,19 +80,16 @@ class Channel {
   const std::string& endpoint() const { return endpoint_; }
   const std::string& peer_name() const { return peer_name_; }
 
-  /// Coupler side with CURVE: the connections refused so far (address and reason each).
-  std::vector<std::string> refused_connections() const;
-
   /// Receives an envelope and checks its body case, turning a peer's Error into lbmlsm::Error.
   proto::Envelope expect(proto::Envelope::BodyCase body, std::chrono::milliseconds timeout);
 
  private:
+  /// Takes in the socket monitor's events; participant side: throws lbmlsm::Error when the
+  /// coupler refused our handshake.
   void poll_monitor();
   void set_curve_options(const CurveSecurity& curve);
   /// Coupler side: remembers which connection the peer's first message came on.
   void note_peer_connection(zmq::message_t& frame);
-  /// Participant side: throws lbmlsm::Error when the coupler refused our CURVE handshake.
-  void check_handshake_refusal() const;
 
   Side side_;
   std::string endpoint_;
@@ -98,9 +98,6 @@ class Channel {
   std::unique_ptr<CurveAuthenticator> authenticator_;  // coupler side with CURVE
   zmq::socket_t socket_;
   zmq::socket_t monitor_;
-  std::string peer_identity_;  // coupler side: the ROUTER identity of the participant
-  bool peer_connected_ = false;
-  bool peer_gone_ = false;
   // Coupler side: the peer is the connection its first message came on (ZMQ_SRCFD); other
   // connections (refused or probing clients) come and go without making the peer "gone".
   int peer_fd_ = -1;
@@ -108,6 +105,9 @@ class Channel {
   std::string handshake_refusal_;        // participant side: why the coupler refused us
   bool curve_ = false;                   // CURVE enabled on this end
   bool handshake_done_ = false;          // participant side: a ZMTP handshake has succeeded
+  std::string peer_identity_;  // coupler side: the ROUTER identity of the participant
+  bool peer_connected_ = false;
+  bool peer_gone_ = false;
   ChannelStatistics statistics_;
 };
 

@@ -27,9 +27,13 @@ struct CouplerAddress {
 
 class Participant {
  public:
-  /// Connects to the coupler at `endpoint` as `role` (with CURVE when `curve` is enabled).
+  /// Connects to the coupler at `endpoint` as `role`.
   Participant(proto::Role role, const std::string& endpoint, std::string implementation,
-              std::vector<std::string> capabilities, const CurveSecurity& curve = {});
+              std::vector<std::string> capabilities);
+
+  /// Connects to `coupler`: with CURVE when it names a key file (docs/protocol.md, Security).
+  Participant(proto::Role role, const CouplerAddress& coupler, std::string implementation,
+              std::vector<std::string> capabilities);
 
   /// Hello -> Welcome. A refusal (e.g. protocol version mismatch) throws lbmlsm::Error.
   void handshake(std::chrono::milliseconds timeout);
