@@ -7,8 +7,8 @@ add_library(lbmlsm_coupling
   src/channel.cpp
   src/check.cpp
   src/checkpoint_file.cpp
+  src/curve_auth.cpp  # (not in order: keeps a merge with src/coupling_message.cpp apart)
   src/command_line.cpp
-  src/curve_auth.cpp
   src/field_series_file.cpp
   src/hdf5_attribute.cpp
   src/json_object.cpp
