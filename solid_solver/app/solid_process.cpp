@@ -11,6 +11,7 @@
 #include "lbmlsm/common/scene.hpp"
 #include "lbmlsm/common/stopwatch.hpp"
 #include "lbmlsm/common/vec3.hpp"
+#include "lbmlsm/solid/equivalent_strain.hpp"
 #include "lbmlsm/solid/shell_lattice.hpp"
 #include "lbmlsm/solid/spring_network.hpp"
 
@@ -105,8 +106,10 @@ void fill_interface_state(const SolidModelSetup& model, proto::SolidState* state
   }
 }
 
-/// One snapshot of the shell for ParaView: node positions, velocities and displacements.
-void write_solid_fields(const SolidModelSetup& model, std::int64_t step, FieldSeriesFile& file) {
+/// One snapshot of the shell for ParaView: node positions, velocities, displacements and the
+/// equivalent strain u_eq of Sec. III B (the colour of Figs. 7 and 10).
+void write_solid_fields(const SolidModelSetup& model, const EquivalentStrain& strain,
+                        std::int64_t step, FieldSeriesFile& file) {
   const NodeArrays& x = model.solver->positions();
   const NodeArrays& v = model.solver->velocities();
   const NodeArrays& X = model.solver->network().reference_positions();
@@ -124,6 +127,9 @@ void write_solid_fields(const SolidModelSetup& model, std::int64_t step, FieldSe
   file.begin_point_snapshot(step, static_cast<double>(step), xyz);
   file.add_vector("velocity", velocity);
   file.add_vector("displacement", displacement);
+  std::vector<double> u_eq;
+  strain.compute(x, u_eq);
+  file.add_scalar("u_eq", std::vector<float>(u_eq.begin(), u_eq.end()));
   file.end_snapshot();
 }
 
@@ -205,9 +211,11 @@ int run_solid_participant(const std::string& endpoint, double connect_timeout_se
 
         const int fields_every = setup.scenario().output().fields_every();
         std::unique_ptr<FieldSeriesFile> fields;
+        std::unique_ptr<EquivalentStrain> strain;
         if (fields_every > 0 && !setup.output_directory().empty()) {
           fields = std::make_unique<FieldSeriesFile>(setup.output_directory(), "fields_solid");
-          write_solid_fields(model, step, *fields);  // step 0, or the restart step
+          strain = std::make_unique<EquivalentStrain>(model.solver->network());
+          write_solid_fields(model, *strain, step, *fields);  // step 0, or the restart step
         }
         NodeArrays& external = model.solver->external_forces();
         const auto& ids = model.interface_nodes;
@@ -239,7 +247,7 @@ int run_solid_participant(const std::string& endpoint, double connect_timeout_se
           if (!request_step.checkpoint_file().empty())
             write_solid_checkpoint(model, step, request_step.checkpoint_file());
           link.send_reply(reply, state->mutable_timing(), compute.seconds());
-          if (fields && step % fields_every == 0) write_solid_fields(model, step, *fields);
+          if (fields && step % fields_every == 0) write_solid_fields(model, *strain, step, *fields);
         }
         return static_cast<int>(kExitSuccess);
       });
