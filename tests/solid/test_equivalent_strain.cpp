@@ -15,6 +15,8 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <vector>
 
@@ -151,7 +153,19 @@ TEST(SolidEquivalentStrain, EveryNodeOfAShellOfThicknessTwoOrMoreIsFitted) {
   }
   const SpringNetwork paper(spherical_shell_sites(50.0, 10.0), Eigen::Vector3d::Zero(), 25.0 / 16,
                             11.25);
-  EXPECT_EQ(EquivalentStrain(paper).degenerate_node_count(), 0u) << "paper shell R = 50, h = 10";
+  const auto start = std::chrono::steady_clock::now();
+  const EquivalentStrain strain(paper);
+  const auto built = std::chrono::steady_clock::now();
+  std::vector<double> u_eq;
+  strain.compute(paper.reference_positions(), u_eq);
+  const auto done = std::chrono::steady_clock::now();
+  EXPECT_EQ(strain.degenerate_node_count(), 0u) << "paper shell R = 50, h = 10";
+  EXPECT_EQ(*std::max_element(u_eq.begin(), u_eq.end()), 0.0);  // reference state: exactly 0
+  LBMLSM_REPORT("paper shell R=50 h=10: %zu nodes, G^-1 in %.1f ms, u_eq of all nodes in %.1f ms "
+                "(%d threads)",
+                paper.node_count(), std::chrono::duration<double, std::milli>(built - start).count(),
+                std::chrono::duration<double, std::milli>(done - built).count(),
+                omp_get_max_threads());
 }
 
 // A monolayer-thin shell (h = 1) has nodes whose bonds all lie in one plane: no fit, u_eq NaN

@@ -26,9 +26,9 @@
 /// dilatation F = (1 + ε)I gives u_eq = √2 |ε + ε²/2|.
 ///
 /// A node whose bond vectors do not span 3-D space (G singular) has no fitted F: its u_eq is
-/// NaN. That happens only in shells thinner than about two lattice spacings (R = 8, h = 1: 54 of
-/// 762 nodes); every node of the shells with h ≥ 2 that the tests check is fitted, the paper's
-/// R = 50, h = 10 included (tests/solid/test_equivalent_strain.cpp).
+/// NaN. That happens only in shells thinner than two lattice spacings (R = 8, h = 1: 54 of 762
+/// nodes; R = 50, h = 1.8: 78 nodes); every node of every shell with h ≥ 2 is fitted (checked for
+/// R = 4 … 50, h = 2 … 10; the unit tests check the CI shells and the paper's R = 50, h = 10).
 #include <array>
 #include <cstddef>
 #include <vector>
