@@ -166,8 +166,9 @@ def draw(ax, panel, wall, view, cmap, norm, title):
     ax.set_aspect("equal")
     ax.set_axis_off()
     # Marker size: a little over one lattice spacing in points, so the surface looks closed.
-    width_points = ax.get_window_extent().width * 72.0 / ax.figure.dpi
-    spacing = width_points / (2 * half)
+    # The limits are square, so with an equal aspect the drawn box is the smaller side.
+    box = ax.get_window_extent()
+    spacing = min(box.width, box.height) * 72.0 / ax.figure.dpi / (2 * half)
     rgba = cmap(norm(np.where(np.isfinite(panel.u_eq), panel.u_eq, np.nan)))
     rgba[:, :3] *= panel.shade[:, None]
     rgba[~np.isfinite(panel.u_eq)] = mcolors.to_rgba("0.6")
@@ -241,6 +242,9 @@ def render(args):
         panel = Panel(args.run, step, args.every, scale, args.cut, view, fluid=not args.no_fluid)
         panels.append(panel)
         print(f"max u_eq = {panel.max_u_eq:.9g} (step {panel.step}, {panel.node_count} nodes)")
+        if panel.fluid_step is not None and panel.fluid_step != panel.step:
+            print(f"render: step {panel.step}: the nearest fluid snapshot is step "
+                  f"{panel.fluid_step}", file=sys.stderr)
     vmax = args.vmax if args.vmax is not None else max(p.max_u_eq for p in panels)
     if not np.isfinite(vmax) or vmax <= 0:
         vmax = 1e-12  # an unstrained shell: one colour
