@@ -160,7 +160,8 @@ TEST(SolidEquivalentStrain, EveryNodeOfAShellOfThicknessTwoOrMoreIsFitted) {
   strain.compute(paper.reference_positions(), u_eq);
   const auto done = std::chrono::steady_clock::now();
   EXPECT_EQ(strain.degenerate_node_count(), 0u) << "paper shell R = 50, h = 10";
-  EXPECT_EQ(*std::max_element(u_eq.begin(), u_eq.end()), 0.0);  // reference state: exactly 0
+  // Reference state: B = G exactly, F = G G⁻¹ = I up to the rounding of G⁻¹ (measured 2.6e-16).
+  EXPECT_LE(*std::max_element(u_eq.begin(), u_eq.end()), kTolerance);
   LBMLSM_REPORT("paper shell R=50 h=10: %zu nodes, G^-1 in %.1f ms, u_eq of all nodes in %.1f ms "
                 "(%d threads)",
                 paper.node_count(), std::chrono::duration<double, std::milli>(built - start).count(),
