@@ -20,7 +20,7 @@ The largest u_eq of every snapshot (all nodes, not only the drawn ones) is print
   scripts/lbmlsm render runs/impact --step 600 --out f.png          (the same, through the launcher)
 
 Cost at the paper's scale (314 712 LSM nodes, 118^3 fluid nodes): it reads one fluid plane, not
-the whole lattice, and draws ~60 000 shell points per panel (docs/output.md gives the time).
+the whole lattice, and draws the ~28 000 surface nodes that face the viewer: 1.7 s of CPU.
 """
 import argparse
 import os
