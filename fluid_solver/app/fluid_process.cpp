@@ -18,6 +18,7 @@
 #include "lbmlsm/fluid/d3q19.hpp"
 #include "lbmlsm/fluid/fast_fluid_lattice.hpp"
 #include "lbmlsm/fluid/reference_fluid_lattice.hpp"
+#include "scene_box.hpp"
 
 namespace lbmlsm::fluid {
 
@@ -36,50 +37,6 @@ constexpr double kFirstZeroOfJ1 = 4.493409457909064;
 double spherical_j0(double x) { return std::abs(x) < 1e-8 ? 1.0 : std::sin(x) / x; }
 
 }  // namespace
-
-Grid scene_grid(const proto::Scenario& scenario) {
-  const proto::Shell& shell = scenario.shell();
-  const proto::Fluid& fluid = scenario.fluid();
-  const Eigen::Vector3d center = to_eigen(shell.center());
-  const double a = shell.middle_radius() + 0.5 * shell.thickness();
-  Eigen::Vector3d origin;
-  std::array<int, 3> n{};
-  if (fluid.has_box()) {
-    const proto::Box& box = fluid.box();
-    origin = to_eigen(box.origin());
-    n = {box.nx(), box.ny(), box.nz()};
-    for (int d = 0; d < 3; ++d) {
-      const char* name[] = {"nx", "ny", "nz"};
-      if (n[d] < 3)
-        throw SceneFieldError({"fluid", "box", name[d]}, std::string("fluid.box.") + name[d] + " = " +
-                                                               std::to_string(n[d]) + " must be >= 3");
-    }
-  } else {
-    if (fluid.padding() < 1)
-      throw SceneFieldError({"fluid", "padding"}, "fluid.padding = " + std::to_string(fluid.padding()) +
-                                                      " must be >= 1");
-    const int half = static_cast<int>(std::ceil(a)) + fluid.padding();
-    for (int d = 0; d < 3; ++d) {
-      origin[d] = std::floor(center[d]) - half;
-      n[d] = 2 * half + 2;
-    }
-  }
-  // The shell and one node of margin must lie inside the box (the box is periodic: a shell
-  // touching a face would meet its own image).
-  for (int d = 0; d < 3; ++d) {
-    const double low = origin[d], high = origin[d] + n[d] - 1;
-    if (center[d] - a < low + 1 || center[d] + a > high - 1) {
-      const char axis[] = {'x', 'y', 'z'};
-      std::ostringstream s;
-      s << "the shell (centre " << axis[d] << " = " << center[d] << ", outer radius a = " << a
-        << ") does not fit in the fluid box along " << axis[d] << ": the box spans [" << low << ", "
-        << high << "] and the shell needs [" << center[d] - a - 1 << ", " << center[d] + a + 1
-        << "] (one node of margin); enlarge fluid.box or move the shell";
-      throw SceneFieldError({"fluid", "box"}, s.str());
-    }
-  }
-  return Grid(n[0], n[1], n[2], origin);
-}
 
 RelaxationParameters scene_relaxation(const proto::Scenario& scenario) {
   const proto::Fluid& f = scenario.fluid();
@@ -134,17 +91,24 @@ FluidModel::FluidModel(const proto::Scenario& scenario, const proto::InterfaceNo
   coupling_ = std::make_unique<ShellCoupling>(*lattice_, std::move(reference),
                                               scenario.coupling().cutoff(), center_);
   coupling_->initialize(interface.initial_positions().data());
+  node_ids_.assign(interface.node_ids().begin(), interface.node_ids().end());
+  if (node_ids_.size() != static_cast<std::size_t>(n3 / 3)) {  // a participant without ids
+    node_ids_.resize(static_cast<std::size_t>(n3 / 3));
+    for (std::size_t k = 0; k < node_ids_.size(); ++k) node_ids_[k] = static_cast<std::int64_t>(k);
+  }
+  initial_centroid_ = centroid(interface.initial_positions().data());
 
   // Initial fluid: f_eq(ρ_0 (1 + δ j0(k r)), v_0) on every fluid node; k puts the lowest
   // rigid-cavity mode's node of j0' at the inner radius b (Eq. B30).
   const double b = scenario.shell().middle_radius() - 0.5 * scenario.shell().thickness();
   const double k = kFirstZeroOfJ1 / b;
-  const Eigen::Vector3d v0 = f.has_initial_velocity() ? to_eigen(f.initial_velocity())
-                                                      : to_eigen(scenario.shell().initial_velocity());
+  // v_0: fluid.initial_velocity, else the shell's own initial velocity (shell and enclosed fluid
+  // move together at t = 0; for a prescribed translation its velocity).
+  const Eigen::Vector3d v0 = fluid_initial_velocity(scenario);
   double best = 1e300;
   for (Index node = 0; node < grid.size(); ++node) {
     const double r = (grid.position(node) - center_).norm();
-    if (r < best) best = r, center_node_ = node;
+    if (r < best) best = r, start_center_node_ = node;
     if (lattice_->node_type(node) != NodeType::FLUID) continue;
     const double density = f.density() * (1.0 + f.initial_density_perturbation() * spherical_j0(k * r));
     lattice_->set_equilibrium(node, density, v0);
@@ -154,9 +118,38 @@ FluidModel::FluidModel(const proto::Scenario& scenario, const proto::InterfaceNo
   last_report_ = coupling_->prepare_step(interface.initial_positions().data(),
                                          initial_velocities.data());
   last_report_.created = last_report_.destroyed = 0;
+  center_node_ = start_center_node_;
+}
+
+Eigen::Vector3d FluidModel::centroid(const double* positions) const {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();  // fixed (index) order: deterministic
+  for (std::size_t k = 0; k < node_ids_.size(); ++k)
+    sum += Eigen::Vector3d(positions[3 * k], positions[3 * k + 1], positions[3 * k + 2]);
+  return sum / static_cast<double>(node_ids_.size());
+}
+
+void FluidModel::track_center(const double* positions) {
+  // The lattice node nearest the start centre, shifted by whole nodes with the capsule (the
+  // interface nodes' centroid): a translating capsule's centre stays a fluid node. Exactly the
+  // start node while the centroid has moved less than half a node (breathing, rigid shells).
+  const Eigen::Vector3d shift = centroid(positions) - initial_centroid_;
+  auto c = lattice_->grid().coordinates(start_center_node_);
+  const auto& n = lattice_->grid().dimensions();
+  for (int d = 0; d < 3; ++d) {
+    c[static_cast<std::size_t>(d)] += static_cast<int>(std::lround(shift[d]));
+    if (c[static_cast<std::size_t>(d)] < 0 || c[static_cast<std::size_t>(d)] >= n[static_cast<std::size_t>(d)]) {
+      center_node_ = -1;
+      return;
+    }
+  }
+  center_node_ = lattice_->grid().index(c[0], c[1], c[2]);
 }
 
 void FluidModel::step(const double* positions, const double* velocities, double* forces) {
+  ++steps_done_;
+  // The box must hold the capsule (docs/scenarios.md): stop before the fluid reaches a face.
+  check_inside_box(lattice_->grid(), positions, node_ids_, steps_done_, scenario_.fluid().has_box());
+  track_center(positions);
   last_report_ = coupling_->prepare_step(positions, velocities);
   lattice_->step();
   coupling_->spread_forces(forces);
@@ -210,7 +203,7 @@ proto::FluidObservables FluidModel::observables() const {
   o.set_destroyed_mass(last_report_.destroyed_total.mass);
   set_vec3(o.mutable_created_momentum(), last_report_.created_total.momentum);
   set_vec3(o.mutable_destroyed_momentum(), last_report_.destroyed_total.momentum);
-  o.set_center_density(lattice_->node_type(center_node_) == NodeType::FLUID
+  o.set_center_density(center_node_ >= 0 && lattice_->node_type(center_node_) == NodeType::FLUID
                            ? lattice_->density(center_node_)
                            : NAN);
   const auto& links = lattice_->boundary_links();
@@ -302,6 +295,8 @@ std::vector<double> FluidModel::restore_checkpoint(const std::string& path, std:
   // reclassifying from the initial state with the checkpoint's positions gives the node types
   // the run had; checked, because node creation in layers could in principle depend on history.
   last_report_ = coupling_->prepare_step(positions.data(), velocities.data());
+  steps_done_ = step;
+  track_center(positions.data());
   last_report_.created = last_report_.destroyed = 0;
   last_report_.created_total = last_report_.destroyed_total = MassMomentum{};
   const auto& now = lattice_->node_types();

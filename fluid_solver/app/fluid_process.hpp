@@ -6,22 +6,19 @@
 #include <Eigen/Core>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "lbmlsm/fluid/fluid_lattice.hpp"
 #include "lbmlsm/fluid/relaxation.hpp"
 #include "lbmlsm/fluid/shell_coupling.hpp"
 #include "lbmlsm/proto/coupling.pb.h"
+#include "scene_box.hpp"  // scene_grid(): the lattice box of a scene
 
 namespace lbmlsm {
 class FieldSeriesFile;
 }
 
 namespace lbmlsm::fluid {
-
-/// The lattice box of a scene: `fluid.box` if given, else a cube around the shell with
-/// `fluid.padding` nodes beyond the outer radius. Throws SceneFieldError if the shell does not
-/// fit in the box (with the numbers).
-Grid scene_grid(const proto::Scenario& scenario);
 
 /// λ and λ_B of Eq. (7) for the scene's fluid; throws SceneFieldError when out of (−2, 0).
 RelaxationParameters scene_relaxation(const proto::Scenario& scenario);
@@ -36,6 +33,8 @@ class FluidModel {
 
   /// One coupling step (Fig. 2): reclassify, v_b (Eq. 13), stream + bounce-back (Eq. 12),
   /// collide, forces (Eqs. 14–16) into `forces` (3n).
+  /// @throws lbmlsm::Error (check_inside_box()) if an interface LSM node is within one node of a
+  ///         face of the box: the run stops at that step instead of wrapping the fluid around.
   void step(const double* positions, const double* velocities, double* forces);
 
   proto::FluidObservables observables() const;
@@ -63,7 +62,16 @@ class FluidModel {
   std::unique_ptr<ShellCoupling> coupling_;
   CouplingStepReport last_report_;
   Eigen::Vector3d last_force_ = Eigen::Vector3d::Zero();
-  Index center_node_ = 0;
+  /// Mean interface position (index order).
+  Eigen::Vector3d centroid(const double* positions) const;
+  /// center_node_ follows the capsule by whole nodes (−1 once outside the box).
+  void track_center(const double* positions);
+
+  std::vector<std::int64_t> node_ids_;  ///< LSM node ids of the interface nodes (messages)
+  Eigen::Vector3d initial_centroid_ = Eigen::Vector3d::Zero();
+  std::int64_t steps_done_ = 0;  ///< coupling steps done (the step number of the last step())
+  Index start_center_node_ = 0;  ///< the lattice node nearest the shell centre at t = 0
+  Index center_node_ = 0;        ///< the node whose density is center_density
 };
 
 /// Runs the participant loop against the coupler at `endpoint`; returns the exit code.
