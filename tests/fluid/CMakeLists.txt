@@ -5,6 +5,7 @@ lbmlsm_add_gtest(fluid_tests
     test_collision.cpp
     test_couette.cpp
     test_kernels.cpp
+    test_moving_capsule.cpp
     test_node_conversion.cpp
     test_relaxation.cpp
     test_shell_coupling.cpp
