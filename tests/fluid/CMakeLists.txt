@@ -8,7 +8,13 @@ lbmlsm_add_gtest(fluid_tests
     test_moving_capsule.cpp
     test_node_conversion.cpp
     test_relaxation.cpp
+    test_scene_box.cpp
     test_shell_coupling.cpp
     test_waves.cpp
+    # The fluid process's scene rules (box, initial state, guard), compiled in from app/: the
+    # process is an executable, not a library.
+    ${PROJECT_SOURCE_DIR}/fluid_solver/app/fluid_process.cpp
+    ${PROJECT_SOURCE_DIR}/fluid_solver/app/scene_box.cpp
   LIBS lbmlsm::fluid
   LABELS fluid)
+target_include_directories(fluid_tests PRIVATE ${PROJECT_SOURCE_DIR}/fluid_solver/app)
