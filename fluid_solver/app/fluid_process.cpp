@@ -119,6 +119,7 @@ FluidModel::FluidModel(const proto::Scenario& scenario, const proto::InterfaceNo
                                          initial_velocities.data());
   last_report_.created = last_report_.destroyed = 0;
   center_node_ = start_center_node_;
+  current_center_ = center_;
 }
 
 Eigen::Vector3d FluidModel::centroid(const double* positions) const {
@@ -133,6 +134,7 @@ void FluidModel::track_center(const double* positions) {
   // interface nodes' centroid): a translating capsule's centre stays a fluid node. Exactly the
   // start node while the centroid has moved less than half a node (breathing, rigid shells).
   const Eigen::Vector3d shift = centroid(positions) - initial_centroid_;
+  current_center_ = center_ + shift;
   auto c = lattice_->grid().coordinates(start_center_node_);
   const auto& n = lattice_->grid().dimensions();
   for (int d = 0; d < 3; ++d) {
@@ -208,7 +210,7 @@ proto::FluidObservables FluidModel::observables() const {
                            : NAN);
   const auto& links = lattice_->boundary_links();
   double radius = 0;
-  for (const auto& link : links) radius += (link.midpoint - center_).norm();
+  for (const auto& link : links) radius += (link.midpoint - current_center_).norm();
   o.set_boundary_links(static_cast<std::int64_t>(links.size()));
   o.set_mean_link_radius(links.empty() ? 0.0 : radius / static_cast<double>(links.size()));
   set_vec3(o.mutable_force_on_solid(), last_force_);

@@ -72,6 +72,8 @@ class FluidModel {
   std::int64_t steps_done_ = 0;  ///< coupling steps done (the step number of the last step())
   Index start_center_node_ = 0;  ///< the lattice node nearest the shell centre at t = 0
   Index center_node_ = 0;        ///< the node whose density is center_density
+  /// C moved with the interface nodes' centroid: the centre of mean_link_radius.
+  Eigen::Vector3d current_center_ = Eigen::Vector3d::Zero();
 };
 
 /// Runs the participant loop against the coupler at `endpoint`; returns the exit code.

@@ -142,7 +142,10 @@ class MomentumBalance(unittest.TestCase):
         out = scratch("translation")
         r = lbmlsm("run", f"{SCENARIOS}/prescribed_oscillation.textproto", "--out", out, "--quiet",
                    "--set", "steps: 200 shell { middle_radius: 12 thickness: 4 prescribed { "
-                            "kind: TRANSLATION velocity { x: 0.01 } } }")
+                            "kind: TRANSLATION velocity { x: 0.01 } } } "
+                            # At rest while the shell moves (by default the fluid starts with
+                            # the shell, an exact steady state with no force).
+                            "fluid { initial_velocity { x: 0 } }")
         self.assertEqual(r.returncode, 0, r.stderr)
         o = observables(out)
         self.assertGreater(int(np.sum(o["created_nodes"])), 0)

@@ -106,6 +106,10 @@ class TranslatingFilledCapsule(unittest.TestCase):
         # The centre density follows the capsule (the start centre node is covered after ~7
         # nodes of travel).
         self.assertTrue(np.all(np.isfinite(o["center_density"])))
+        # ... and so does the centre of mean_link_radius: it varies only with the staircase's
+        # phase (measured 7.71 .. 7.96; about a fixed centre it would reach ~12 after 10 nodes).
+        r = o["mean_link_radius"]
+        self.assertLess(np.abs(r - r[0]).max(), 0.5)
 
     def test_nodes_created_at_the_front_destroyed_at_the_back_at_v0_times_cross_section(self):
         import h5py
