@@ -16,6 +16,7 @@
 // one node, so over a whole-node travel L every x-column of the cavity gains L nodes at its front
 // and loses L at its back: created = destroyed = L × (columns that hold fluid).
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <algorithm>
 #include <array>
@@ -29,6 +30,17 @@
 
 namespace lbmlsm::fluid {
 namespace {
+
+/// One OpenMP thread for the scope (restored after): these small lattices gain nothing from
+/// threads, and on a loaded CI machine each of the ~10 parallel regions per step can wait a
+/// scheduler slice for a descheduled thread (measured 30-40 s instead of 2-4 s at load 9 on 2
+/// cores). The results do not depend on the thread count (tested elsewhere).
+struct OneThread {
+  int saved = omp_get_max_threads();
+  OneThread() { omp_set_num_threads(1); }
+  ~OneThread() { omp_set_num_threads(saved); }
+};
+
 
 using test::Kernel;
 using test::make_lattice;
@@ -81,6 +93,7 @@ double deviation_from_uniform(const FluidLattice& lattice, const Eigen::Vector3d
 class TranslatingCapsule : public ::testing::TestWithParam<Kernel> {};
 
 TEST_P(TranslatingCapsule, FluidMovesWithShellNodesCreatedAtFrontDestroyedAtBack) {
+  const OneThread one_thread;
   // R ≈ 10 class cavity: inner radius 8, LSM layer to 8 + D + 2 (the interface set of
   // build_solid_model), D = 4; a generic centre (creation spread over the period, not in bursts).
   const double D = 4.0, v = 0.06;

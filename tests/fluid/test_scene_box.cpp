@@ -8,6 +8,7 @@
 //    face, naming the step, the node and the face; until then the centre density follows the
 //    capsule.
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <array>
 #include <cmath>
@@ -22,6 +23,17 @@
 
 namespace lbmlsm::fluid {
 namespace {
+
+/// One OpenMP thread for the scope (restored after): these small lattices gain nothing from
+/// threads, and on a loaded CI machine each of the ~10 parallel regions per step can wait a
+/// scheduler slice for a descheduled thread (measured 30-40 s instead of 2-4 s at load 9 on 2
+/// cores). The results do not depend on the thread count (tested elsewhere).
+struct OneThread {
+  int saved = omp_get_max_threads();
+  OneThread() { omp_set_num_threads(1); }
+  ~OneThread() { omp_set_num_threads(saved); }
+};
+
 
 proto::Scenario scene(const std::string& text) {
   return parse_scene(text, "test").scenario();
@@ -129,6 +141,7 @@ double max_deviation(FluidLattice& lattice, const Eigen::Vector3d& v) {
 }
 
 TEST(FluidInitialState, EquilibriumAtTheCapsuleVelocityOnEveryFluidNode) {
+  const OneThread one_thread;
   struct Case {
     const char* text;
     Eigen::Vector3d shell_v, fluid_v;
@@ -164,6 +177,7 @@ TEST(FluidInitialState, EquilibriumAtTheCapsuleVelocityOnEveryFluidNode) {
 }
 
 TEST(BoxGuard, StopsAtTheFirstStepAnInterfaceNodeComesWithinOneNodeOfAFace) {
+  const OneThread one_thread;
   // Shell at rest by its motion law (nothing certain to refuse), driven here by hand along +x at
   // 0.1 per step (the fluid started at that velocity: the uniform state is then exact) in a box
   // x ∈ [−14, 24]: the front node (x = 11.x at the start, |X| < a = 12) passes x = 23 (one node
@@ -191,7 +205,8 @@ TEST(BoxGuard, StopsAtTheFirstStepAnInterfaceNodeComesWithinOneNodeOfAFace) {
       ASSERT_NO_THROW(model.step(x.data(), u.data(), f.data())) << "step " << step;
       // The centre density follows the capsule (before, the node at the start centre was
       // covered by the back wall after ~8 nodes of travel and the density became NaN).
-      ASSERT_TRUE(std::isfinite(model.observables().center_density())) << "step " << step;
+      if (step % 10 == 0)  // once covered, the start node would stay SOLID: NaN from then on
+        ASSERT_TRUE(std::isfinite(model.observables().center_density())) << "step " << step;
       continue;
     }
     try {
