@@ -97,6 +97,7 @@ FluidModel::FluidModel(const proto::Scenario& scenario, const proto::InterfaceNo
     for (std::size_t k = 0; k < node_ids_.size(); ++k) node_ids_[k] = static_cast<std::int64_t>(k);
   }
   initial_centroid_ = centroid(interface.initial_positions().data());
+  initial_positions_.assign(interface.initial_positions().begin(), interface.initial_positions().end());
 
   // Initial fluid: f_eq(ρ_0 (1 + δ j0(k r)), v_0) on every fluid node; k puts the lowest
   // rigid-cavity mode's node of j0' at the inner radius b (Eq. B30).
@@ -296,6 +297,23 @@ std::vector<double> FluidModel::restore_checkpoint(const std::string& path, std:
   // The node classification is a function of the LSM node positions (Sec. II C), so
   // reclassifying from the initial state with the checkpoint's positions gives the node types
   // the run had; checked, because node creation in layers could in principle depend on history.
+  // A capsule that travelled is moved there in steps of at most half a node, as the run moved
+  // it: in one jump its new cavity would lie partly outside the old fluid region (vacuum, never
+  // turned into fluid) and the check below would refuse the restart.
+  double moved = 0;
+  for (std::size_t i = 0; i < positions.size(); i += 3)
+    moved = std::max(moved, Eigen::Vector3d(positions[i] - initial_positions_[i],
+                                            positions[i + 1] - initial_positions_[i + 1],
+                                            positions[i + 2] - initial_positions_[i + 2])
+                                .norm());
+  const int moves = std::max(1, static_cast<int>(std::ceil(moved / 0.5)));
+  std::vector<double> between(positions.size());
+  for (int m = 1; m < moves; ++m) {  // the last move is to the checkpoint's positions exactly
+    const double t = static_cast<double>(m) / moves;
+    for (std::size_t i = 0; i < positions.size(); ++i)
+      between[i] = initial_positions_[i] + t * (positions[i] - initial_positions_[i]);
+    coupling_->prepare_step(between.data(), velocities.data());
+  }
   last_report_ = coupling_->prepare_step(positions.data(), velocities.data());
   steps_done_ = step;
   track_center(positions.data());

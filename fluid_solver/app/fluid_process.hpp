@@ -69,6 +69,7 @@ class FluidModel {
 
   std::vector<std::int64_t> node_ids_;  ///< LSM node ids of the interface nodes (messages)
   Eigen::Vector3d initial_centroid_ = Eigen::Vector3d::Zero();
+  std::vector<double> initial_positions_;  ///< 3n, t = 0 (restart: the path to the checkpoint)
   std::int64_t steps_done_ = 0;  ///< coupling steps done (the step number of the last step())
   Index start_center_node_ = 0;  ///< the lattice node nearest the shell centre at t = 0
   Index center_node_ = 0;        ///< the node whose density is center_density

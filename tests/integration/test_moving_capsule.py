@@ -22,7 +22,8 @@ eta = 1/6, v0 = 0.02 along x for 500 steps (10 nodes of travel), no wall, the de
    its front and loses one at its back per node of travel: created = destroyed = N_col x travel,
    to within one burst (the phase of the threshold crossings at the start and end), N_col counted
    from the step-0 node types of the field output.
-6. The guard: a capsule whose fluid starts at rest (so its travel is only bounded, not known)
+6. Restart from a checkpoint after 6 nodes of travel continues bit for bit.
+7. The guard: a capsule whose fluid starts at rest (so its travel is only bounded, not known)
    in an explicit box with two nodes of room stops with a clear error at the step its front
    comes within one node of the face, instead of streaming through the periodic face.
 """
@@ -37,7 +38,8 @@ from lbmlsm_testing import SCENARIOS, lbmlsm, observables, scratch, summary, wri
 
 V0 = 0.02
 STEPS = 500
-SMALL = f"steps: {STEPS} shell {{ middle_radius: 10 thickness: 4 }} output {{ fields_every: {STEPS} }}"
+SMALL = (f"steps: {STEPS} shell {{ middle_radius: 10 thickness: 4 }} "
+         f"output {{ fields_every: {STEPS} checkpoint_every: 300 }}")
 
 
 class TranslatingFilledCapsule(unittest.TestCase):
@@ -129,6 +131,22 @@ class TranslatingFilledCapsule(unittest.TestCase):
         self.assertGreater(columns, 150)  # pi b^2 ~ 200: the cavity's cross-section
         print(f"\n[ translate ] {columns} columns, travel {travel:.4f}, created {created}, "
               f"destroyed {destroyed}")
+
+
+    def test_restart_after_travel_beyond_the_wall_thickness_is_bit_identical(self):
+        # At step 300 the capsule has moved 6 nodes, more than h = 4: its cavity lies partly where
+        # the initial state had vacuum. The fluid rebuilds the node types by moving the shell
+        # there in half-node steps (in one jump it refused: "the created fluid node ... has no
+        # interface LSM node within D"), then the checkpoint's node types are checked.
+        out = scratch("translating-restart")
+        r = lbmlsm("run", f"{SCENARIOS}/translating_filled.textproto", "--out", out, "--quiet",
+                   "--set", SMALL, "--restart", os.path.join(self.out, "checkpoint_300.h5"))
+        self.assertEqual(r.returncode, 0, r.stderr)
+        o = observables(out)
+        self.assertEqual(list(o["step"]), list(self.o["step"]))
+        for key in ("fluid_momentum", "fluid_kinetic_energy", "created_nodes", "mean_velocity",
+                    "center_of_mass", "force_on_solid"):
+            np.testing.assert_array_equal(o[key][301:], self.o[key][301:], err_msg=key)
 
 
 class BoxGuard(unittest.TestCase):
