@@ -211,3 +211,131 @@ TEST(Scene, PrescribedOscillationIsWhatItsCommentSays) {
   EXPECT_NEAR(s.fluid().shear_viscosity(), 1.0 / 6.0, 5e-8);
   EXPECT_NEAR(s.fluid().bulk_viscosity(), 1.0 / 9.0, 5e-8);
 }
+
+// ---- did you mean -----------------------------------------------------------------------------
+
+// An unknown field names the line and the nearest field of that message (from its descriptor):
+// "densty" is one edit from "density" of Shell, "middle_radus" one from "middle_radius".
+TEST(Scene, UnknownFieldSuggestsTheNearestFieldName) {
+  const std::string text = "name: \"t\"\nshell {\n  middle_radius: 20\n  densty: 3\n}\n";
+  const std::string message = error_of([&] { parse_scene(text, "typo.textproto"); });
+  EXPECT_NE(message.find("typo.textproto:4:"), std::string::npos) << message;
+  EXPECT_NE(message.find("did you mean `density`?"), std::string::npos) << message;
+  // The field list is that of the message being parsed: in fluid {}, "viscosity" -> nearest
+  // is a Fluid field, not a Shell one.
+  const std::string m2 = error_of([&] { parse_scene(kScene, "t.textproto", {"fluid { sheer_viscosity: 1 }"}); });
+  EXPECT_NE(m2.find("did you mean `shear_viscosity`?"), std::string::npos) << m2;
+  EXPECT_NE(m2.find("--set fragment 1"), std::string::npos) << m2;
+  // A top-level typo.
+  const std::string m3 = error_of([&] { parse_scene("stpes: 4\n", "t.textproto"); });
+  EXPECT_NE(m3.find("did you mean `steps`?"), std::string::npos) << m3;
+  // Nothing near: no suggestion (a wrong suggestion is worse than none).
+  const std::string m4 = error_of([&] { parse_scene("shell { colour: 3 }\n", "t.textproto"); });
+  EXPECT_NE(m4.find("colour"), std::string::npos) << m4;
+  EXPECT_EQ(m4.find("did you mean"), std::string::npos) << m4;
+}
+
+TEST(Scene, UnknownEnumValueSuggestsTheNearestValue) {
+  const std::string message =
+      error_of([&] { parse_scene("shell { model: PRESCRIBD }\n", "t.textproto"); });
+  EXPECT_NE(message.find("t.textproto:1:"), std::string::npos) << message;
+  EXPECT_NE(message.find("did you mean `PRESCRIBED`?"), std::string::npos) << message;
+}
+
+// ---- range checks -----------------------------------------------------------------------------
+
+namespace {
+// The message of validate_scene() for kScene with `fragment` merged over it.
+std::string refusal(const std::string& fragment, const char* base = kScene) {
+  return error_of([&] { validate_scene(parse_scene(base, "t.textproto", {fragment})); });
+}
+
+const char* kFilled = R"(name: "f"
+steps: 10
+shell { middle_radius: 8 thickness: 3 }
+fluid { density: 1 }
+)";
+
+struct BadInput {
+  const char* fragment;
+  const char* base;
+  std::vector<std::string> expected;  // substrings of the message: field = value, range, why
+};
+}  // namespace
+
+// Each bad-input row of docs/scenarios.md ("Allowed ranges") is refused naming the field path,
+// the value, the allowed range and the reason, located in the fragment that wrote it.
+TEST(Scene, OutOfRangeFieldsAreRefusedWithRangeAndReason) {
+  const std::vector<BadInput> cases = {
+      {"steps: 0", kScene, {"steps = 0", "range [1, 1e9]"}},
+      {"shell { center { y: nan } }", kScene, {"shell.center.y = nan", "finite"}},
+      {"shell { middle_radius: 0 }", kScene, {"shell.middle_radius = 0", "range (0, inf)"}},
+      {"shell { middle_radius: 1e8 }", kScene, {"shell.middle_radius = 100000000", "2^31"}},
+      {"shell { thickness: 41 }", kScene, {"shell.thickness = 41", "0 < h < 2R = 40"}},
+      {"shell { young_modulus: -1 }", kScene, {"shell.young_modulus = -1", "spring constant"}},
+      {"shell { young_modulus: inf }", kScene, {"shell.young_modulus = inf", "finite"}},
+      {"shell { density: 0 }", kScene, {"shell.density = 0", "node mass"}},
+      {"shell { initial_radial_strain: 0.6 }", kScene,
+       {"shell.initial_radial_strain = 0.6", "(-0.5, 0.5)", "spring-strain guard"}},
+      {"shell { initial_velocity { x: 0.3 } }", kFilled,
+       {"shell.initial_velocity = |v| = 0.3", "Mach", "0.519"}},
+      {"shell { substeps: -1 }", kScene, {"shell.substeps = -1", "range [0, 100000]"}},
+      {"shell { prescribed { kind: REST } }", kScene,
+       {"shell.prescribed", "only with shell.model = PRESCRIBED"}},
+      {"shell { model: PRESCRIBED prescribed { kind: REST velocity { x: 0.01 } } }", kScene,
+       {"shell.prescribed.velocity", "only with kind = TRANSLATION"}},
+      {"shell { model: PRESCRIBED prescribed { kind: TRANSLATION velocity { x: 0.25 } } }", kFilled,
+       {"shell.prescribed.velocity = |v| = 0.25", "Mach"}},
+      {"shell { model: PRESCRIBED prescribed { kind: RADIAL_OSCILLATION amplitude: 0.1 "
+       "angular_frequency: 0.3 } }",
+       kFilled, {"shell.prescribed.angular_frequency = 0.3", "peak wall speed", "Mach"}},
+      {"shell { model: PRESCRIBED prescribed { kind: RADIAL_OSCILLATION amplitude: 1 } }", kScene,
+       {"shell.prescribed.amplitude = 1", "(-0.5, 0.5)"}},
+      {"output { observables_every: 0 }", kScene, {"output.observables_every = 0", "[1, 2^31)"}},
+      {"output { fields_every: -1 }", kScene, {"output.fields_every = -1"}},
+      {"output { checkpoint_every: -2 }", kScene, {"output.checkpoint_every = -2"}},
+      {"output { progress_every_seconds: -1 }", kScene, {"output.progress_every_seconds = -1"}},
+      {"coupling { cutoff: 0.8 }", kScene,
+       {"coupling.cutoff = 0.8", "[sqrt(3)/2 = 0.8660254038, inf)", "empty set"}},
+      {"fluid { density: 0 }", kFilled, {"fluid.density = 0", "range (0, inf)"}},
+      {"fluid { shear_viscosity: 0 }", kFilled,
+       {"fluid.shear_viscosity = 0", "allowed shear_viscosity range (0, inf)", "Eq. (7)"}},
+      {"fluid { bulk_viscosity: -1 }", kFilled, {"fluid.bulk_viscosity = -1", "Eq. (7)"}},
+      {"fluid { initial_density_perturbation: 1 }", kFilled,
+       {"fluid.initial_density_perturbation = 1", "range (-1, 1)", "positive"}},
+      {"fluid { initial_velocity { z: -0.25 } }", kFilled,
+       {"fluid.initial_velocity = |v| = 0.25", "Mach 0.4"}},
+      {"fluid { padding: 0 }", kFilled, {"fluid.padding = 0", "range [1, 100000]"}},
+      {"fluid { padding: 2000 }", kFilled, {"fluid.padding = 2000", "2^31"}},
+      {"fluid { padding: 4 box { nx: 30 ny: 30 nz: 30 origin { x: -15 y: -15 z: -15 } } }", kFilled,
+       {"fluid.padding = 4", "only without fluid.box"}},
+      {"fluid { box { nx: 2 ny: 30 nz: 30 } }", kFilled, {"fluid.box.nx = 2", "range [3, 2^31)"}},
+      {"fluid { box { nx: 2000 ny: 2000 nz: 2000 } }", kFilled, {"fluid.box = 2000 x 2000 x 2000", "32-bit"}},
+      // R = 8, h = 3: a = 9.5; the box spans [-10, 10] along x, the shell needs [-10.5, 10.5].
+      {"fluid { box { origin { x: -10 y: -15 z: -15 } nx: 21 ny: 30 nz: 30 } }", kFilled,
+       {"fluid.box = origin.x + [0, nx - 1] = [-10, 10]", "[-10.5, 10.5] along x",
+        "does not fit in the fluid box along x", "periodic image"}},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.fragment);
+    const std::string message = refusal(c.fragment, c.base);
+    EXPECT_NE(message.find("--set fragment 1"), std::string::npos) << message;
+    for (const auto& e : c.expected) EXPECT_NE(message.find(e), std::string::npos) << e << " in: " << message;
+  }
+}
+
+// The edges of the ranges are accepted: a test that only refuses could pass with a check that
+// refuses everything.
+TEST(Scene, RangeEdgesAreAccepted) {
+  for (const char* fragment : {
+           "coupling { cutoff: 0.8660254037844387 }",  // √3/2 rounded up (the limit itself)
+           "shell { initial_radial_strain: -0.49 }",
+           "fluid { initial_velocity { x: 0.23 } }",  // Ma = 0.398 < 0.4
+           "fluid { box { origin { x: -11 y: -11 z: -11 } nx: 23 ny: 23 nz: 23 } }",  // [-11, 11] ⊃ [-10.5, 10.5]
+           "shell { model: PRESCRIBED prescribed { kind: RADIAL_OSCILLATION amplitude: 0.1 "
+           "angular_frequency: 0.2 } }",  // peak wall speed 0.1 · 0.2 · 9.5 = 0.19 < 0.231
+       }) {
+    SCOPED_TRACE(fragment);
+    EXPECT_NO_THROW(validate_scene(parse_scene(kFilled, "t.textproto", {fragment})));
+  }
+}
