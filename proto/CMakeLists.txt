@@ -13,6 +13,7 @@ add_library(lbmlsm_coupling
   src/json_object.cpp
   src/participant.cpp
   src/scene.cpp
+  src/scene_capabilities.cpp
   src/time_series_file.cpp
 )
 add_library(lbmlsm::coupling ALIAS lbmlsm_coupling)

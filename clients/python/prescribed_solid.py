@@ -116,7 +116,9 @@ written in Python on lbmlsm_client. Normally started by `scripts/lbmlsm run ... 
     name = "prescribed_solid_py"
     version = "0.1.0"
     role = ROLE_SOLID
-    capabilities = ["prescribed_motion"]  # no "checkpoint": the state is a function of t
+    # Only the prescribed motion: no wall, initial strain or velocity, no "checkpoint" (the
+    # state is a function of t). The coupler refuses scenes that need more.
+    capabilities = ["prescribed_motion"]
 
     def __init__(self, args):
         self.shell = None

@@ -16,6 +16,7 @@
 #include "breathing_report.hpp"
 #include "lbmlsm/common/checkpoint_file.hpp"
 #include "lbmlsm/common/participant.hpp"
+#include "lbmlsm/common/scene_capabilities.hpp"
 #include "lbmlsm/common/stopwatch.hpp"
 #include "observables_recorder.hpp"
 
@@ -599,6 +600,9 @@ int CoSimulation::run() {
       throw;
     }
     if (fluid_) handshake(*fluid_, options_.connect_timeout_seconds);
+    // A scene field the participant does not implement is refused, not ignored.
+    for (const Peer* peer : {solid_.get(), fluid_.get()})
+      if (peer != nullptr) check_capabilities(scenario, peer->role, peer->process, peer->capabilities);
     const bool checkpointing = scenario.output().checkpoint_every() > 0;
     for (const Peer* peer : {solid_.get(), fluid_.get()}) {
       if (peer == nullptr || peer->has_capability("checkpoint")) continue;

@@ -10,6 +10,25 @@
 #include "lbmlsm/common/json_object.hpp"
 #include "lbmlsm/common/participant.hpp"
 #include "lbmlsm/common/scene.hpp"
+#include "lbmlsm/common/scene_capabilities.hpp"
+
+namespace {
+/// {"solid": [{"capability", "field", "why"}...], "fluid": [...]}: what each side must list in
+/// its capabilities for this scene (the launcher compares a participant's --check plan with it).
+lbmlsm::JsonObject required_capabilities_json(const lbmlsm::proto::Scenario& scenario) {
+  lbmlsm::JsonObject sides;
+  for (auto role : {lbmlsm::proto::ROLE_SOLID, lbmlsm::proto::ROLE_FLUID}) {
+    std::vector<lbmlsm::JsonObject> uses;
+    for (const auto& use : lbmlsm::required_capabilities(scenario, role)) {
+      lbmlsm::JsonObject u;
+      u.set("capability", use.capability).set("field", use.field).set("why", use.why);
+      uses.push_back(u);
+    }
+    sides.set(role == lbmlsm::proto::ROLE_SOLID ? "solid" : "fluid", uses);
+  }
+  return sides;
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   // Every step the coupler parses and builds messages of several MB (the interface arrays at
@@ -50,6 +69,7 @@ int main(int argc, char** argv) {
           .set("steps", static_cast<long long>(scene.scenario().steps()))
           .set_bool("fluid", scene.scenario().has_fluid())
           .set_bool("wall", scene.scenario().has_wall())
+          .set("capabilities_required", required_capabilities_json(scene.scenario()))
           .set("scene_text", scene_to_text(scene.scenario()));
       std::printf("%s\n", plan.dump().c_str());
       return kExitSuccess;

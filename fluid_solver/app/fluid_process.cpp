@@ -327,9 +327,15 @@ std::vector<double> FluidModel::restore_checkpoint(const std::string& path, std:
   return forces;
 }
 
+const std::vector<std::string>& fluid_capabilities() {
+  static const std::vector<std::string> capabilities{
+      "d3q19", "ladd_mrt", "initial_velocity", "fluid.initial_density_perturbation", "checkpoint"};
+  return capabilities;
+}
+
 int run_fluid_participant(const std::string& endpoint, double connect_timeout_seconds) {
   return run_participant(
-      "fluid_solver", proto::ROLE_FLUID, endpoint, {"d3q19", "ladd_mrt", "checkpoint"},
+      "fluid_solver", proto::ROLE_FLUID, endpoint, fluid_capabilities(),
       connect_timeout_seconds,
       [](Participant& link, const proto::Setup& setup, std::int64_t& step) {
         FluidModel model(setup.scenario(), setup.interface());

@@ -66,6 +66,9 @@ class FluidModel {
   Index center_node_ = 0;
 };
 
+/// The Hello capabilities of fluid_solver (docs/protocol.md, Capabilities).
+const std::vector<std::string>& fluid_capabilities();
+
 /// Runs the participant loop against the coupler at `endpoint`; returns the exit code.
 int run_fluid_participant(const std::string& endpoint, double connect_timeout_seconds);
 

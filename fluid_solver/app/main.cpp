@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
           .set("lambda_bulk", relaxation.lambda_bulk)
           .set("memory_bytes", static_cast<long long>(plan.memory_bytes()))
           .set("build_seconds", 0.0)
+          .set("capabilities", fluid::fluid_capabilities())
           .set("description", plan.description());
       std::printf("%s\n", json.dump().c_str());
       return kExitSuccess;

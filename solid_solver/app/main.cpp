@@ -45,6 +45,7 @@ int main(int argc, char** argv) {
           .set("stability_limit_time_step", plan.stability_limit_time_step())
           .set("memory_bytes", static_cast<long long>(plan.memory_bytes()))
           .set("build_seconds", model.build_seconds)
+          .set("capabilities", solid::solid_capabilities())
           .set("description", plan.description());
       std::printf("%s\n", json.dump().c_str());
       return kExitSuccess;

@@ -154,9 +154,13 @@ class PrescribedShell {
   std::vector<std::int64_t> interface_;
 };
 
+/// Hello capabilities: the prescribed motion only (no wall, no initial strain or velocity, no
+/// checkpoint: the state is a function of t).
+const std::vector<std::string> kCapabilities{"prescribed_motion"};
+
 int run(const std::string& endpoint, double connect_timeout_seconds) {
   return run_participant(
-      "prescribed_solid", proto::ROLE_SOLID, endpoint, {"prescribed_motion"}, connect_timeout_seconds,
+      "prescribed_solid", proto::ROLE_SOLID, endpoint, kCapabilities, connect_timeout_seconds,
       [](Participant& link, const proto::Setup& setup, std::int64_t& step) {
         PrescribedShell shell(setup.scenario(), setup.fluid_present());
         proto::Ready ready;
@@ -211,6 +215,7 @@ int main(int argc, char** argv) {
           .set("substeps", 1)
           .set("memory_bytes", static_cast<long long>(plan.memory_bytes()))
           .set("build_seconds", 0.0)
+          .set("capabilities", kCapabilities)
           .set("description", plan.description());
       std::printf("%s\n", json.dump().c_str());
       return kExitSuccess;

@@ -174,9 +174,15 @@ void restore_solid_checkpoint(SolidModelSetup& model, const std::string& path, s
                               file.int_attribute("lsm_steps"));
 }
 
+const std::vector<std::string>& solid_capabilities() {
+  static const std::vector<std::string> capabilities{
+      "lattice_spring", "initial_radial_strain", "initial_velocity", "substeps", "wall", "checkpoint"};
+  return capabilities;
+}
+
 int run_solid_participant(const std::string& endpoint, double connect_timeout_seconds) {
   return run_participant(
-      "solid_solver", proto::ROLE_SOLID, endpoint, {"lattice_spring", "checkpoint"},
+      "solid_solver", proto::ROLE_SOLID, endpoint, solid_capabilities(),
       connect_timeout_seconds,
       [](Participant& link, const proto::Setup& setup, std::int64_t& step) {
         SolidModelSetup model = build_solid_model(setup.scenario(), setup.fluid_present());

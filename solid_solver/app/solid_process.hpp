@@ -44,6 +44,10 @@ void write_solid_checkpoint(const SolidModelSetup& model, std::int64_t step, con
 /// scene. Throws lbmlsm::Error (naming the file) for another scene, step or file format.
 void restore_solid_checkpoint(SolidModelSetup& model, const std::string& path, std::int64_t step);
 
+/// The Hello capabilities of solid_solver (docs/protocol.md, Capabilities): the scene fields it
+/// implements, and "checkpoint".
+const std::vector<std::string>& solid_capabilities();
+
 /// Runs the participant loop against the coupler at `endpoint`; returns the process exit code.
 int run_solid_participant(const std::string& endpoint, double connect_timeout_seconds);
 

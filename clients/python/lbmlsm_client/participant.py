@@ -11,7 +11,8 @@ Interface:
         name = "my_solid"              # Hello.implementation is "NAME VERSION"; NAME is the
         version = "0.1.0"              #   process name in summary.json
         role = ROLE_SOLID              # or ROLE_FLUID
-        capabilities = ["rigid"]       # Hello.capabilities (free text; "checkpoint" has a meaning)
+        capabilities = ["rigid"]       # Hello.capabilities: the scene features it implements
+                                       # (docs/protocol.md, Capabilities) and "checkpoint"
         def check(self, scenario) -> dict      # --check: validate the scene, return the plan
         def setup(self, setup) -> Ready        # build the model from Setup; raise to refuse
         def step(self, request) -> SolidState | FluidForces   # one coupling step
@@ -412,6 +413,8 @@ def main(solver_class, argv=None):
         except (ParticipantError, SceneError, ValueError) as e:
             print(f"{solver.name}: {e}", file=sys.stderr)
             return ExitCode.ERROR
+        # The launcher compares these with what the scene needs (docs/protocol.md, Capabilities).
+        plan.setdefault("capabilities", list(solver.capabilities))
         print(json.dumps(plan))
         return ExitCode.SUCCESS
     if not args.coupler:
