@@ -3,6 +3,7 @@
 add_library(lbmlsm_fluid
   src/collision.cpp
   src/fast_fluid_lattice.cpp
+  src/fluid_guards.cpp
   src/fluid_lattice.cpp
   src/grid.cpp
   src/node_type.cpp

@@ -4,6 +4,7 @@
 add_library(lbmlsm_solid
   src/node_arrays.cpp
   src/shell_lattice.cpp
+  src/solid_guards.cpp
   src/spring_network.cpp
   src/spring_network_sweep.cpp
   src/lattice_spring_solver.cpp

@@ -17,6 +17,7 @@
 #include "lbmlsm/common/vec3.hpp"
 #include "lbmlsm/fluid/d3q19.hpp"
 #include "lbmlsm/fluid/fast_fluid_lattice.hpp"
+#include "lbmlsm/fluid/fluid_guards.hpp"
 #include "lbmlsm/fluid/reference_fluid_lattice.hpp"
 
 namespace lbmlsm::fluid {
@@ -345,6 +346,8 @@ int run_fluid_participant(const std::string& endpoint, double connect_timeout_se
           forces = model.restore_checkpoint(setup.restart_file(), setup.restart_step());
           step = setup.restart_step();
         }
+        FluidGuards guards(model.lattice());  // docs/stability.md
+        guards.reset(step);
         proto::Ready ready;
         *ready.mutable_plan() = model.plan();
         *ready.mutable_fluid_observables() = model.observables();
@@ -364,6 +367,8 @@ int run_fluid_participant(const std::string& endpoint, double connect_timeout_se
           Stopwatch compute;
           model.step(s.positions().data(), s.velocities().data(), forces.data());
           step = s.step();
+          const std::string warning = guards.after_step(step, model.last_report(), step == setup.scenario().steps());
+          if (!warning.empty()) std::fprintf(stderr, "fluid_solver: %s\n", warning.c_str());
           proto::Envelope reply;
           proto::FluidForces* out = reply.mutable_fluid_forces();
           out->set_step(step);

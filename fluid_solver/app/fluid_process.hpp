@@ -43,6 +43,8 @@ class FluidModel {
   void write_fields(std::int64_t step, FieldSeriesFile& file) const;
   proto::SolverPlan plan() const;
   FluidLattice& lattice() { return *lattice_; }
+  /// What the last step's prepare_step() changed (the mass balance of the guards).
+  const CouplingStepReport& last_report() const { return last_report_; }
 
   /// Writes the full state after coupling step `step` to `path` (docs/output.md,
   /// "Checkpoints"): the node types, the distributions of every fluid node, the lattice time,

@@ -14,12 +14,9 @@ std::vector<CapabilityUse> required_capabilities(const proto::Scenario& scenario
   std::vector<CapabilityUse> uses;
   const proto::Shell& shell = scenario.shell();
   if (role == proto::ROLE_SOLID) {
-    if (shell.model() == proto::LATTICE_SPRING)
-      uses.push_back({"lattice_spring", "shell.model = LATTICE_SPRING",
-                      "move the shell by the lattice spring network (Eqs. 8-11)"});
-    if (shell.model() == proto::PRESCRIBED)
-      uses.push_back({"prescribed_motion", "shell.model = PRESCRIBED",
-                      "move the nodes by the rigid law of shell.prescribed"});
+    // shell.model needs no capability: it chooses the participant (lbmlsm run starts
+    // solid_solver or prescribed_solid), and a participant refuses a model it does not
+    // implement at Setup (docs/protocol.md, Set-up).
     if (shell.initial_radial_strain() != 0.0)
       uses.push_back({"initial_radial_strain", "shell.initial_radial_strain",
                       "start the nodes at x_i(0) = C + (1 + eps)(X_i - C)"});

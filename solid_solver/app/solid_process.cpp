@@ -12,6 +12,7 @@
 #include "lbmlsm/common/stopwatch.hpp"
 #include "lbmlsm/common/vec3.hpp"
 #include "lbmlsm/solid/shell_lattice.hpp"
+#include "lbmlsm/solid/solid_guards.hpp"
 #include "lbmlsm/solid/spring_network.hpp"
 
 namespace lbmlsm::solid {
@@ -207,6 +208,8 @@ int run_solid_participant(const std::string& endpoint, double connect_timeout_se
           step = setup.restart_step();
         }
         *ready.mutable_solid_observables() = solid_observables(model);
+        SolidGuards guards(*model.solver, model.interface_nodes);  // docs/stability.md
+        guards.reset(step);
         link.send_ready(ready);
 
         const int fields_every = setup.scenario().output().fields_every();
@@ -233,8 +236,10 @@ int run_solid_participant(const std::string& endpoint, double connect_timeout_se
               external.z[i] = forces[3 * k + 2];
             }
           }
+          guards.before_step();
           model.solver->advance();  // Eq. (11), `substeps` times
           step = request_step.step();
+          guards.after_step(step, step == setup.scenario().steps());
           proto::Envelope reply;
           proto::SolidState* state = reply.mutable_solid_state();
           state->set_step(step);

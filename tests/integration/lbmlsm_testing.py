@@ -16,6 +16,12 @@ LAUNCHER = os.path.join(REPO, "scripts", "lbmlsm")
 SCENARIOS = os.path.join(REPO, "scenarios")
 
 
+# Hello.capabilities of the scripted participants of these tests: every scene capability
+# (docs/protocol.md, Capabilities), as they stand in for ours whatever the scene sets.
+SCRIPTED_CAPABILITIES = ["initial_radial_strain", "initial_velocity", "substeps", "wall",
+                         "fluid.initial_density_perturbation"]
+
+
 def lbmlsm(*args, timeout=600, **kwargs):
     """Runs `scripts/lbmlsm ARGS`; returns the CompletedProcess (text output)."""
     return subprocess.run([sys.executable, LAUNCHER] + list(args), capture_output=True, text=True,

@@ -25,7 +25,8 @@ import unittest
 import h5py
 import zmq
 
-from lbmlsm_testing import (LAUNCHER, REPO, SCENARIOS, protocol_modules, receive, scratch, send,
+from lbmlsm_testing import (LAUNCHER, REPO, SCENARIOS, SCRIPTED_CAPABILITIES, protocol_modules,
+                            receive, scratch, send,
                             socket_directory)
 
 BUILD = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(REPO, "build"))
@@ -200,7 +201,8 @@ def connect(endpoint, role, name):
     socket.setsockopt(zmq.RCVTIMEO, 20000)
     socket.connect(endpoint)
     send(socket, hello=coupling_pb2.Hello(role=role, protocol_version=coupling_pb2.PROTOCOL_VERSION_CURRENT,
-                                          implementation=f"{name} 1"))
+                                          implementation=f"{name} 1",
+                                          capabilities=SCRIPTED_CAPABILITIES))
     assert receive(socket).WhichOneof("body") == "welcome"
     return socket
 

@@ -12,7 +12,8 @@ import unittest
 
 import zmq
 
-from lbmlsm_testing import REPO, SCENARIOS, receive, scratch, send, socket_directory
+from lbmlsm_testing import (REPO, SCENARIOS, SCRIPTED_CAPABILITIES, receive, scratch, send,
+                            socket_directory)
 
 BUILD = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(REPO, "build"))
 sys.path.insert(0, os.path.join(REPO, "clients", "python"))
@@ -63,7 +64,8 @@ class Protocol(unittest.TestCase):
         coupler, socket = start_coupler("scripted")
         send(socket, hello=coupling_pb2.Hello(role=coupling_pb2.ROLE_SOLID,
                                               protocol_version=coupling_pb2.PROTOCOL_VERSION_CURRENT,
-                                              implementation="scripted_solid 1"))
+                                              implementation="scripted_solid 1",
+                                              capabilities=SCRIPTED_CAPABILITIES))
         self.assertEqual(receive(socket).WhichOneof("body"), "welcome")
         setup = receive(socket)
         self.assertEqual(setup.WhichOneof("body"), "setup")

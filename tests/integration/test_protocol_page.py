@@ -26,7 +26,8 @@ import unittest
 
 import zmq
 
-from lbmlsm_testing import (LAUNCHER, REPO, SCENARIOS, lbmlsm, protocol_modules, receive, scratch,
+from lbmlsm_testing import (LAUNCHER, REPO, SCENARIOS, SCRIPTED_CAPABILITIES, lbmlsm,
+                            protocol_modules, receive, scratch,
                             send, socket_directory, summary)
 
 BUILD = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(REPO, "build"))
@@ -62,7 +63,8 @@ def dealer(endpoint):
 
 def hello(socket, role, name):
     send(socket, hello=coupling_pb2.Hello(role=role, implementation=f"{name} 1",
-                                          protocol_version=coupling_pb2.PROTOCOL_VERSION_CURRENT))
+                                          protocol_version=coupling_pb2.PROTOCOL_VERSION_CURRENT,
+                                          capabilities=SCRIPTED_CAPABILITIES))
     return receive(socket)
 
 
