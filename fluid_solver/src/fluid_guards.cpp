@@ -145,13 +145,15 @@ std::string FluidGuards::check(std::int64_t step) {
       << " %) and the collision loses linear stability (docs/stability.md); " << kRemedy;
     throw Error(s.str());
   }
-  // Mass balance since the last check. Round-off: every collision, stream and bounce-back adds
-  // a few ulps of each population, i.e. ≲ 19 · 2 ε ρ per node per step (worst case, no
-  // cancellation), plus the two sums of the check; 64 ε Σ|ρ| per step covers it with margin.
+  // Mass balance since the last check. Round-off bound: (a) the two blocked sums (this check
+  // and the last), each within (kBlock + blocks) ε Σ|ρ| (the worst case of a serial sum of
+  // kBlock terms, then of the block sums); (b) each step's collision, stream and bounce-back,
+  // a few ulps of each of the 19 populations: 64 ε Σ|ρ| per step covers it with margin.
   if (std::isfinite(reference_mass_)) {
     reading_.expected_mass = reference_mass_ + balance_;
-    reading_.mass_tolerance = 64.0 * std::numeric_limits<double>::epsilon() * all.scale *
-                              static_cast<double>(steps_since_check_ + 2);
+    const double sums = 2.0 * static_cast<double>(kBlock + blocks);
+    reading_.mass_tolerance = std::numeric_limits<double>::epsilon() * all.scale *
+                              (sums + 64.0 * static_cast<double>(steps_since_check_));
     const double drift = all.mass - reading_.expected_mass;
     if (!(std::abs(drift) <= reading_.mass_tolerance)) {
       std::ostringstream s;

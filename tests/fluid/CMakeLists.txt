@@ -3,6 +3,7 @@ lbmlsm_add_gtest(fluid_tests
   SOURCES
     test_boundary_force.cpp
     test_collision.cpp
+    test_fluid_guards.cpp
     test_couette.cpp
     test_kernels.cpp
     test_node_conversion.cpp
