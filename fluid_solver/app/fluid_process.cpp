@@ -365,7 +365,11 @@ int run_fluid_participant(const std::string& endpoint, double connect_timeout_se
                                           << s.velocities_size() << " velocities for " << n3 / 3
                                           << " interface nodes");
           Stopwatch compute;
-          model.step(s.positions().data(), s.velocities().data(), forces.data());
+          try {
+            model.step(s.positions().data(), s.velocities().data(), forces.data());
+          } catch (const Error& e) {
+            throw Error(guards.diagnose(s.step(), e.what()));  // names Mach, density, node
+          }
           step = s.step();
           const std::string warning = guards.after_step(step, model.last_report(), step == setup.scenario().steps());
           if (!warning.empty()) std::fprintf(stderr, "fluid_solver: %s\n", warning.c_str());

@@ -65,11 +65,21 @@ std::string FluidGuards::after_step(std::int64_t step, const CouplingStepReport&
   // CouplingStepReport: M(after step) − M(before prepare_step) = created − destroyed + bounce-back.
   balance_ += report.created_total.mass - report.destroyed_total.mass + report.bounce_back_mass;
   ++steps_since_check_;
-  if (!full && step % check_every_ != 0) return "";
+  const int every = warned_ ? std::min(check_every_, kCheckEveryAfterWarning) : check_every_;
+  if (!full && step % every != 0) return "";
   return check(step);
 }
 
-std::string FluidGuards::check(std::int64_t step) {
+std::string FluidGuards::diagnose(std::int64_t step, const std::string& error) {
+  try {
+    check(step, false);
+  } catch (const Error& e) {
+    return std::string(e.what()) + " (the step then failed: " + error + ")";
+  }
+  return error;
+}
+
+std::string FluidGuards::check(std::int64_t step, bool mass_balance) {
   constexpr Index kBlock = 4096;
   const Index size = lattice_.grid().size();
   const auto& types = lattice_.node_types();
@@ -149,6 +159,7 @@ std::string FluidGuards::check(std::int64_t step) {
   // and the last), each within (kBlock + blocks) ε Σ|ρ| (the worst case of a serial sum of
   // kBlock terms, then of the block sums); (b) each step's collision, stream and bounce-back,
   // a few ulps of each of the 19 populations: 64 ε Σ|ρ| per step covers it with margin.
+  if (!mass_balance) return "";
   if (std::isfinite(reference_mass_)) {
     reading_.expected_mass = reference_mass_ + balance_;
     const double sums = 2.0 * static_cast<double>(kBlock + blocks);

@@ -229,14 +229,9 @@ int run_solid_participant(const std::string& endpoint, double connect_timeout_se
                          "protocol error: " << forces.size() << " fluid force values for "
                                             << ids.size() << " interface nodes (expected "
                                             << 3 * ids.size() << ")");
-            for (std::size_t k = 0; k < ids.size(); ++k) {
-              const auto i = static_cast<std::size_t>(ids[k]);
-              external.x[i] = forces[3 * k];
-              external.y[i] = forces[3 * k + 1];
-              external.z[i] = forces[3 * k + 2];
-            }
+            // Copies the forces into `external` (and accumulates their work, checks the wall speed).
+            guards.load_forces(request_step.step(), forces.data(), external);
           }
-          guards.before_step();
           model.solver->advance();  // Eq. (11), `substeps` times
           step = request_step.step();
           guards.after_step(step, step == setup.scenario().steps());

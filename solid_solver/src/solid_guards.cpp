@@ -21,7 +21,7 @@ struct BlockReading {
   double max_strain = -1.0;
   std::int64_t strain_node = -1, strain_neighbour = -1;
   std::int64_t non_finite_node = -1;
-  double kinetic = 0.0;
+  double kinetic = 0.0, elastic = 0.0;
   double max_v2 = -1.0;
   std::int64_t fastest_node = -1;
 };
@@ -42,37 +42,69 @@ SolidGuards::SolidGuards(const LatticeSpringSolver& solver, std::vector<std::int
                          int check_every)
     : solver_(solver), force_nodes_(std::move(force_nodes)), check_every_(check_every) {
   LBMLSM_CHECK(check_every >= 1, "SolidGuards: check_every = " << check_every << " must be >= 1");
-  before_.resize(3 * force_nodes_.size());
+}
+
+double SolidGuards::force_dot_positions() const {
+  const NodeArrays& x = solver_.positions();
+  const NodeArrays& f = solver_.external_forces();
+  double dot = 0.0;
+  for (const auto id : force_nodes_) {
+    const auto i = static_cast<std::size_t>(id);
+    dot += f.x[i] * x.x[i] + f.y[i] * x.y[i] + f.z[i] * x.z[i];
+  }
+  return dot;
 }
 
 void SolidGuards::reset(std::int64_t step) {
   energy_input_ = std::numeric_limits<double>::quiet_NaN();  // set from this check's energy
   step_work_ = 0.0;
+  force_dot_start_ = force_dot_positions();
   check(step);
-}
-
-void SolidGuards::before_step() {
-  const NodeArrays& x = solver_.positions();
-  for (std::size_t k = 0; k < force_nodes_.size(); ++k) {
-    const auto i = static_cast<std::size_t>(force_nodes_[k]);
-    before_[3 * k] = x.x[i], before_[3 * k + 1] = x.y[i], before_[3 * k + 2] = x.z[i];
-  }
 }
 
 void SolidGuards::add_work(double work) { step_work_ += work; }
 
-void SolidGuards::after_step(std::int64_t step, bool full) {
+void SolidGuards::load_forces(std::int64_t step, const double* forces, NodeArrays& external) {
   const NodeArrays& x = solver_.positions();
-  const NodeArrays& f = solver_.external_forces();
-  double work = step_work_;
+  const NodeArrays& v = solver_.velocities();
+  double dot_old = 0.0, dot_new = 0.0, max_v2 = 0.0;
+  std::size_t fastest = 0;
+  bool finite = true;
   for (std::size_t k = 0; k < force_nodes_.size(); ++k) {
     const auto i = static_cast<std::size_t>(force_nodes_[k]);
-    work += f.x[i] * (x.x[i] - before_[3 * k]) + f.y[i] * (x.y[i] - before_[3 * k + 1]) +
-            f.z[i] * (x.z[i] - before_[3 * k + 2]);
+    const double fx = forces[3 * k], fy = forces[3 * k + 1], fz = forces[3 * k + 2];
+    dot_old += external.x[i] * x.x[i] + external.y[i] * x.y[i] + external.z[i] * x.z[i];
+    dot_new += fx * x.x[i] + fy * x.y[i] + fz * x.z[i];
+    external.x[i] = fx, external.y[i] = fy, external.z[i] = fz;
+    const double v2 = v.x[i] * v.x[i] + v.y[i] * v.y[i] + v.z[i] * v.z[i];
+    if (v2 > max_v2) max_v2 = v2, fastest = k;
+    finite = finite && std::isfinite(v2);
   }
+  // The work of the previous step: Σ F·x at its end (dot_old) minus at its start.
+  const double work = dot_old - force_dot_start_ + step_work_;
   step_work_ = 0.0;
-  // A NaN work is caught by the finiteness check of the state below.
   if (work > 0) energy_input_ += work;
+  force_dot_start_ = dot_new;
+  if (!finite || !std::isfinite(dot_old)) {
+    check(step - 1);  // names the non-finite node
+    return;
+  }
+  const double mach = std::sqrt(max_v2) / limits::kFluidSoundSpeed;
+  if (mach > limits::kMachStop) {
+    std::ostringstream s;
+    s << "solid guard: wall speed |v| = " << std::sqrt(max_v2) << " = Mach " << mach
+      << " of the fluid (c_f = 1/sqrt(3)) at interface "
+      << node_text(solver_, force_nodes_[fastest]) << " after step " << step - 1
+      << " exceeds Mach " << limits::kMachStop
+      << ": the fluid next to it cannot follow (docs/stability.md); for a light shell "
+         "(rho_s/rho_f near 1 or below) this is the added-mass instability of explicit "
+         "partitioned coupling: raise shell.density, or lower shell.initial_velocity, the "
+         "initial strain or the wall speed";
+    throw Error(s.str());
+  }
+}
+
+void SolidGuards::after_step(std::int64_t step, bool full) {
   if (full || step % check_every_ == 0) check(step);
 }
 
@@ -84,6 +116,7 @@ void SolidGuards::check(std::int64_t step) {
   const std::size_t blocks = (n + kBlock - 1) / kBlock;
   std::vector<BlockReading> partial(blocks);
   const double half_mass = 0.5 * network.node_mass();
+  const double half_k = 0.5 * network.spring_constant();
 #pragma omp parallel for schedule(static) if (n >= SpringNetwork::kMinParallelNodes)
   for (std::size_t b = 0; b < blocks; ++b) {
     BlockReading r;
@@ -101,7 +134,9 @@ void SolidGuards::check(std::int64_t step) {
         if (j == static_cast<std::int32_t>(i)) continue;
         const double dx = x.x[j] - x.x[i], dy = x.y[j] - x.y[i], dz = x.z[j] - x.z[i];
         const double rest = detail::kRestLength[static_cast<std::size_t>(s)];
-        const double strain = std::abs(std::sqrt(dx * dx + dy * dy + dz * dz) - rest) / rest;
+        const double stretch = std::sqrt(dx * dx + dy * dy + dz * dz) - rest;
+        r.elastic += half_k * stretch * stretch;  // Eq. (8), in the same pass
+        const double strain = std::abs(stretch) / rest;
         if (strain > r.max_strain)
           r.max_strain = strain, r.strain_node = static_cast<std::int64_t>(i), r.strain_neighbour = j;
       }
@@ -112,6 +147,7 @@ void SolidGuards::check(std::int64_t step) {
   for (const auto& r : partial) {
     if (all.non_finite_node < 0) all.non_finite_node = r.non_finite_node;
     all.kinetic += r.kinetic;
+    all.elastic += r.elastic;
     if (r.max_v2 > all.max_v2) all.max_v2 = r.max_v2, all.fastest_node = r.fastest_node;
     if (r.max_strain > all.max_strain)
       all.max_strain = r.max_strain, all.strain_node = r.strain_node, all.strain_neighbour = r.strain_neighbour;
@@ -129,9 +165,11 @@ void SolidGuards::check(std::int64_t step) {
   reading_.strain_node = all.strain_node;
   reading_.strain_neighbour = all.strain_neighbour;
   reading_.fastest_node = all.fastest_node;
-  reading_.energy = all.kinetic + solver_.elastic_energy();
+  reading_.energy = all.kinetic + all.elastic;
   if (!std::isfinite(energy_input_)) energy_input_ = reading_.energy;  // reset()
-  reading_.energy_input = energy_input_;
+  // The work of the step just taken is added by the next load_forces(); counted here too.
+  const double pending = force_dot_positions() - force_dot_start_ + step_work_;
+  reading_.energy_input = energy_input_ + std::max(0.0, pending);
 
   if (reading_.max_strain > limits::kSpringStrainStop) {
     std::ostringstream s;
@@ -145,12 +183,12 @@ void SolidGuards::check(std::int64_t step) {
     throw Error(s.str());
   }
   const double floor = limits::kEnergyFloorPerNode * static_cast<double>(n);
-  const double budget = limits::kEnergyGrowthFactor * energy_input_ + floor;
+  const double budget = limits::kEnergyGrowthFactor * reading_.energy_input + floor;
   if (!(reading_.energy <= budget)) {
     std::ostringstream s;
     s << "solid guard: the shell's energy (kinetic + elastic) " << reading_.energy << " at step "
       << step << " exceeds " << limits::kEnergyGrowthFactor << " x the energy put in, "
-      << energy_input_ << " (initial energy + positive work of the external forces); the "
+      << reading_.energy_input << " (initial energy + positive work of the external forces); the "
       << "fastest node is " << node_text(solver_, all.fastest_node) << " with |v| = "
       << std::sqrt(all.max_v2) << ": the coupled scheme is unstable (for a light shell, "
       << "rho_s/rho_f near 1 or below, the added-mass instability of explicit partitioned "

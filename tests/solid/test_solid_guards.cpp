@@ -50,7 +50,6 @@ TEST(SolidGuards, HealthyBreathingShellPasses) {
   const double e0 = guards.last_reading().energy;
   EXPECT_NEAR(guards.last_reading().max_strain, 0.05, 1e-12);  // every spring stretched by ε
   for (std::int64_t t = 1; t <= 200; ++t) {
-    guards.before_step();
     solver.advance();
     ASSERT_NO_THROW(guards.after_step(t, false)) << "step " << t;
   }
@@ -99,10 +98,10 @@ TEST(SolidGuards, EnergyFromNowhereIsCaughtButWorkIsBudgeted) {
     LatticeSpringSolver solver = small_shell();
     SolidGuards guards(solver, all_nodes(solver), 5);
     guards.reset(0);
-    NodeArrays& f = solver.external_forces();
-    for (std::size_t i = 0; i < f.size(); ++i) f.x[i] = 1e-3;
+    std::vector<double> forces(3 * solver.network().node_count(), 0.0);
+    for (std::size_t k = 0; k < forces.size(); k += 3) forces[k] = 1e-3;
     for (std::int64_t t = 1; t <= 20; ++t) {
-      guards.before_step();
+      guards.load_forces(t, forces.data(), solver.external_forces());
       solver.advance();
       ASSERT_NO_THROW(guards.after_step(t, false)) << "step " << t;
     }
@@ -110,6 +109,27 @@ TEST(SolidGuards, EnergyFromNowhereIsCaughtButWorkIsBudgeted) {
     EXPECT_GT(r.energy, 1e3 * limits::kEnergyFloorPerNode * static_cast<double>(solver.network().node_count()));
     EXPECT_NEAR(r.energy_input / r.energy, 1.0, 1e-9);
   }
+}
+
+// The per-step wall-speed guard on the force (interface) nodes: |v| = 0.3 is Mach 0.52 of the
+// fluid, caught at the next force load, before the solid advances further.
+TEST(SolidGuards, WallSpeedPastTheMachLimitIsCaughtAtTheNextStep) {
+  LatticeSpringSolver solver = small_shell();
+  std::vector<std::int64_t> ids = {3, 40, 41};
+  SolidGuards guards(solver, ids, 1000);
+  guards.reset(0);
+  std::vector<double> forces(9, 0.0);
+  guards.load_forces(1, forces.data(), solver.external_forces());
+  solver.advance();
+  guards.after_step(1, false);
+  NodeArrays x = solver.positions(), v = solver.velocities();
+  v.z[40] = -0.3;
+  solver.set_state(x, v);
+  const std::string message = error_of([&] { guards.load_forces(2, forces.data(), solver.external_forces()); });
+  EXPECT_NE(message.find("solid guard: wall speed |v| = 0.3 = Mach 0.519"), std::string::npos) << message;
+  EXPECT_NE(message.find("interface LSM node 40"), std::string::npos) << message;
+  EXPECT_NE(message.find("after step 1"), std::string::npos) << message;
+  EXPECT_NE(message.find("added-mass instability"), std::string::npos) << message;
 }
 
 TEST(SolidGuards, NonFiniteStateIsCaught) {

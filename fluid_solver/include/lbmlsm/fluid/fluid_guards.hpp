@@ -39,6 +39,9 @@ class FluidGuards {
  public:
   /// Full passes at least this often (coupling steps).
   static constexpr int kDefaultCheckEvery = 50;
+  /// After the Mach warning the run is marginal: full passes this often (at most), so that a
+  /// run heading for the stop limit is stopped close to where it crosses it.
+  static constexpr int kCheckEveryAfterWarning = 5;
 
   /// `lattice` must outlive the guards. Call reset() once the initial state is set.
   explicit FluidGuards(const FluidLattice& lattice, int check_every = kDefaultCheckEvery);
@@ -55,12 +58,17 @@ class FluidGuards {
   ///         scene parameter to change when a guard fails.
   std::string after_step(std::int64_t step, const CouplingStepReport& report, bool full);
 
+  /// When a fluid step failed with `error` (e.g. a created node with a negative density): the
+  /// guards' reading of the state at that step (non-finite, negative density, Mach; no mass
+  /// balance mid-step) followed by the error, or the error alone when no guard fails.
+  std::string diagnose(std::int64_t step, const std::string& error);
+
   const FluidGuardReading& last_reading() const { return reading_; }
   int check_every() const { return check_every_; }
 
  private:
   /// The full pass; throws on failure; returns a warning or "".
-  std::string check(std::int64_t step);
+  std::string check(std::int64_t step, bool mass_balance = true);
   std::string where(Index node) const;
 
   const FluidLattice& lattice_;

@@ -20,24 +20,28 @@ struct SolidGuardReading {
   std::int64_t fastest_node = -1;  ///< the node with the largest |v|
 };
 
-/// The solid guards, checked every `check_every` coupling steps and on the last one:
-///  - non-finite position or velocity: stop;
-///  - spring strain max |ℓ − ℓ0|/ℓ0 over the springs past limits::kSpringStrainStop: stop;
-///  - energy: kinetic + elastic past limits::kEnergyGrowthFactor × (initial energy + the work
-///    the external forces put in) + a round-off floor: stop. The work of each coupling step is
-///    Σ_i F_i·(x_i(t+1) − x_i(t)) over the nodes that carry external forces (F is constant over
-///    the substeps), exact for a constant force; only its positive part counts as input, so the
-///    budget never shrinks (a shell damped by the fluid keeps its initial budget).
+/// The solid guards:
+///  - every coupling step, on the force nodes (the interface nodes, fused into the copy of the
+///    fluid forces, load_forces()): a non-finite position or velocity, and the wall speed
+///    |v_i|/c_f past limits::kMachStop (the fluid next to a wall moving that fast is past its
+///    Mach limit; a light shell's added-mass instability shows up here within a few steps);
+///  - every `check_every` coupling steps and on the last one, over all nodes: non-finite state;
+///    spring strain max |ℓ − ℓ0|/ℓ0 past limits::kSpringStrainStop; energy: kinetic + elastic
+///    past limits::kEnergyGrowthFactor × (initial energy + the work the external forces put in)
+///    + a round-off floor. The work of a coupling step is Σ_i F_i·(x_i(t+1) − x_i(t)) (F is
+///    constant over the substeps, so this is exact), accumulated from the dot products F·x that
+///    load_forces() forms while it copies the forces; only its positive part counts as input,
+///    so the budget never shrinks (a shell damped by the fluid keeps its initial budget).
 ///
-/// Cost: the strain and energy passes each cost about one spring-force evaluation, i.e. a
-/// fraction 1/substeps of a coupling step, every check_every steps; the work costs O(force
-/// nodes) per step (the interface nodes, which the step copies anyway).
+/// Cost (measured, docs/stability.md): the per-step part adds a few flops per interface node to
+/// a loop that runs anyway; the full check is about half an advance() of 4 substeps, once per
+/// check_every steps.
 class SolidGuards {
  public:
-  static constexpr int kDefaultCheckEvery = 50;
+  static constexpr int kDefaultCheckEvery = 100;
 
-  /// `solver` must outlive the guards. `force_nodes`: the nodes whose external force is set
-  /// (the interface nodes; empty without fluid).
+  /// `solver` must outlive the guards. `force_nodes`: the nodes whose external force the
+  /// fluid sets (the interface nodes; empty without fluid), in the order of the force array.
   SolidGuards(const LatticeSpringSolver& solver, std::vector<std::int64_t> force_nodes,
               int check_every = kDefaultCheckEvery);
 
@@ -45,10 +49,13 @@ class SolidGuards {
   /// restarted run's budget starts from the restored state) and checks it.
   /// @throws lbmlsm::Error as after_step().
   void reset(std::int64_t step);
-  /// Before advance(): remembers the positions of the force nodes (for the work).
-  void before_step();
-  /// After advance() of coupling step `step`: adds the work of the external forces, and runs the
-  /// full check when `full` or step is a multiple of check_every.
+  /// Before advance() of coupling step `step`: copies the 3n `forces` (node-major, in the order
+  /// of force_nodes) into `external`, accumulating the work of the previous step and checking
+  /// the force nodes' state (finite, wall speed below the Mach limit).
+  /// @throws lbmlsm::Error naming the quantity, the node, the step and the scene parameter.
+  void load_forces(std::int64_t step, const double* forces, NodeArrays& external);
+  /// After advance() of coupling step `step`: the full check when `full` or step is a multiple
+  /// of check_every.
   /// @throws lbmlsm::Error naming the quantity, the node(s), the step and the scene parameter.
   void after_step(std::int64_t step, bool full);
   /// Work done on the shell by forces the solver applies itself (e.g. a wall, Eqs. 18–19) in
@@ -59,11 +66,15 @@ class SolidGuards {
 
  private:
   void check(std::int64_t step);
+  /// Σ F·x over the force nodes with the current external forces and positions.
+  double force_dot_positions() const;
 
   const LatticeSpringSolver& solver_;
   std::vector<std::int64_t> force_nodes_;
   int check_every_;
-  std::vector<double> before_;  // 3 per force node
+  /// Σ F·x over the force nodes with the forces of the step in progress and the positions at
+  /// its start (the work of that step is Σ F·x at its end minus this).
+  double force_dot_start_ = 0.0;
   double energy_input_ = 0.0;
   double step_work_ = 0.0;
   SolidGuardReading reading_;
