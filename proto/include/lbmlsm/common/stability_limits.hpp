@@ -17,8 +17,9 @@ constexpr double kMachWarn = 0.1;
 
 /// Mach number above which the run is stopped: the second-order equilibrium (Eq. 4) drops
 /// O(u³) terms, so the momentum flux is wrong by ~Ma² ≈ 16 % relative at Ma = 0.4 (no longer a
-/// Navier–Stokes fluid), and the linear stability of the collision operator with λ near −2
-/// (low viscosity) is lost at Ma ≈ 0.3–0.5 (Sterling & Chen 1996; Lallemand & Luo 2000). The
+/// Navier–Stokes fluid), and the linear-stability domain of the collision shrinks towards Mach
+/// numbers of a few tenths as λ → −2, i.e. at low viscosity (Sterling & Chen 1996; Lallemand &
+/// Luo 2000). The
 /// populations of f_eq themselves stay positive up to Ma = 1 (rest-frame minimum
 /// a_i ρ (1/2 − 3u²/2) at e_i·u = −1/3), so 0.4 leaves a margin before that too.
 constexpr double kMachStop = 0.4;
