@@ -32,6 +32,14 @@ class BeforeTheRun(unittest.TestCase):
         self.assertNotEqual(r.returncode, 0)
         self.assertIn("coupling.cutoff = 0.5: allowed range [sqrt(3)/2", r.stderr)
 
+    def test_more_memory_than_the_host_has_is_refused(self):
+        # A 1200^3 box (1.7e9 nodes, below the 2^31 index limit) needs ~260 GB for the fluid.
+        r = lbmlsm("check", FILLED, "--set", "shell { middle_radius: 8 thickness: 3 }", "--set",
+                   "fluid { box { origin { x: -600 y: -600 z: -600 } nx: 1200 ny: 1200 nz: 1200 } }")
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("more than this host's", r.stderr)
+        self.assertIn("fluid.box", r.stderr)
+
     def test_wall_with_a_prescribed_solid_is_refused_by_check(self):
         # prescribed_solid does not implement the wall: its --check plan does not list "wall".
         r = lbmlsm("check", CAVITY, "--set", SMALL, "--set", WALL)
