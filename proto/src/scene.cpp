@@ -303,26 +303,16 @@ void check_shell(const SceneChecker& check, const proto::Scenario& s) {
                      "fluid.initial_velocity is not set)");
   check.require(shell.substeps() >= 0 && shell.substeps() <= kMaxSubsteps, {"shell", "substeps"},
                 std::to_string(shell.substeps()), "range [0, " + std::to_string(kMaxSubsteps) + "]",
-                "0 = chosen from the stable time step; a larger explicit count only costs time "
-                "(the stable count of E = 100, rho_s = 1 is 7)");
-  if (shell.model() != proto::PRESCRIBED) {
-    check.require(!shell.has_prescribed(), {"shell", "prescribed"}, "{ ... }",
-                  "only with shell.model = PRESCRIBED",
-                  "the lattice spring model moves the nodes by Eq. (11); a prescribed motion "
-                  "would be ignored");
-    return;
-  }
+                "0 = chosen from the stable time step; an explicit count below the stable one is "
+                "refused by solid_solver with the smallest stable count, a larger one only costs "
+                "time");
+  // (Fields of another mode — shell.prescribed with the spring model, the amplitude with a
+  // translation — are not refused: a --set fragment that switches the mode cannot unset what
+  // the file wrote. docs/scenarios.md says which mode uses which field.)
+  if (shell.model() != proto::PRESCRIBED) return;
   const proto::PrescribedMotion& p = shell.prescribed();
   const double a = R + 0.5 * h;
   check.finite_vec3(p.velocity(), {"shell", "prescribed", "velocity"});
-  check.require(p.kind() == proto::PrescribedMotion::TRANSLATION || !p.has_velocity(),
-                {"shell", "prescribed", "velocity"}, "|v| = " + str(norm(p.velocity())),
-                "only with kind = TRANSLATION", "the other kinds do not translate the shell");
-  check.require(p.kind() == proto::PrescribedMotion::RADIAL_OSCILLATION ||
-                    (!p.has_amplitude() && !p.has_angular_frequency()),
-                {"shell", "prescribed", p.has_amplitude() ? "amplitude" : "angular_frequency"},
-                str(p.has_amplitude() ? p.amplitude() : p.angular_frequency()),
-                "only with kind = RADIAL_OSCILLATION", "the other kinds do not oscillate");
   check.require(std::isfinite(p.amplitude()) && std::abs(p.amplitude()) < limits::kSpringStrainStop,
                 {"shell", "prescribed", "amplitude"}, str(p.amplitude()),
                 "range (-" + str(limits::kSpringStrainStop) + ", " + str(limits::kSpringStrainStop) + ")",
@@ -379,8 +369,6 @@ void check_fluid(const SceneChecker& check, const proto::Scenario& s) {
                       " nodes, more than the fluid's 32-bit node indices address");
     return;
   }
-  check.require(!f.has_padding(), {"fluid", "padding"}, std::to_string(f.padding()),
-                "only without fluid.box", "padding sizes the default box; with a box it would be ignored");
   const proto::Box& box = f.box();
   check.finite_vec3(box.origin(), {"fluid", "box", "origin"});
   const int n[3] = {box.nx(), box.ny(), box.nz()};

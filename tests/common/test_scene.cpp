@@ -280,10 +280,6 @@ TEST(Scene, OutOfRangeFieldsAreRefusedWithRangeAndReason) {
       {"shell { initial_velocity { x: 0.3 } }", kFilled,
        {"shell.initial_velocity = |v| = 0.3", "Mach", "0.519"}},
       {"shell { substeps: -1 }", kScene, {"shell.substeps = -1", "range [0, 100000]"}},
-      {"shell { prescribed { kind: REST } }", kScene,
-       {"shell.prescribed", "only with shell.model = PRESCRIBED"}},
-      {"shell { model: PRESCRIBED prescribed { kind: REST velocity { x: 0.01 } } }", kScene,
-       {"shell.prescribed.velocity", "only with kind = TRANSLATION"}},
       {"shell { model: PRESCRIBED prescribed { kind: TRANSLATION velocity { x: 0.25 } } }", kFilled,
        {"shell.prescribed.velocity = |v| = 0.25", "Mach"}},
       {"shell { model: PRESCRIBED prescribed { kind: RADIAL_OSCILLATION amplitude: 0.1 "
@@ -307,8 +303,6 @@ TEST(Scene, OutOfRangeFieldsAreRefusedWithRangeAndReason) {
        {"fluid.initial_velocity = |v| = 0.25", "Mach 0.4"}},
       {"fluid { padding: 0 }", kFilled, {"fluid.padding = 0", "range [1, 100000]"}},
       {"fluid { padding: 2000 }", kFilled, {"fluid.padding = 2000", "2^31"}},
-      {"fluid { padding: 4 box { nx: 30 ny: 30 nz: 30 origin { x: -15 y: -15 z: -15 } } }", kFilled,
-       {"fluid.padding = 4", "only without fluid.box"}},
       {"fluid { box { nx: 2 ny: 30 nz: 30 } }", kFilled, {"fluid.box.nx = 2", "range [3, 2^31)"}},
       {"fluid { box { nx: 2000 ny: 2000 nz: 2000 } }", kFilled, {"fluid.box = 2000 x 2000 x 2000", "32-bit"}},
       // R = 8, h = 3: a = 9.5; the box spans [-10, 10] along x, the shell needs [-10.5, 10.5].
@@ -334,6 +328,9 @@ TEST(Scene, RangeEdgesAreAccepted) {
            "fluid { box { origin { x: -11 y: -11 z: -11 } nx: 23 ny: 23 nz: 23 } }",  // [-11, 11] ⊃ [-10.5, 10.5]
            "shell { model: PRESCRIBED prescribed { kind: RADIAL_OSCILLATION amplitude: 0.1 "
            "angular_frequency: 0.2 } }",  // peak wall speed 0.1 · 0.2 · 9.5 = 0.19 < 0.231
+           // Fields of another mode are kept, not refused (a fragment cannot unset them).
+           "shell { model: PRESCRIBED prescribed { kind: TRANSLATION velocity { x: 0.01 } "
+           "amplitude: 0.02 angular_frequency: 0.05 } }",
        }) {
     SCOPED_TRACE(fragment);
     EXPECT_NO_THROW(validate_scene(parse_scene(kFilled, "t.textproto", {fragment})));
