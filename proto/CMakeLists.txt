@@ -8,6 +8,7 @@ add_library(lbmlsm_coupling
   src/check.cpp
   src/checkpoint_file.cpp
   src/command_line.cpp
+  src/coupling_message.cpp
   src/field_series_file.cpp
   src/hdf5_attribute.cpp
   src/json_object.cpp

@@ -88,15 +88,14 @@ void check_finite_message(const google::protobuf::Message& message, const std::s
 }
 
 /// Stops the run at `step` if an exchanged array holds a NaN or an infinity, naming the
-/// interface node (the solid's id) and the component.
-void check_finite_array(const google::protobuf::RepeatedField<double>& values, const char* field,
-                        const std::string& process, std::int64_t step,
-                        const google::protobuf::RepeatedField<std::int64_t>& node_ids) {
-  const int k = first_non_finite_index(values);
+/// interface node (the solid's id) and the component. One read-only pass over the frame.
+void check_finite_array(const ArrayFrame& values, const char* field, const std::string& process,
+                        std::int64_t step, const google::protobuf::RepeatedField<std::int64_t>& node_ids) {
+  const long k = first_non_finite_index(values.data(), values.size());
   if (k < 0) return;
-  const int node = k / 3;
+  const int node = static_cast<int>(k / 3);
   std::ostringstream s;
-  s << process << " sent a non-finite " << field << " value (" << values[k] << ") at step " << step
+  s << process << " sent a non-finite " << field << " value (" << values.data()[k] << ") at step " << step
     << " for interface node " << (node < node_ids.size() ? node_ids[node] : node) << " (index "
     << node << "), component " << "xyz"[k % 3]
     << "; the run is numerically unstable, stopped at this step";
@@ -125,9 +124,9 @@ struct CoSimulation::Peer {
   }
 
   /// Sends a request; a vanished peer is reported with the last message it sent.
-  void send(const proto::Envelope& message) {
+  void send(CouplingMessage message) {
     try {
-      channel->send(message);
+      channel->send(std::move(message));
     } catch (const PeerGone& e) {
       throw PeerGone(e.what() + last_message_context());
     }
@@ -141,10 +140,11 @@ struct CoSimulation::Peer {
 
   /// Receives the reply `body` within `timeout`. A vanished or silent peer is reported with
   /// the last message it sent, so the user sees how far it got.
-  proto::Envelope receive(proto::Envelope::BodyCase body, std::chrono::milliseconds timeout) {
-    proto::Envelope message;
+  CouplingMessage receive(proto::Envelope::BodyCase body, std::chrono::milliseconds timeout) {
+    CouplingMessage received;
+    const proto::Envelope& message = received.envelope;
     try {
-      message = channel->expect(body, timeout);
+      received = channel->expect(body, timeout);
     } catch (const PeerGone& e) {
       throw PeerGone(e.what() + last_message_context());
     } catch (const PeerTimeout& e) {
@@ -156,7 +156,7 @@ struct CoSimulation::Peer {
     if (message.has_fluid_forces()) step = message.fluid_forces().step();
     if (step > 0) last_message += " of step " + std::to_string(step);
     since_last_message.restart();
-    return message;
+    return received;
   }
 };
 
@@ -216,7 +216,12 @@ void CoSimulation::handshake(Peer& peer, double timeout_seconds) {
   proto::Envelope welcome;
   welcome.mutable_welcome()->set_protocol_version(proto::PROTOCOL_VERSION_CURRENT);
   welcome.mutable_welcome()->set_run_id(std::to_string(::getpid()));
+  // Raw array frames with every participant that can (docs/protocol.md, "Raw array frames");
+  // the others keep the repeated fields, and Channel converts at the edge.
+  const bool raw = peer.has_capability("raw_arrays");
+  welcome.mutable_welcome()->set_raw_arrays(raw);
   peer.channel->send(welcome);
+  peer.channel->set_raw_arrays(raw);
 }
 
 void CoSimulation::setup_participants() {
@@ -231,7 +236,7 @@ void CoSimulation::setup_participants() {
       setup.mutable_setup()->set_restart_step(restart_step_);
     }
     solid_->channel->send(setup);
-    solid_->ready = solid_->receive(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).ready();
+    solid_->ready = solid_->receive(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).envelope.ready();
     if (trace_) trace_->record_setup(proto::ROLE_SOLID, solid_->implementation, setup.setup(), solid_->ready);
     const auto& interface = solid_->ready.interface();
     LBMLSM_CHECK(interface.reference_positions_size() == 3 * interface.node_ids_size(),
@@ -252,7 +257,7 @@ void CoSimulation::setup_participants() {
       setup.mutable_setup()->set_restart_step(restart_step_);
     }
     fluid_->channel->send(setup);
-    fluid_->ready = fluid_->receive(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).ready();
+    fluid_->ready = fluid_->receive(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).envelope.ready();
     if (trace_) trace_->record_setup(proto::ROLE_FLUID, fluid_->implementation, setup.setup(), fluid_->ready);
     const std::size_t n3 = 3 * static_cast<std::size_t>(solid_->ready.interface().node_ids_size());
     if (restart_step_ > 0) {
@@ -260,7 +265,8 @@ void CoSimulation::setup_participants() {
                                                             << forces_.size() / 3 << " interface forces, the solid has "
                                                             << n3 / 3 << " interface nodes");
     } else {
-      forces_.assign(n3, 0.0);
+      forces_ = ArrayFrame(n3);
+      std::fill(forces_.data(), forces_.data() + n3, 0.0);
     }
   }
   for (Peer* peer : {solid_.get(), fluid_.get()}) {
@@ -282,64 +288,71 @@ void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkp
           ? options_.step_timeout_seconds
           : std::max(kMinimumAutoStepTimeout, 20.0 * slowest_reply_seconds_);
   const auto reply_timeout = seconds_to_ms(timeout_seconds);
-  // 1. LSM iteration (Fig. 2): elastic + fluid forces, velocity Verlet.
-  proto::Envelope request;
-  proto::SolidStep* solid_step = request.mutable_solid_step();
+  // 1. LSM iteration (Fig. 2): elastic + fluid forces, velocity Verlet. The forces of step
+  // n − 1 go to the solid as the frame the fluid sent (moved, not copied).
+  CouplingMessage request;
+  proto::SolidStep* solid_step = request.envelope.mutable_solid_step();
   solid_step->set_step(step);
   solid_step->set_want_observables(want_observables);
-  if (fluid_) solid_step->mutable_fluid_forces()->Add(forces_.begin(), forces_.end());
+  request.arrays.push_back(fluid_ ? std::move(forces_) : ArrayFrame());
   if (checkpoint) solid_step->set_checkpoint_file(participant_checkpoint(step, "solid"));
-  solid_->send(request);
+  const proto::SolidStep sent_solid_step = *solid_step;  // header only, for the trace
+  solid_->send(std::move(request));
   Stopwatch waited;
-  proto::Envelope state_message = solid_->receive(proto::Envelope::kSolidState, reply_timeout);
+  CouplingMessage state_message = solid_->receive(proto::Envelope::kSolidState, reply_timeout);
   solid_->coupler_wait_seconds += waited.seconds();
   slowest_reply_seconds_ = std::max(slowest_reply_seconds_, waited.seconds());
-  const proto::SolidState& state = state_message.solid_state();
+  const proto::SolidState& state = state_message.envelope.solid_state();
   LBMLSM_CHECK(state.step() == step, "protocol error: solid answered step " << state.step()
                                                                            << " to a request for step " << step);
   const auto& t = state.timing();
   solid_->reported.set_compute_seconds(solid_->reported.compute_seconds() + t.compute_seconds());
   solid_->reported.set_exchange_seconds(solid_->reported.exchange_seconds() + t.exchange_seconds());
   solid_->reported.set_wait_seconds(solid_->reported.wait_seconds() + t.wait_seconds());
-  if (trace_) trace_->record_solid(step, request.solid_step(), state, solid_->coupler_wait_seconds);
+  ArrayFrame& positions = state_message.arrays[0];
+  ArrayFrame& velocities = state_message.arrays[1];
+  if (trace_) trace_->record_solid(step, sent_solid_step, state, positions, velocities, solid_->coupler_wait_seconds);
 
   const proto::FluidObservables* fluid_observables = nullptr;
-  proto::Envelope forces_message;
+  CouplingMessage forces_message;
   if (fluid_) {
     // 2. LBM iteration with the new boundary: reclassify, bounce-back, stream, collide.
-    const int n3 = 3 * solid_->ready.interface().node_ids_size();
-    LBMLSM_CHECK(state.positions_size() == n3 && state.velocities_size() == n3,
-                 "protocol error: solid sent " << state.positions_size() << " positions and "
-                                               << state.velocities_size() << " velocities for "
+    const std::size_t n3 = 3 * static_cast<std::size_t>(solid_->ready.interface().node_ids_size());
+    LBMLSM_CHECK(positions.size() == n3 && velocities.size() == n3,
+                 "protocol error: solid sent " << positions.size() << " positions and "
+                                               << velocities.size() << " velocities for "
                                                << n3 / 3 << " interface nodes at step " << step);
     const auto& ids = solid_->ready.interface().node_ids();
-    check_finite_array(state.positions(), "position", solid_->process, step, ids);
-    check_finite_array(state.velocities(), "velocity", solid_->process, step, ids);
-    proto::Envelope fluid_request;
-    proto::FluidStep* fluid_step = fluid_request.mutable_fluid_step();
+    check_finite_array(positions, "position", solid_->process, step, ids);
+    check_finite_array(velocities, "velocity", solid_->process, step, ids);
+    // The solid's frames, forwarded as they came (no parsing, no re-serialising).
+    CouplingMessage fluid_request;
+    proto::FluidStep* fluid_step = fluid_request.envelope.mutable_fluid_step();
     fluid_step->set_step(step);
     fluid_step->set_want_observables(want_observables);
-    *fluid_step->mutable_positions() = state.positions();
-    *fluid_step->mutable_velocities() = state.velocities();
     if (checkpoint) fluid_step->set_checkpoint_file(participant_checkpoint(step, "fluid"));
-    fluid_->send(fluid_request);
+    const proto::FluidStep sent_fluid_step = *fluid_step;
+    fluid_request.arrays.push_back(std::move(positions));
+    fluid_request.arrays.push_back(std::move(velocities));
+    fluid_->send(std::move(fluid_request));
     waited.restart();
     forces_message = fluid_->receive(proto::Envelope::kFluidForces, reply_timeout);
     fluid_->coupler_wait_seconds += waited.seconds();
     slowest_reply_seconds_ = std::max(slowest_reply_seconds_, waited.seconds());
-    const proto::FluidForces& forces = forces_message.fluid_forces();
+    const proto::FluidForces& forces = forces_message.envelope.fluid_forces();
     LBMLSM_CHECK(forces.step() == step, "protocol error: fluid answered step " << forces.step()
                                                                               << " to a request for step " << step);
-    LBMLSM_CHECK(forces.forces_size() == n3, "protocol error: fluid sent " << forces.forces_size()
-                                                                           << " force values, expected " << n3);
-    check_finite_array(forces.forces(), "force", fluid_->process, step, ids);
-    // 3. Forces on the interface nodes go to the next LSM iteration.
-    std::copy(forces.forces().begin(), forces.forces().end(), forces_.begin());
+    ArrayFrame& force_values = forces_message.arrays[0];
+    LBMLSM_CHECK(force_values.size() == n3, "protocol error: fluid sent " << force_values.size()
+                                                                          << " force values, expected " << n3);
+    check_finite_array(force_values, "force", fluid_->process, step, ids);
     const auto& ft = forces.timing();
     fluid_->reported.set_compute_seconds(fluid_->reported.compute_seconds() + ft.compute_seconds());
     fluid_->reported.set_exchange_seconds(fluid_->reported.exchange_seconds() + ft.exchange_seconds());
     fluid_->reported.set_wait_seconds(fluid_->reported.wait_seconds() + ft.wait_seconds());
-    if (trace_) trace_->record_fluid(step, *fluid_step, forces, fluid_->coupler_wait_seconds);
+    if (trace_) trace_->record_fluid(step, sent_fluid_step, forces, force_values, fluid_->coupler_wait_seconds);
+    // 3. Forces on the interface nodes go to the next LSM iteration.
+    forces_ = std::move(force_values);
     fluid_observables = &forces.observables();
   }
   if (want_observables) {
@@ -375,7 +388,7 @@ void CoSimulation::write_checkpoint(std::int64_t step) {
   file.set_attribute("protocol_version", static_cast<std::int64_t>(proto::PROTOCOL_VERSION_CURRENT));
   file.set_attribute("scene", scene_to_text(scene_.scenario()));
   file.write_bytes("coupler/scenario", scene_.scenario().SerializeAsString());
-  file.write("coupler/forces", forces_, 3);
+  file.write("coupler/forces", forces_.to_vector(), 3);
   file.write_bytes("coupler/observables_history", history_.SerializeAsString());
   // The participants wrote their files before replying to this step; link them by relative
   // name, so that the checkpoint directory can be moved as a whole.
@@ -414,7 +427,8 @@ void CoSimulation::read_restart() {
                "the scene asks for steps: " << scene_.scenario().steps() << ", but the checkpoint '"
                                             << path << "' is at step " << restart_step_
                                             << "; set steps beyond it to continue the run");
-  forces_ = file.read_doubles("coupler/forces");
+  const std::vector<double> forces = file.read_doubles("coupler/forces");
+  forces_ = ArrayFrame(forces.data(), forces.size());
   LBMLSM_CHECK(history_.ParseFromString(file.read_bytes("coupler/observables_history")),
                "the checkpoint '" << path << "' holds an unreadable observables history");
   const auto directory = std::filesystem::absolute(path).parent_path();

@@ -74,7 +74,7 @@ class CoSimulation {
   std::unique_ptr<TraceRecorder> trace_;  // null unless --record: the hooks cost one check
   std::int64_t steps_done_ = 0;
   double wall_seconds_ = 0;
-  std::vector<double> forces_;  // last FluidForces, fed to the next SolidStep
+  ArrayFrame forces_;  // the last FluidForces frame, forwarded to the next SolidStep
   proto::ObservablesHistory history_;  // kept only when checkpointing
   std::int64_t restart_step_ = 0;
   std::vector<std::string> checkpoints_;  // written so far

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 
@@ -125,7 +126,11 @@ int Replay::run() {
     proto::Envelope welcome;
     welcome.mutable_welcome()->set_protocol_version(proto::PROTOCOL_VERSION_CURRENT);
     welcome.mutable_welcome()->set_run_id("replay-" + std::to_string(::getpid()));
+    const auto& capabilities = hello.hello().capabilities();
+    const bool raw = std::find(capabilities.begin(), capabilities.end(), "raw_arrays") != capabilities.end();
+    welcome.mutable_welcome()->set_raw_arrays(raw);  // as the coupler does
     channel->send(welcome);
+    channel->set_raw_arrays(raw);
     welcomed = true;
     const std::string implementation = hello.hello().implementation();
     if (!options_.quiet) {
@@ -146,7 +151,7 @@ int Replay::run() {
     }
     channel->send(setup);
     const proto::Ready ready =
-        channel->expect(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).ready();
+        channel->expect(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).envelope.ready();
     const proto::Ready recorded_ready = trace_.ready(solid);
     // A trace recorded from step A of an uninterrupted run holds the Ready of step 0; the
     // restored participant reports the state of step A − 1, so only the interface is compared.
@@ -189,9 +194,9 @@ int Replay::run() {
     for (std::int64_t row = 0; ok && row < trace_.rows(); ++row) {
       const std::int64_t step = trace_.steps()[static_cast<std::size_t>(row)];
       const bool want = trace_.want_observables()[static_cast<std::size_t>(row)] != 0;
-      proto::Envelope request;
+      CouplingMessage request;
       if (solid) {
-        proto::SolidStep* s = request.mutable_solid_step();
+        proto::SolidStep* s = request.envelope.mutable_solid_step();
         s->set_step(step);
         s->set_want_observables(want);
         if (trace_.fluid_present()) {
@@ -199,32 +204,34 @@ int Replay::run() {
           if (row == 0 && restart_step_ > 0) a = restart_forces_;
           else if (row == 0) a.assign(n3, 0.0);
           else trace_.read_array(trace::kForces, row - 1, a);
-          s->mutable_fluid_forces()->Add(a.begin(), a.end());
+        } else {
+          a.clear();
         }
+        request.arrays.emplace_back(a.data(), a.size());
       } else {
-        proto::FluidStep* f = request.mutable_fluid_step();
+        proto::FluidStep* f = request.envelope.mutable_fluid_step();
         f->set_step(step);
         f->set_want_observables(want);
         trace_.read_array(trace::kPositions, row, a);
         trace_.read_array(trace::kVelocities, row, b);
-        f->mutable_positions()->Add(a.begin(), a.end());
-        f->mutable_velocities()->Add(b.begin(), b.end());
+        request.arrays.emplace_back(a.data(), a.size());
+        request.arrays.emplace_back(b.data(), b.size());
       }
-      channel->send(request);
-      const proto::Envelope reply =
+      channel->send(std::move(request));
+      const CouplingMessage reply =
           channel->expect(solid ? proto::Envelope::kSolidState : proto::Envelope::kFluidForces, reply_timeout);
       if (solid) {
-        const proto::SolidState& state = reply.solid_state();
+        const proto::SolidState& state = reply.envelope.solid_state();
         LBMLSM_CHECK(state.step() == step, "protocol error: the replayed solid answered step "
                                                << state.step() << " to a request for step " << step);
         if (n3 > 0) {
           trace_.read_array(trace::kPositions, row, recorded);
-          ok = comparison.compare_array(step, "SolidState.positions", recorded, state.positions().data(),
-                                        state.positions_size());
+          ok = comparison.compare_array(step, "SolidState.positions", recorded, reply.arrays[0].data(),
+                                        static_cast<int>(reply.arrays[0].size()));
           if (ok) {
             trace_.read_array(trace::kVelocities, row, recorded);
-            ok = comparison.compare_array(step, "SolidState.velocities", recorded, state.velocities().data(),
-                                          state.velocities_size());
+            ok = comparison.compare_array(step, "SolidState.velocities", recorded, reply.arrays[1].data(),
+                                          static_cast<int>(reply.arrays[1].size()));
           }
         }
         if (ok && want)
@@ -232,12 +239,12 @@ int Replay::run() {
                                           trace_.read_observables(observables_table, row),
                                           trace::flatten_observables(state.observables()));
       } else {
-        const proto::FluidForces& forces = reply.fluid_forces();
+        const proto::FluidForces& forces = reply.envelope.fluid_forces();
         LBMLSM_CHECK(forces.step() == step, "protocol error: the replayed fluid answered step "
                                                 << forces.step() << " to a request for step " << step);
         trace_.read_array(trace::kForces, row, recorded);
-        ok = comparison.compare_array(step, "FluidForces.forces", recorded, forces.forces().data(),
-                                      forces.forces_size());
+        ok = comparison.compare_array(step, "FluidForces.forces", recorded, reply.arrays[0].data(),
+                                      static_cast<int>(reply.arrays[0].size()));
         if (ok && want)
           ok = comparison.compare_scalars(step, "FluidForces.observables", columns,
                                           trace_.read_observables(observables_table, row),

@@ -283,8 +283,7 @@ void TraceRecorder::record_setup(proto::Role role, const std::string& implementa
   pending_record_seconds_ += clock.seconds();
 }
 
-ChunkCompressor::Job TraceRecorder::copy_array(ArrayTag tag,
-                                               const google::protobuf::RepeatedField<double>& values) const {
+ChunkCompressor::Job TraceRecorder::copy_array(ArrayTag tag, const ArrayFrame& values) const {
   ChunkCompressor::Job job;
   job.tag = tag;
   job.row = rows_written_ + rows_buffered_;
@@ -294,14 +293,16 @@ ChunkCompressor::Job TraceRecorder::copy_array(ArrayTag tag,
 }
 
 void TraceRecorder::record_solid(std::int64_t step, const proto::SolidStep& request,
-                                 const proto::SolidState& reply, double coupler_wait_total) {
+                                 const proto::SolidState& reply, const ArrayFrame& positions,
+                                 const ArrayFrame& velocities, double coupler_wait_total) {
   Stopwatch clock;
   const double coupler_wait = coupler_wait_total - solid_wait_before_;
   solid_wait_before_ = coupler_wait_total;
   pending_ = false;
   if (closed_ || !options_.selected(step)) return;
   // Wrong sizes are the coupler's protocol error to report (it checks after this hook).
-  if (reply.positions_size() != 3 * interface_nodes_ || reply.velocities_size() != 3 * interface_nodes_) return;
+  const auto n3 = static_cast<std::size_t>(3 * interface_nodes_);
+  if (positions.size() != n3 || velocities.size() != n3) return;
   pending_ = true;
   pending_step_ = step;
   pending_want_ = request.want_observables();
@@ -313,23 +314,24 @@ void TraceRecorder::record_solid(std::int64_t step, const proto::SolidStep& requ
   pending_solid_observables_ = trace::flatten_observables(reply.observables());
   pending_arrays_.clear();
   if (interface_nodes_ > 0) {
-    pending_arrays_.push_back(copy_array(kPositionsTag, reply.positions()));
-    pending_arrays_.push_back(copy_array(kVelocitiesTag, reply.velocities()));
+    pending_arrays_.push_back(copy_array(kPositionsTag, positions));
+    pending_arrays_.push_back(copy_array(kVelocitiesTag, velocities));
   }
   pending_record_seconds_ += clock.seconds();
   if (!fluid_present_) commit_step();
 }
 
 void TraceRecorder::record_fluid(std::int64_t step, const proto::FluidStep& request,
-                                 const proto::FluidForces& reply, double coupler_wait_total) {
+                                 const proto::FluidForces& reply, const ArrayFrame& forces,
+                                 double coupler_wait_total) {
   Stopwatch clock;
   const double coupler_wait = coupler_wait_total - fluid_wait_before_;
   fluid_wait_before_ = coupler_wait_total;
   if (closed_ || !pending_ || pending_step_ != step) return;
   LBMLSM_ASSERT(request.step() == step);
   (void)request;  // its arrays are the solid's of this step, already held
-  LBMLSM_CHECK(reply.forces_size() == 3 * interface_nodes_,
-               "trace: the fluid sent " << reply.forces_size() << " force values for " << interface_nodes_
+  LBMLSM_CHECK(forces.size() == static_cast<std::size_t>(3 * interface_nodes_),
+               "trace: the fluid sent " << forces.size() << " force values for " << interface_nodes_
                                         << " interface nodes at step " << step);
   const auto& t = reply.timing();
   push(fluid_timing_[0], t.compute_seconds());
@@ -343,7 +345,7 @@ void TraceRecorder::record_fluid(std::int64_t step, const proto::FluidStep& requ
     std::fill(buffer.end() - columns_[static_cast<std::size_t>(fluid_observables_)].width, buffer.end(),
               std::numeric_limits<double>::quiet_NaN());
   }
-  if (interface_nodes_ > 0) pending_arrays_.push_back(copy_array(kForcesTag, reply.forces()));
+  if (interface_nodes_ > 0) pending_arrays_.push_back(copy_array(kForcesTag, forces));
   pending_record_seconds_ += clock.seconds();
   commit_step();
 }

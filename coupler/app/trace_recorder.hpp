@@ -18,6 +18,7 @@
 
 #include "chunk_compressor.hpp"
 #include "lbmlsm/common/command_line.hpp"
+#include "lbmlsm/common/coupling_message.hpp"
 #include "lbmlsm/common/stopwatch.hpp"
 #include "lbmlsm/proto/coupling.pb.h"
 
@@ -56,15 +57,16 @@ class TraceRecorder {
   void record_setup(proto::Role role, const std::string& implementation, const proto::Setup& setup,
                     const proto::Ready& ready);
 
-  /// Step `step`'s solid exchange: the request sent and the reply received.
-  /// `coupler_wait_total` is the coupler's running total of seconds blocked on the solid.
-  /// Called for every step; only selected steps are stored.
+  /// Step `step`'s solid exchange: the request sent (its header) and the reply received with
+  /// its array frames. `coupler_wait_total` is the coupler's running total of seconds blocked
+  /// on the solid. Called for every step (before the frames are forwarded); only selected
+  /// steps are stored (the arrays copied).
   void record_solid(std::int64_t step, const proto::SolidStep& request, const proto::SolidState& reply,
-                    double coupler_wait_total);
+                    const ArrayFrame& positions, const ArrayFrame& velocities, double coupler_wait_total);
   /// The fluid half of the same step (not called without a fluid). A step is stored once both
   /// halves arrived: a step whose fluid reply never came is not in the trace.
   void record_fluid(std::int64_t step, const proto::FluidStep& request,
-                    const proto::FluidForces& reply, double coupler_wait_total);
+                    const proto::FluidForces& reply, const ArrayFrame& forces, double coupler_wait_total);
 
   /// Writes everything, records how the run ended (status "completed", "failed", ...) and
   /// closes the file. Called once at the end of the run; the destructor does it if not.
@@ -87,7 +89,7 @@ class TraceRecorder {
   hid_t create_array_dataset(const char* path, const char* unit, const char* description);
   int add_column(const char* path, int width, bool integer, const char* unit, const char* description);
   void push(int column, double value) { columns_[static_cast<std::size_t>(column)].buffer.push_back(value); }
-  ChunkCompressor::Job copy_array(ArrayTag tag, const google::protobuf::RepeatedField<double>& values) const;
+  ChunkCompressor::Job copy_array(ArrayTag tag, const ArrayFrame& values) const;
   void commit_step();
   void write_finished(bool wait_all);
   void flush();

@@ -350,22 +350,23 @@ int run_fluid_participant(const std::string& endpoint, double connect_timeout_se
           model.write_fields(step, *fields);  // step 0, or the restart step
         }
         while (auto request = link.next_step(proto::Envelope::kFluidStep, step)) {
-          const proto::FluidStep& s = request->fluid_step();
-          LBMLSM_CHECK(s.positions_size() == n3 && s.velocities_size() == n3,
-                       "protocol error: " << s.positions_size() << " positions and "
-                                          << s.velocities_size() << " velocities for " << n3 / 3
-                                          << " interface nodes");
+          const proto::FluidStep& s = request->envelope.fluid_step();
+          const ArrayFrame &positions = request->arrays[0], &velocities = request->arrays[1];
+          LBMLSM_CHECK(positions.size() == static_cast<std::size_t>(n3) &&
+                           velocities.size() == static_cast<std::size_t>(n3),
+                       "protocol error: " << positions.size() << " positions and " << velocities.size()
+                                          << " velocities for " << n3 / 3 << " interface nodes");
           Stopwatch compute;
-          model.step(s.positions().data(), s.velocities().data(), forces.data());
+          model.step(positions.data(), velocities.data(), forces.data());
           step = s.step();
-          proto::Envelope reply;
-          proto::FluidForces* out = reply.mutable_fluid_forces();
+          CouplingMessage reply;
+          proto::FluidForces* out = reply.envelope.mutable_fluid_forces();
           out->set_step(step);
-          out->mutable_forces()->Add(forces.begin(), forces.end());
+          reply.arrays.emplace_back(forces.data(), forces.size());
           if (s.want_observables()) *out->mutable_observables() = model.observables();
           if (!s.checkpoint_file().empty())
-            model.write_checkpoint(step, s.checkpoint_file(), s.positions().data(),
-                                   s.velocities().data(), forces.data());
+            model.write_checkpoint(step, s.checkpoint_file(), positions.data(), velocities.data(),
+                                   forces.data());
           link.send_reply(reply, out->mutable_timing(), compute.seconds());
           if (fields && step % fields_every == 0) model.write_fields(step, *fields);
         }

@@ -76,32 +76,43 @@ void Channel::poll_monitor() {
   }
 }
 
-void Channel::send(const proto::Envelope& message) {
+void Channel::send(CouplingMessage message) {
   Stopwatch clock;
   poll_monitor();
-  if (peer_gone_) {
-    throw PeerGone("cannot send " + body_name(message.body_case()) + " to " + peer_name_ +
-                   ": it has disconnected");
+  const std::string what = body_name(message.envelope.body_case());
+  if (peer_gone_) throw PeerGone("cannot send " + what + " to " + peer_name_ + ": it has disconnected");
+  if (raw_arrays_) {
+    arrays_from_fields(message);  // a message built with repeated fields: into frames
+    LBMLSM_ASSERT(message.arrays.size() == array_field_names(message.envelope.body_case()).size());
+    declare_array_values(message.envelope, message.arrays);
+  } else {
+    arrays_to_fields(message);
   }
   std::string bytes;
-  LBMLSM_CHECK(message.SerializeToString(&bytes), "cannot serialise " << body_name(message.body_case()));
+  LBMLSM_CHECK(message.envelope.SerializeToString(&bytes), "cannot serialise " << what);
+  std::int64_t sent = static_cast<std::int64_t>(bytes.size());
   try {
     if (side_ == Side::kCoupler) {
       LBMLSM_ASSERT(!peer_identity_.empty());
       socket_.send(zmq::buffer(peer_identity_), zmq::send_flags::sndmore);
     }
     zmq::message_t frame(bytes.data(), bytes.size());
-    socket_.send(frame, zmq::send_flags::none);
+    socket_.send(frame, message.arrays.empty() ? zmq::send_flags::none : zmq::send_flags::sndmore);
+    for (std::size_t k = 0; k < message.arrays.size(); ++k) {
+      sent += static_cast<std::int64_t>(message.arrays[k].message().size());
+      // The frame's buffer is handed to ZeroMQ as it is (zero copy in this process).
+      socket_.send(message.arrays[k].message(),
+                   k + 1 < message.arrays.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+    }
   } catch (const zmq::error_t& e) {
-    throw PeerGone("cannot send " + body_name(message.body_case()) + " to " + peer_name_ + ": " +
-                   e.what());
+    throw PeerGone("cannot send " + what + " to " + peer_name_ + ": " + e.what());
   }
-  statistics_.bytes_sent += static_cast<std::int64_t>(bytes.size());
+  statistics_.bytes_sent += sent;
   statistics_.messages_sent += 1;
   statistics_.exchange_seconds += clock.seconds();
 }
 
-proto::Envelope Channel::receive(std::chrono::milliseconds timeout) {
+CouplingMessage Channel::receive_message(std::chrono::milliseconds timeout) {
   Stopwatch waiting;
   const bool forever = timeout.count() <= 0;
   while (true) {
@@ -145,22 +156,65 @@ proto::Envelope Channel::receive(std::chrono::milliseconds timeout) {
                                                                             << " endpoint " << endpoint_);
   }
   (void)socket_.recv(frame);
+  std::vector<zmq::message_t> extra;
   while (socket_.get(zmq::sockopt::rcvmore)) {
-    zmq::message_t extra;
-    (void)socket_.recv(extra);
+    extra.emplace_back();
+    (void)socket_.recv(extra.back());
   }
-  proto::Envelope message;
-  LBMLSM_CHECK(message.ParseFromArray(frame.data(), static_cast<int>(frame.size())),
+  CouplingMessage message;
+  LBMLSM_CHECK(message.envelope.ParseFromArray(frame.data(), static_cast<int>(frame.size())),
                "malformed message from " << peer_name_ << " (" << frame.size()
                                          << " bytes): not a lbmlsm.proto.Envelope");
-  statistics_.bytes_received += static_cast<std::int64_t>(frame.size());
+  std::int64_t received = static_cast<std::int64_t>(frame.size());
+  const auto body = message.envelope.body_case();
+  const auto& names = array_field_names(body);
+  const std::vector<std::int64_t> declared = declared_array_values(message.envelope);
+  if (!extra.empty()) {
+    // Raw arrays (docs/protocol.md, "Raw array frames"): exactly one frame per array of the
+    // body, each of 8 × the declared count bytes; the repeated fields stay empty.
+    LBMLSM_CHECK(extra.size() == names.size(),
+                 "malformed message from " << peer_name_ << ": " << body_name(body) << " has "
+                                           << names.size() << " array frames, the message carries "
+                                           << extra.size() << " frames after the header");
+    for (std::size_t k = 0; k < names.size(); ++k) {
+      const std::size_t bytes = extra[k].size();
+      LBMLSM_CHECK(declared[k] >= 0 && bytes == static_cast<std::size_t>(declared[k]) * sizeof(double),
+                   "malformed message from " << peer_name_ << ": " << body_name(body) << "." << names[k]
+                                             << "_values = " << declared[k] << " declares "
+                                             << declared[k] * 8 << " bytes, array frame " << k + 1
+                                             << " has " << bytes << " bytes");
+      received += static_cast<std::int64_t>(bytes);
+      message.arrays.push_back(ArrayFrame::adopt(std::move(extra[k])));
+    }
+    CouplingMessage fields_only(message.envelope);
+    arrays_from_fields(fields_only);
+    for (std::size_t k = 0; k < names.size(); ++k)
+      LBMLSM_CHECK(fields_only.arrays[k].empty(),
+                   "malformed message from " << peer_name_ << ": " << body_name(body) << "." << names[k]
+                                             << " is both a raw frame and a repeated field");
+  } else {
+    for (std::size_t k = 0; k < names.size(); ++k)
+      LBMLSM_CHECK(declared[k] == 0,
+                   "malformed message from " << peer_name_ << ": " << body_name(body) << "." << names[k]
+                                             << "_values = " << declared[k]
+                                             << ", but no array frames follow the header");
+    arrays_from_fields(message);  // a peer without raw arrays: the repeated fields into frames
+  }
+  statistics_.bytes_received += received;
   statistics_.messages_received += 1;
   statistics_.exchange_seconds += clock.seconds();
   return message;
 }
 
-proto::Envelope Channel::expect(proto::Envelope::BodyCase body, std::chrono::milliseconds timeout) {
-  proto::Envelope message = receive(timeout);
+proto::Envelope Channel::receive(std::chrono::milliseconds timeout) {
+  CouplingMessage message = receive_message(timeout);
+  arrays_to_fields(message);
+  return std::move(message.envelope);
+}
+
+CouplingMessage Channel::expect(proto::Envelope::BodyCase body, std::chrono::milliseconds timeout) {
+  CouplingMessage received = receive_message(timeout);
+  const proto::Envelope& message = received.envelope;
   if (message.body_case() == proto::Envelope::kError) {
     std::ostringstream s;
     s << peer_name_ << " reported an error";
@@ -172,7 +226,7 @@ proto::Envelope Channel::expect(proto::Envelope::BodyCase body, std::chrono::mil
                                                                          << " from " << peer_name_
                                                                          << ", got "
                                                                          << body_name(message.body_case()));
-  return message;
+  return received;
 }
 
 }  // namespace lbmlsm

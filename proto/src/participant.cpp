@@ -22,10 +22,12 @@ void Participant::handshake(std::chrono::milliseconds timeout) {
   h->set_protocol_version(proto::PROTOCOL_VERSION_CURRENT);
   h->set_implementation(implementation_);
   for (const auto& c : capabilities_) h->add_capabilities(c);
+  h->add_capabilities("raw_arrays");
   h->set_pid(static_cast<std::int64_t>(::getpid()));
   channel_.send(hello);
   try {
-    channel_.expect(proto::Envelope::kWelcome, timeout);
+    // A coupler that does not know raw arrays leaves Welcome.raw_arrays false: repeated fields.
+    channel_.set_raw_arrays(channel_.expect(proto::Envelope::kWelcome, timeout).envelope.welcome().raw_arrays());
   } catch (const PeerTimeout&) {
     throw PeerTimeout("no answer from the coupler at " + channel_.endpoint() + " within " +
                       std::to_string(timeout.count() / 1000) + " s (is it running?)");
@@ -53,26 +55,27 @@ void Participant::send_ready(const proto::Ready& ready) {
   channel_.send(message);
 }
 
-proto::Envelope Participant::next_request() {
+CouplingMessage Participant::next_request() {
   const double wait_before = channel_.statistics().wait_seconds;
   const double exchange_before = channel_.statistics().exchange_seconds;
-  proto::Envelope request = channel_.receive(std::chrono::milliseconds(0));
+  CouplingMessage message = channel_.receive_message(std::chrono::milliseconds(0));
+  const proto::Envelope& request = message.envelope;
   last_wait_ = channel_.statistics().wait_seconds - wait_before;
   last_exchange_ = channel_.statistics().exchange_seconds - exchange_before;
   if (request.body_case() == proto::Envelope::kError) {
     throw Error("coupler reported an error: " + request.error().message());
   }
-  return request;
+  return message;
 }
 
-void Participant::send_reply(proto::Envelope& reply, proto::StepTiming* timing,
+void Participant::send_reply(CouplingMessage& reply, proto::StepTiming* timing,
                              double compute_seconds) {
   // The reply carries this step's own timings; its send time is counted in the next step.
   timing->set_compute_seconds(compute_seconds);
   timing->set_wait_seconds(last_wait_);
   timing->set_exchange_seconds(last_exchange_);
   const double exchange_before = channel_.statistics().exchange_seconds;
-  channel_.send(reply);
+  channel_.send(std::move(reply));
   const double send_seconds = channel_.statistics().exchange_seconds - exchange_before;
   totals_.set_compute_seconds(totals_.compute_seconds() + compute_seconds);
   totals_.set_wait_seconds(totals_.wait_seconds() + last_wait_);
@@ -99,9 +102,10 @@ void Participant::send_goodbye(std::int64_t steps) noexcept {
   }
 }
 
-std::optional<proto::Envelope> Participant::next_step(proto::Envelope::BodyCase body,
+std::optional<CouplingMessage> Participant::next_step(proto::Envelope::BodyCase body,
                                                      std::int64_t steps_done) {
-  proto::Envelope request = next_request();
+  CouplingMessage message = next_request();
+  const proto::Envelope& request = message.envelope;
   if (request.body_case() == proto::Envelope::kShutdown) {
     send_goodbye(steps_done);
     return std::nullopt;
@@ -116,26 +120,15 @@ std::optional<proto::Envelope> Participant::next_step(proto::Envelope::BodyCase 
   // A NaN/Inf input would silently turn the solver's state into garbage: refuse it here, once
   // for every participant, naming the value. (Array sizes are each solver's check: only it
   // knows its interface.)
-  if (body == proto::Envelope::kSolidStep) {
-    check_finite_input("solid_step.fluid_forces", request.solid_step().fluid_forces(), step);
-  } else {
-    check_finite_input("fluid_step.positions", request.fluid_step().positions(), step);
-    check_finite_input("fluid_step.velocities", request.fluid_step().velocities(), step);
-  }
-  return request;
+  const auto& names = array_field_names(body);
+  for (std::size_t k = 0; k < names.size(); ++k)
+    check_finite_input((body_name(body) + "." + names[k]).c_str(), message.arrays[k], step);
+  return message;
 }
 
-int first_non_finite_index(const google::protobuf::RepeatedField<double>& values) {
-  const double* v = values.data();
-  for (int i = 0; i < values.size(); ++i)
-    if (!std::isfinite(v[i])) return i;
-  return -1;
-}
-
-void check_finite_input(const char* field, const google::protobuf::RepeatedField<double>& values,
-                        std::int64_t step) {
-  const int i = first_non_finite_index(values);
-  LBMLSM_CHECK(i < 0, "protocol error: non-finite input " << field << "[" << i << "] = " << values[i]
+void check_finite_input(const char* field, const ArrayFrame& values, std::int64_t step) {
+  const long i = first_non_finite_index(values.data(), values.size());
+  LBMLSM_CHECK(i < 0, "protocol error: non-finite input " << field << "[" << i << "] = " << values.data()[i]
                                                           << " (interface node " << i / 3 << ", component "
                                                           << "xyz"[i % 3] << ") at step " << step);
 }

@@ -100,14 +100,15 @@ class PrescribedShell {
     return o;
   }
 
-  void fill_state(double t, proto::SolidState* state) const {
+  /// The interface nodes' positions and velocities at time t (two array frames).
+  void fill_state(double t, std::vector<ArrayFrame>& arrays) const {
     double s, ds;
     Eigen::Vector3d d, dd;
     motion(t, s, ds, d, dd);
-    state->mutable_positions()->Resize(static_cast<int>(3 * interface_.size()), 0.0);
-    state->mutable_velocities()->Resize(static_cast<int>(3 * interface_.size()), 0.0);
-    double* p = state->mutable_positions()->mutable_data();
-    double* u = state->mutable_velocities()->mutable_data();
+    arrays.emplace_back(3 * interface_.size());
+    arrays.emplace_back(3 * interface_.size());
+    double* p = arrays[0].data();
+    double* u = arrays[1].data();
     for (std::size_t k = 0; k < interface_.size(); ++k) {
       const auto i = static_cast<std::size_t>(interface_[k]);
       const Eigen::Vector3d x = position(i, s, d), v = velocity(i, ds, dd);
@@ -133,10 +134,10 @@ class PrescribedShell {
   proto::InterfaceNodes interface() const {
     proto::InterfaceNodes nodes;
     nodes.set_node_mass(mass_);
-    proto::SolidState initial;
-    fill_state(0.0, &initial);
-    *nodes.mutable_initial_positions() = initial.positions();
-    *nodes.mutable_initial_velocities() = initial.velocities();
+    std::vector<ArrayFrame> initial;
+    fill_state(0.0, initial);
+    nodes.mutable_initial_positions()->Add(initial[0].begin(), initial[0].end());
+    nodes.mutable_initial_velocities()->Add(initial[1].begin(), initial[1].end());
     for (auto id : interface_) {
       nodes.add_node_ids(id);
       for (int c = 0; c < 3; ++c) nodes.add_reference_positions(reference_[static_cast<std::size_t>(id)][c]);
@@ -165,17 +166,18 @@ int run(const std::string& endpoint, double connect_timeout_seconds) {
         *ready.mutable_solid_observables() = shell.observables(0.0);
         link.send_ready(ready);
         while (auto request = link.next_step(proto::Envelope::kSolidStep, step)) {
-          const auto& forces = request->solid_step().fluid_forces();
-          LBMLSM_CHECK(forces.empty() || forces.size() == static_cast<int>(3 * shell.interface_size()),
+          const proto::SolidStep& request_step = request->envelope.solid_step();
+          const ArrayFrame& forces = request->arrays[0];  // fluid_forces
+          LBMLSM_CHECK(forces.empty() || forces.size() == 3 * shell.interface_size(),
                        "protocol error: " << forces.size() << " force values for "
                                           << shell.interface_size() << " interface nodes");
           Stopwatch compute;
-          step = request->solid_step().step();
-          proto::Envelope reply;
-          proto::SolidState* state = reply.mutable_solid_state();
+          step = request_step.step();
+          CouplingMessage reply;
+          proto::SolidState* state = reply.envelope.mutable_solid_state();
           state->set_step(step);
-          if (shell.interface_size() > 0) shell.fill_state(static_cast<double>(step), state);
-          if (request->solid_step().want_observables())
+          shell.fill_state(static_cast<double>(step), reply.arrays);  // empty without interface nodes
+          if (request_step.want_observables())
             *state->mutable_observables() = shell.observables(static_cast<double>(step));
           link.send_reply(reply, state->mutable_timing(), compute.seconds());
         }

@@ -89,20 +89,12 @@ proto::SolidObservables solid_observables(const SolidModelSetup& model) {
 
 namespace {
 
-/// Copies the interface nodes' positions and velocities into the reply.
-void fill_interface_state(const SolidModelSetup& model, proto::SolidState* state) {
-  const auto& ids = model.interface_nodes;
+/// The interface nodes' positions and velocities, the reply's two array frames.
+void fill_interface_state(const SolidModelSetup& model, std::vector<ArrayFrame>& arrays) {
   const NodeArrays& x = model.solver->positions();
   const NodeArrays& v = model.solver->velocities();
-  state->mutable_positions()->Resize(static_cast<int>(3 * ids.size()), 0.0);
-  state->mutable_velocities()->Resize(static_cast<int>(3 * ids.size()), 0.0);
-  double* p = state->mutable_positions()->mutable_data();
-  double* u = state->mutable_velocities()->mutable_data();
-  for (std::size_t k = 0; k < ids.size(); ++k) {
-    const auto i = static_cast<std::size_t>(ids[k]);
-    p[3 * k] = x.x[i], p[3 * k + 1] = x.y[i], p[3 * k + 2] = x.z[i];
-    u[3 * k] = v.x[i], u[3 * k + 1] = v.y[i], u[3 * k + 2] = v.z[i];
-  }
+  arrays.push_back(gather_xyz(x.x, x.y, x.z, model.interface_nodes));
+  arrays.push_back(gather_xyz(v.x, v.y, v.z, model.interface_nodes));
 }
 
 /// One snapshot of the shell for ParaView: node positions, velocities and displacements.
@@ -212,27 +204,27 @@ int run_solid_participant(const std::string& endpoint, double connect_timeout_se
         NodeArrays& external = model.solver->external_forces();
         const auto& ids = model.interface_nodes;
         while (auto request = link.next_step(proto::Envelope::kSolidStep, step)) {
-          const proto::SolidStep& request_step = request->solid_step();
+          const proto::SolidStep& request_step = request->envelope.solid_step();
           Stopwatch compute;
-          const auto& forces = request_step.fluid_forces();
+          const ArrayFrame& forces = request->arrays[0];  // fluid_forces
           if (forces.size() > 0) {
-            LBMLSM_CHECK(forces.size() == static_cast<int>(3 * ids.size()),
+            LBMLSM_CHECK(forces.size() == 3 * ids.size(),
                          "protocol error: " << forces.size() << " fluid force values for "
                                             << ids.size() << " interface nodes (expected "
                                             << 3 * ids.size() << ")");
             for (std::size_t k = 0; k < ids.size(); ++k) {
               const auto i = static_cast<std::size_t>(ids[k]);
-              external.x[i] = forces[3 * k];
-              external.y[i] = forces[3 * k + 1];
-              external.z[i] = forces[3 * k + 2];
+              external.x[i] = forces.data()[3 * k];
+              external.y[i] = forces.data()[3 * k + 1];
+              external.z[i] = forces.data()[3 * k + 2];
             }
           }
           model.solver->advance();  // Eq. (11), `substeps` times
           step = request_step.step();
-          proto::Envelope reply;
-          proto::SolidState* state = reply.mutable_solid_state();
+          CouplingMessage reply;
+          proto::SolidState* state = reply.envelope.mutable_solid_state();
           state->set_step(step);
-          if (!ids.empty()) fill_interface_state(model, state);
+          fill_interface_state(model, reply.arrays);  // empty frames without interface nodes
           if (request_step.want_observables()) *state->mutable_observables() = solid_observables(model);
           // The state is written before the reply: when the coupler has the reply, the file is
           // complete.

@@ -15,6 +15,7 @@
 #include <zmq.hpp>
 
 #include "lbmlsm/common/check.hpp"
+#include "lbmlsm/common/coupling_message.hpp"
 #include "lbmlsm/proto/coupling.pb.h"
 
 namespace lbmlsm {
@@ -34,7 +35,7 @@ class PeerTimeout : public Error {
 /// Traffic and waiting totals of one channel, in seconds and bytes.
 struct ChannelStatistics {
   double wait_seconds = 0;      // blocked in receive()
-  double exchange_seconds = 0;  // serialising, sending, parsing
+  double exchange_seconds = 0;  // serialising, sending, parsing, converting arrays
   std::int64_t bytes_sent = 0;
   std::int64_t bytes_received = 0;
   std::int64_t messages_sent = 0;
@@ -56,19 +57,34 @@ class Channel {
   /// Renames the peer in error messages (the coupler learns the implementation from Hello).
   void set_peer_name(std::string name) { peer_name_ = std::move(name); }
 
-  /// Sends one envelope. On the coupler side a peer must have sent a message first.
-  void send(const proto::Envelope& message);
+  /// true: arrays are sent as raw frames after the header (negotiated in Hello/Welcome);
+  /// false (the default): in the Envelope's repeated double fields. Receiving accepts both.
+  void set_raw_arrays(bool raw) { raw_arrays_ = raw; }
+  bool raw_arrays() const { return raw_arrays_; }
 
-  /// Waits for the next envelope. Throws PeerGone when the peer disconnects, PeerTimeout when
-  /// `timeout` passes (a zero or negative timeout waits forever, still noticing disconnects).
+  /// Sends one message; its array frames are moved into ZeroMQ (no copy) when raw arrays are
+  /// on, copied into the repeated fields otherwise. A message whose `arrays` is empty sends the
+  /// repeated fields' values (converted to frames when raw). On the coupler side a peer must
+  /// have sent a message first.
+  void send(CouplingMessage message);
+  void send(const proto::Envelope& message) { send(CouplingMessage(message)); }
+
+  /// Waits for the next message. Throws PeerGone when the peer disconnects, PeerTimeout when
+  /// `timeout` passes (a zero or negative timeout waits forever, still noticing disconnects),
+  /// lbmlsm::Error for a malformed message (not an Envelope; array frames whose number or
+  /// byte length differ from what the header declares). The arrays of a step message are
+  /// always in `arrays` (in frame order), whichever way the peer sent them.
+  CouplingMessage receive_message(std::chrono::milliseconds timeout);
+  /// receive_message() with the arrays put back into the repeated fields (a copy): for
+  /// messages without arrays and for tests.
   proto::Envelope receive(std::chrono::milliseconds timeout);
 
   const ChannelStatistics& statistics() const { return statistics_; }
   const std::string& endpoint() const { return endpoint_; }
   const std::string& peer_name() const { return peer_name_; }
 
-  /// Receives an envelope and checks its body case, turning a peer's Error into lbmlsm::Error.
-  proto::Envelope expect(proto::Envelope::BodyCase body, std::chrono::milliseconds timeout);
+  /// Receives a message and checks its body case, turning a peer's Error into lbmlsm::Error.
+  CouplingMessage expect(proto::Envelope::BodyCase body, std::chrono::milliseconds timeout);
 
  private:
   void poll_monitor();
@@ -82,6 +98,7 @@ class Channel {
   std::string peer_identity_;  // coupler side: the ROUTER identity of the participant
   bool peer_connected_ = false;
   bool peer_gone_ = false;
+  bool raw_arrays_ = false;
   ChannelStatistics statistics_;
 };
 

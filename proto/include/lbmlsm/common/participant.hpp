@@ -17,7 +17,8 @@ namespace lbmlsm {
 
 class Participant {
  public:
-  /// Connects to the coupler at `endpoint` as `role`.
+  /// Connects to the coupler at `endpoint` as `role`. Hello lists `capabilities` and
+  /// "raw_arrays" (every C++ participant exchanges raw array frames when the coupler agrees).
   Participant(proto::Role role, const std::string& endpoint, std::string implementation,
               std::vector<std::string> capabilities);
 
@@ -33,17 +34,19 @@ class Participant {
 
   /// Waits for the next request (a step message or Shutdown). The time spent waiting is
   /// accounted as this step's wait time.
-  proto::Envelope next_request();
+  CouplingMessage next_request();
 
   /// Waits for the request of step `steps_done + 1` of kind `body` (solid_step or fluid_step).
   /// On Shutdown it answers Goodbye and returns std::nullopt; any other message, a request
   /// for another step, or a non-finite value in the request's arrays is a protocol error
-  /// (throws lbmlsm::Error naming both steps, or the field, index and node).
-  std::optional<proto::Envelope> next_step(proto::Envelope::BodyCase body, std::int64_t steps_done);
+  /// (throws lbmlsm::Error naming both steps, or the field, index and node). The request's
+  /// arrays are in `arrays`, in the order of coupling_message.hpp.
+  std::optional<CouplingMessage> next_step(proto::Envelope::BodyCase body, std::int64_t steps_done);
 
-  /// Sends a step reply. `timing` gets this step's wait and exchange seconds filled in, and
-  /// the totals are accumulated.
-  void send_reply(proto::Envelope& reply, proto::StepTiming* timing, double compute_seconds);
+  /// Sends a step reply (its arrays in `reply.arrays`, moved out). `timing` (inside the
+  /// reply's envelope) gets this step's wait and exchange seconds filled in, and the totals are
+  /// accumulated.
+  void send_reply(CouplingMessage& reply, proto::StepTiming* timing, double compute_seconds);
 
   /// Reports a fatal error to the coupler (best effort; never throws).
   void send_error(const std::string& message, std::int64_t step) noexcept;
@@ -79,14 +82,22 @@ int run_participant(const std::string& name, proto::Role role, const std::string
                     const std::function<int(Participant& link, const proto::Setup& setup,
                                             std::int64_t& steps_done)>& body);
 
-/// Index of the first NaN/Inf in `values`, or −1 when all are finite (one pass; the coupler's
-/// checks of exchanged arrays use it too).
-int first_non_finite_index(const google::protobuf::RepeatedField<double>& values);
-
 /// Throws lbmlsm::Error naming `field`, the index, interface node and component of the first
-/// NaN/Inf in a node-major 3n array received at `step`.
-void check_finite_input(const char* field, const google::protobuf::RepeatedField<double>& values,
-                        std::int64_t step);
+/// NaN/Inf in a node-major 3n array received at `step` (first_non_finite_index, one pass).
+void check_finite_input(const char* field, const ArrayFrame& values, std::int64_t step);
+
+/// Copies the interface nodes `ids` of a structure-of-arrays field into a node-major float64
+/// frame [x0,y0,z0,...] (3 ids.size() values).
+template <class Field, class Ids>
+ArrayFrame gather_xyz(const Field& x, const Field& y, const Field& z, const Ids& ids) {
+  ArrayFrame out(3 * ids.size());
+  double* d = out.data();
+  for (std::size_t k = 0; k < ids.size(); ++k) {
+    const auto i = static_cast<std::size_t>(ids[k]);
+    d[3 * k] = x[i], d[3 * k + 1] = y[i], d[3 * k + 2] = z[i];
+  }
+  return out;
+}
 
 /// Copies a structure-of-arrays field into a packed node-major float64 array [x0,y0,z0,...].
 template <class Field>
