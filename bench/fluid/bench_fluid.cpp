@@ -39,12 +39,13 @@ struct Options {
   int repetitions = 7;
   int reference_size = 32;
   double stream_gib = 1.0;
+  std::int64_t stream19_nodes = 0;  // > 0: only the 19-array stream over this many nodes
 };
 
 void print_help() {
   std::printf(
       "Usage: bench_fluid [--sizes N,N,...] [--repetitions R] [--reference-size N]\n"
-      "                   [--stream-gib G] [--help]\n\n"
+      "                   [--stream-gib G] [--stream19 NODES] [--help]\n\n"
       "Measures the fast D3Q19 kernel (lbmlsm::fluid::FastFluidLattice) on a fully fluid\n"
       "periodic N^3 box (default N = 128 and 256), lambda = lambda_B = -1, after a warm-up, as\n"
       "the median of R timed repetitions (default 7). Each repetition is preceded by one pass of\n"
@@ -53,6 +54,11 @@ void print_help() {
       "Prints\n"
       "  fluid N^3: <MLUPS> MLUPS, bandwidth <GB/s> GB/s, roofline fraction <MLUPS/(BW/304 B)>\n"
       "Then the reference kernel at --reference-size (default 32) for comparison.\n"
+      "--stream19 NODES: only the in-place stream over 19 padded arrays of NODES doubles each\n"
+      "(the 19 populations of NODES lattice nodes; 304 bytes per node and pass), median of R\n"
+      "passes after one warm-up pass. Prints\n"
+      "  stream19: <NODES> nodes x 19 arrays: bandwidth <GB/s> GB/s (min <>, max <>, <R> passes)\n"
+      "(scripts/lbmlsm bench coupled uses it for the fluid nodes' roofline).\n"
       "Threads: OpenMP (OMP_NUM_THREADS; set OMP_PROC_BIND=close OMP_PLACES=cores to pin).\n");
 }
 
@@ -88,6 +94,9 @@ Options parse(int argc, char** argv) {
     } else if (arg == "--reference-size") {
       o.reference_size = std::atoi(value().c_str());
       LBMLSM_CHECK(o.reference_size >= 0, "--reference-size must be >= 0 (0 = skip)");
+    } else if (arg == "--stream19") {
+      o.stream19_nodes = std::atoll(value().c_str());
+      LBMLSM_CHECK(o.stream19_nodes >= 1, "--stream19 needs a positive node count");
     } else if (arg == "--stream-gib") {
       o.stream_gib = std::atof(value().c_str());
       LBMLSM_CHECK(o.stream_gib > 0.0, "--stream-gib must be positive");
@@ -137,6 +146,50 @@ class Stream {
   std::unique_ptr<double[]> a_;
 };
 
+/// The same in-place stream over 19 arrays of `nodes` values, as the 19 populations of a D3Q19
+/// lattice in structure-of-arrays layout: a[k][i] = s·a[k][i] + t for every k at each i.
+/// The arrays are padded apart (a stride of a multiple of 4 KiB plus 192 bytes × k), because
+/// equal power-of-two strides put all 19 streams into the same cache sets and read several
+/// times slower.
+class Stream19 {
+ public:
+  explicit Stream19(std::int64_t nodes)
+      : n_(nodes), stride_((nodes + 511) / 512 * 512 + 24), a_(new double[static_cast<std::size_t>(19 * stride_)]) {
+    double* p = a_.get();
+    const std::int64_t n = n_, stride = stride_;
+#pragma omp parallel for schedule(static)
+    for (std::int64_t i = 0; i < n; ++i)
+      for (int k = 0; k < 19; ++k) p[k * stride + i] = 1.0;
+  }
+  /// One timed pass of enough sweeps to move ≥ 0.5 GB (a single sweep of a small lattice is
+  /// too short to time on a shared machine); returns GB/s, counting 19 × 2 × 8 = 304 bytes per
+  /// node and sweep.
+  double pass() {
+    double* p = a_.get();
+    const std::int64_t n = n_, stride = stride_;
+    constexpr std::int64_t kBlock = 1024;  // nodes per block: all 19 streams advance together
+    const double s = 0.999999, t = 1e-6;
+    const int sweeps = std::max(1, static_cast<int>(5e8 / (kBytesPerUpdate * static_cast<double>(n))));
+    const auto start = Clock::now();
+    for (int sweep = 0; sweep < sweeps; ++sweep) {
+#pragma omp parallel for schedule(static)
+      for (std::int64_t b = 0; b < n; b += kBlock) {
+        const std::int64_t end = std::min(n, b + kBlock);
+        for (int k = 0; k < 19; ++k) {
+          double* a = p + k * stride;
+          for (std::int64_t i = b; i < end; ++i) a[i] = s * a[i] + t;
+        }
+      }
+    }
+    const double dt = seconds_since(start);
+    return kBytesPerUpdate * static_cast<double>(n) * sweeps / dt / 1e9;
+  }
+
+ private:
+  std::int64_t n_, stride_;
+  std::unique_ptr<double[]> a_;
+};
+
 /// MLUPS of `steps` steps of `lattice`.
 double timed_steps(FluidLattice& lattice, int steps) {
   const auto start = Clock::now();
@@ -149,6 +202,18 @@ double timed_steps(FluidLattice& lattice, int steps) {
 int main(int argc, char** argv) {
   try {
     const Options options = parse(argc, argv);
+    if (options.stream19_nodes > 0) {
+      Stream19 stream(options.stream19_nodes);
+      stream.pass();  // warm-up
+      std::vector<double> bandwidths;
+      for (int r = 0; r < options.repetitions; ++r) bandwidths.push_back(stream.pass());
+      std::printf("stream19: %lld nodes x 19 arrays: bandwidth %.2f GB/s (min %.2f, max %.2f, %d passes, %d threads)\n",
+                  static_cast<long long>(options.stream19_nodes), median(bandwidths),
+                  *std::min_element(bandwidths.begin(), bandwidths.end()),
+                  *std::max_element(bandwidths.begin(), bandwidths.end()), options.repetitions,
+                  omp_get_max_threads());
+      return 0;
+    }
     const char* bind = std::getenv("OMP_PROC_BIND");
     std::printf("bench_fluid: %d OpenMP threads, OMP_PROC_BIND=%s, float64, D3Q19 AA pattern\n",
                 omp_get_max_threads(), bind != nullptr ? bind : "(unset)");

@@ -8,6 +8,7 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <sstream>
 
 #include <google/protobuf/text_format.h>
@@ -118,6 +119,14 @@ struct CoSimulation::Peer {
   double coupler_wait_seconds = 0;  // coupler blocked on this peer's replies
   std::string last_message = "none";  // for failure reports: what it last sent, and when
   Stopwatch since_last_message;
+
+  /// Adds one step reply's timing to `reported` (compute_parts summed per name).
+  void add_timing(const proto::StepTiming& t) {
+    reported.set_compute_seconds(reported.compute_seconds() + t.compute_seconds());
+    reported.set_exchange_seconds(reported.exchange_seconds() + t.exchange_seconds());
+    reported.set_wait_seconds(reported.wait_seconds() + t.wait_seconds());
+    for (const auto& [name, seconds] : t.compute_parts()) (*reported.mutable_compute_parts())[name] += seconds;
+  }
 
   bool has_capability(const std::string& name) const {
     return std::find(capabilities.begin(), capabilities.end(), name) != capabilities.end();
@@ -305,13 +314,14 @@ void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkp
   const proto::SolidState& state = state_message.envelope.solid_state();
   LBMLSM_CHECK(state.step() == step, "protocol error: solid answered step " << state.step()
                                                                            << " to a request for step " << step);
-  const auto& t = state.timing();
-  solid_->reported.set_compute_seconds(solid_->reported.compute_seconds() + t.compute_seconds());
-  solid_->reported.set_exchange_seconds(solid_->reported.exchange_seconds() + t.exchange_seconds());
-  solid_->reported.set_wait_seconds(solid_->reported.wait_seconds() + t.wait_seconds());
+  solid_->add_timing(state.timing());
   ArrayFrame& positions = state_message.arrays[0];
   ArrayFrame& velocities = state_message.arrays[1];
-  if (trace_) trace_->record_solid(step, sent_solid_step, state, positions, velocities, solid_->coupler_wait_seconds);
+  if (trace_) {
+    Stopwatch recording;
+    trace_->record_solid(step, sent_solid_step, state, positions, velocities, solid_->coupler_wait_seconds);
+    record_seconds_ += recording.seconds();
+  }
 
   const proto::FluidObservables* fluid_observables = nullptr;
   CouplingMessage forces_message;
@@ -323,8 +333,10 @@ void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkp
                                                << velocities.size() << " velocities for "
                                                << n3 / 3 << " interface nodes at step " << step);
     const auto& ids = solid_->ready.interface().node_ids();
+    Stopwatch checking;
     check_finite_array(positions, "position", solid_->process, step, ids);
     check_finite_array(velocities, "velocity", solid_->process, step, ids);
+    check_seconds_ += checking.seconds();
     // The solid's frames, forwarded as they came (no parsing, no re-serialising).
     CouplingMessage fluid_request;
     proto::FluidStep* fluid_step = fluid_request.envelope.mutable_fluid_step();
@@ -345,12 +357,15 @@ void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkp
     ArrayFrame& force_values = forces_message.arrays[0];
     LBMLSM_CHECK(force_values.size() == n3, "protocol error: fluid sent " << force_values.size()
                                                                           << " force values, expected " << n3);
+    checking.restart();
     check_finite_array(force_values, "force", fluid_->process, step, ids);
-    const auto& ft = forces.timing();
-    fluid_->reported.set_compute_seconds(fluid_->reported.compute_seconds() + ft.compute_seconds());
-    fluid_->reported.set_exchange_seconds(fluid_->reported.exchange_seconds() + ft.exchange_seconds());
-    fluid_->reported.set_wait_seconds(fluid_->reported.wait_seconds() + ft.wait_seconds());
-    if (trace_) trace_->record_fluid(step, sent_fluid_step, forces, force_values, fluid_->coupler_wait_seconds);
+    check_seconds_ += checking.seconds();
+    fluid_->add_timing(forces.timing());
+    if (trace_) {
+      Stopwatch recording;
+      trace_->record_fluid(step, sent_fluid_step, forces, force_values, fluid_->coupler_wait_seconds);
+      record_seconds_ += recording.seconds();
+    }
     // 3. Forces on the interface nodes go to the next LSM iteration.
     forces_ = std::move(force_values);
     fluid_observables = &forces.observables();
@@ -522,6 +537,14 @@ JsonObject CoSimulation::summary(const std::string& status, const std::string& e
         .set("exchange_seconds", peer->reported.exchange_seconds())
         .set("wait_seconds", peer->reported.wait_seconds())
         .set("coupler_wait_seconds", peer->coupler_wait_seconds);
+    if (peer->reported.compute_parts_size() > 0) {
+      // Sorted by name, so that summary.json does not depend on the map's order.
+      std::map<std::string, double> sorted(peer->reported.compute_parts().begin(),
+                                           peer->reported.compute_parts().end());
+      JsonObject parts;
+      for (const auto& [name, seconds] : sorted) parts.set(name, seconds);
+      t.set("compute_parts", parts);
+    }
     if (peer->channel) {
       const auto& st = peer->channel->statistics();
       t.set("bytes_to_peer", static_cast<long long>(st.bytes_sent))
@@ -535,7 +558,12 @@ JsonObject CoSimulation::summary(const std::string& status, const std::string& e
   for (const Peer* peer : {solid_.get(), fluid_.get()})
     if (peer && peer->channel) coupler_exchange += peer->channel->statistics().exchange_seconds;
   JsonObject coupler_timing;
-  coupler_timing.set("exchange_seconds", coupler_exchange);
+  // loop_seconds: the step loop alone (wall_seconds also holds the handshake and set-up);
+  // check_seconds: the NaN checks of the exchanged arrays; record_seconds: the trace hooks.
+  coupler_timing.set("exchange_seconds", coupler_exchange)
+      .set("check_seconds", check_seconds_)
+      .set("record_seconds", record_seconds_)
+      .set("loop_seconds", loop_seconds_);
   timing.set("coupler", coupler_timing);
   s.set("timing", timing);
   JsonObject plans;
@@ -653,6 +681,7 @@ int CoSimulation::run() {
     const int every = scenario.output().observables_every();
     const int checkpoint_every = scenario.output().checkpoint_every();
     stepping = true;
+    Stopwatch loop;
     for (std::int64_t step = restart_step_ + 1; step <= scenario.steps(); ++step) {
       if (g_stop_signal != 0) {
         throw Error("interrupted by signal " + std::to_string(g_stop_signal) + " after step " +
@@ -662,6 +691,7 @@ int CoSimulation::run() {
       advance(step, step % every == 0 || step == scenario.steps(), checkpoint);
       if (checkpoint) write_checkpoint(step);
       steps_done_ = step;
+      loop_seconds_ = loop.seconds();
       wall_seconds_ = wall.seconds();
       report_progress(step, false);
       // A running summary (no analysis), so that a killed coupler leaves one behind too.

@@ -82,6 +82,9 @@ class CoSimulation {
   double last_progress_ = 0;
   double last_summary_ = 0;
   double slowest_reply_seconds_ = 0;
+  double check_seconds_ = 0;   // NaN checks of the exchanged arrays
+  double record_seconds_ = 0;  // trace hooks (record_solid/record_fluid)
+  double loop_seconds_ = 0;    // the step loop so far
   static constexpr double kMinimumAutoStepTimeout = 30.0;
 };
 

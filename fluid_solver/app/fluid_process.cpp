@@ -158,12 +158,25 @@ FluidModel::FluidModel(const proto::Scenario& scenario, const proto::InterfaceNo
 
 void FluidModel::step(const double* positions, const double* velocities, double* forces) {
   last_report_ = coupling_->prepare_step(positions, velocities);
+  Stopwatch part;
   lattice_->step();
+  seconds_lattice_ = part.seconds();
+  part.restart();
   coupling_->spread_forces(forces);
+  seconds_eq16_ = part.seconds();
   last_force_.setZero();
   const Index n = coupling_->interface_node_count();
   for (Index i = 0; i < n; ++i)
     last_force_ += Eigen::Vector3d(forces[3 * i], forces[3 * i + 1], forces[3 * i + 2]);
+}
+
+void FluidModel::add_compute_parts(proto::StepTiming* timing) const {
+  auto& parts = *timing->mutable_compute_parts();
+  const CouplingStepReport& r = last_report_;
+  parts["classification"] = r.seconds_input + r.seconds_classify + r.seconds_geometry + r.seconds_lists;
+  parts["eq13"] = r.seconds_wall_velocity;
+  parts["lattice"] = seconds_lattice_;
+  parts["eq16"] = seconds_eq16_;
 }
 
 proto::FluidObservables FluidModel::observables() const {
@@ -367,6 +380,7 @@ int run_fluid_participant(const std::string& endpoint, double connect_timeout_se
           if (!s.checkpoint_file().empty())
             model.write_checkpoint(step, s.checkpoint_file(), positions.data(), velocities.data(),
                                    forces.data());
+          model.add_compute_parts(out->mutable_timing());
           link.send_reply(reply, out->mutable_timing(), compute.seconds());
           if (fields && step % fields_every == 0) model.write_fields(step, *fields);
         }

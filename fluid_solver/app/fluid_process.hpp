@@ -37,6 +37,10 @@ class FluidModel {
   /// One coupling step (Fig. 2): reclassify, v_b (Eq. 13), stream + bounce-back (Eq. 12),
   /// collide, forces (Eqs. 14–16) into `forces` (3n).
   void step(const double* positions, const double* velocities, double* forces);
+  /// The parts of the last step() in seconds (StepTiming.compute_parts): "classification"
+  /// (input, coverage, creation/destruction, geometry, link lists), "eq13" (wall velocities),
+  /// "lattice" (stream, bounce-back, collide), "eq16" (force spreading).
+  void add_compute_parts(proto::StepTiming* timing) const;
 
   proto::FluidObservables observables() const;
   /// One snapshot for ParaView: density, velocity and node type on the whole lattice.
@@ -62,6 +66,7 @@ class FluidModel {
   std::unique_ptr<FluidLattice> lattice_;
   std::unique_ptr<ShellCoupling> coupling_;
   CouplingStepReport last_report_;
+  double seconds_lattice_ = 0, seconds_eq16_ = 0;  // of the last step()
   Eigen::Vector3d last_force_ = Eigen::Vector3d::Zero();
   Index center_node_ = 0;
 };
