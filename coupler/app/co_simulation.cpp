@@ -308,8 +308,10 @@ void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkp
   const proto::SolidStep sent_solid_step = *solid_step;  // header only, for the trace
   solid_->send(std::move(request));
   Stopwatch waited;
+  double blocked_before = solid_->channel->statistics().wait_seconds;
   CouplingMessage state_message = solid_->receive(proto::Envelope::kSolidState, reply_timeout);
-  solid_->coupler_wait_seconds += waited.seconds();
+  // Blocked time only: the parsing of the reply is the channel's exchange time.
+  solid_->coupler_wait_seconds += solid_->channel->statistics().wait_seconds - blocked_before;
   slowest_reply_seconds_ = std::max(slowest_reply_seconds_, waited.seconds());
   const proto::SolidState& state = state_message.envelope.solid_state();
   LBMLSM_CHECK(state.step() == step, "protocol error: solid answered step " << state.step()
@@ -348,8 +350,9 @@ void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkp
     fluid_request.arrays.push_back(std::move(velocities));
     fluid_->send(std::move(fluid_request));
     waited.restart();
+    blocked_before = fluid_->channel->statistics().wait_seconds;
     forces_message = fluid_->receive(proto::Envelope::kFluidForces, reply_timeout);
-    fluid_->coupler_wait_seconds += waited.seconds();
+    fluid_->coupler_wait_seconds += fluid_->channel->statistics().wait_seconds - blocked_before;
     slowest_reply_seconds_ = std::max(slowest_reply_seconds_, waited.seconds());
     const proto::FluidForces& forces = forces_message.envelope.fluid_forces();
     LBMLSM_CHECK(forces.step() == step, "protocol error: fluid answered step " << forces.step()
@@ -563,7 +566,8 @@ JsonObject CoSimulation::summary(const std::string& status, const std::string& e
   coupler_timing.set("exchange_seconds", coupler_exchange)
       .set("check_seconds", check_seconds_)
       .set("record_seconds", record_seconds_)
-      .set("loop_seconds", loop_seconds_);
+      .set("loop_seconds", loop_seconds_)
+      .set("loop_exchange_seconds", coupler_exchange - exchange_before_loop_);
   timing.set("coupler", coupler_timing);
   s.set("timing", timing);
   JsonObject plans;
@@ -681,6 +685,8 @@ int CoSimulation::run() {
     const int every = scenario.output().observables_every();
     const int checkpoint_every = scenario.output().checkpoint_every();
     stepping = true;
+    for (const Peer* peer : {solid_.get(), fluid_.get()})
+      if (peer) exchange_before_loop_ += peer->channel->statistics().exchange_seconds;
     Stopwatch loop;
     for (std::int64_t step = restart_step_ + 1; step <= scenario.steps(); ++step) {
       if (g_stop_signal != 0) {

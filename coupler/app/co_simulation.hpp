@@ -85,6 +85,7 @@ class CoSimulation {
   double check_seconds_ = 0;   // NaN checks of the exchanged arrays
   double record_seconds_ = 0;  // trace hooks (record_solid/record_fluid)
   double loop_seconds_ = 0;    // the step loop so far
+  double exchange_before_loop_ = 0;  // the channels' exchange seconds of the handshake and set-up
   static constexpr double kMinimumAutoStepTimeout = 30.0;
 };
 

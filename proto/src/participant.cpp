@@ -70,16 +70,18 @@ CouplingMessage Participant::next_request() {
 
 void Participant::send_reply(CouplingMessage& reply, proto::StepTiming* timing,
                              double compute_seconds) {
-  // The reply carries this step's own timings; its send time is counted in the next step.
+  // The reply carries this step's own timings; its send time is not known before it is sent,
+  // so it is counted in the next step's exchange (the last one only in Goodbye's totals).
+  const double exchange = last_exchange_ + unreported_send_seconds_;
   timing->set_compute_seconds(compute_seconds);
   timing->set_wait_seconds(last_wait_);
-  timing->set_exchange_seconds(last_exchange_);
+  timing->set_exchange_seconds(exchange);
   const double exchange_before = channel_.statistics().exchange_seconds;
   channel_.send(std::move(reply));
-  const double send_seconds = channel_.statistics().exchange_seconds - exchange_before;
+  unreported_send_seconds_ = channel_.statistics().exchange_seconds - exchange_before;
   totals_.set_compute_seconds(totals_.compute_seconds() + compute_seconds);
   totals_.set_wait_seconds(totals_.wait_seconds() + last_wait_);
-  totals_.set_exchange_seconds(totals_.exchange_seconds() + last_exchange_ + send_seconds);
+  totals_.set_exchange_seconds(totals_.exchange_seconds() + exchange);
 }
 
 void Participant::send_error(const std::string& message, std::int64_t step) noexcept {
@@ -96,6 +98,7 @@ void Participant::send_goodbye(std::int64_t steps) noexcept {
   try {
     proto::Envelope g;
     *g.mutable_goodbye()->mutable_totals() = totals_;
+    g.mutable_goodbye()->mutable_totals()->set_exchange_seconds(totals_.exchange_seconds() + unreported_send_seconds_);
     g.mutable_goodbye()->set_steps(steps);
     channel_.send(g);
   } catch (...) {

@@ -65,6 +65,7 @@ class Participant {
   proto::StepTiming totals_;
   double last_wait_ = 0;
   double last_exchange_ = 0;
+  double unreported_send_seconds_ = 0;  // the last reply's send time, in the next step's timing
 };
 
 /// The command-line contract every participant executable honours, because the launcher relies
