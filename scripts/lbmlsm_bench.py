@@ -175,7 +175,7 @@ def main(argv, executable, repo):
         roofline = nodes * 19 * 2 * 8 / (bandwidth * 1e9)
         print(f"19-array in-place bandwidth {bandwidth:.2f} GB/s (medians of {len(bandwidths)} x "
               f"{args.stream_passes} passes: {', '.join(f'{b:.2f}' for b in all_medians)}); "
-              f"fluid nodes {nodes}: roofline {ms(roofline):.3f} ms (304 B per node update)")
+              f"fluid nodes {nodes}: roofline {ms(roofline):.4g} ms (304 B per node update)")
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"steps": steps, "parts_seconds": parts, "fluid_parts_seconds": fluid_parts,
@@ -183,7 +183,7 @@ def main(argv, executable, repo):
                        "roofline_seconds": roofline, "load_before": load_before,
                        "load_after": load_after}, f, indent=1)
     if roofline:
-        print(f"coupled step: {ms(parts['whole']):.3f} ms per step; roofline {ms(roofline):.3f} ms; "
+        print(f"coupled step: {ms(parts['whole']):.3f} ms per step; roofline {ms(roofline):.4g} ms; "
               f"ratio {parts['whole'] / roofline:.1f}")
     else:
         print(f"coupled step: {ms(parts['whole']):.3f} ms per step; roofline n/a ms; ratio n/a")
