@@ -25,6 +25,10 @@ The cases (docs/protocol.md, "Conformance", is the normative list):
     coupler-gone     the coupler closes its socket while the participant waits for a step ->
                      exit 3 within the heartbeat timeout (5 s) + 5 s, with a message
 
+A participant whose Hello lists "raw_arrays" gets Welcome{raw_arrays: true}, and every case
+then sends and expects the step arrays as raw frames (docs/protocol.md, "Raw array frames"): the
+array-size and non-finite cases reach it in frames; malformed frames in a reply fail the case.
+
 A case judges only what it names; getting there (e.g. the set-up before a step case) must work,
 otherwise the case fails saying where it got stuck. The fluid is given the interface of a shell
 at rest (the prescribed solid's node rule, lbmlsm_client.shell).
@@ -53,6 +57,10 @@ DEFAULT_SCENES = {"solid": os.path.join(REPO, "scenarios", "breathing_filled.tex
                   "fluid": os.path.join(REPO, "scenarios", "rigid_cavity.textproto")}
 # Small enough that every case's set-up takes a fraction of a second; --set overrides it.
 DEFAULT_FRAGMENT = "shell { middle_radius: 8 thickness: 3 }"
+
+# The array fields of the step messages, in raw-frame order (docs/protocol.md, Raw array frames).
+ARRAY_FIELDS = {"solid_step": ["fluid_forces"], "solid_state": ["positions", "velocities"],
+                "fluid_step": ["positions", "velocities"], "fluid_forces": ["forces"]}
 
 CONNECT_SECONDS = 30    # process start -> Hello (interpreters and libraries load first)
 SETUP_SECONDS = 120     # Setup -> Ready (the participant builds its model)
@@ -84,6 +92,8 @@ class Session:
         self.socket.setsockopt(zmq.HEARTBEAT_TTL, HEARTBEAT_TIMEOUT_MS)
         self.socket.bind(self.endpoint)
         self.identity = None
+        self.raw = False  # raw array frames negotiated (Hello capability, Welcome.raw_arrays)
+        self.raw_requested = False
         self.command = list(command) + ["--coupler", self.endpoint]
         self.log = open(self.log_path, "w")
         self.log.write("$ " + " ".join(shlex.quote(w) for w in self.command) + "\n")
@@ -99,8 +109,18 @@ class Session:
 
     # --- messages ---------------------------------------------------------------------------
     def send(self, **body):
+        message = envelope(**body)
+        frames = []
+        kind = body_name(message)
+        if self.raw and kind in ARRAY_FIELDS:
+            inner = getattr(message, kind)
+            for field in ARRAY_FIELDS[kind]:
+                values = np.asarray(getattr(inner, field), dtype="<f8")
+                frames.append(values.tobytes())
+                setattr(inner, field + "_values", len(values))
+                inner.ClearField(field)
         try:
-            self.socket.send_multipart([self.identity, envelope(**body).SerializeToString()])
+            self.socket.send_multipart([self.identity, message.SerializeToString()] + frames)
         except zmq.ZMQError as e:
             raise CaseFailure(f"cannot send {next(iter(body))}: the participant has "
                               f"disconnected ({e})") from None
@@ -115,10 +135,11 @@ class Session:
                     self.identity = frames[0]
                 message = coupling_pb2.Envelope()
                 try:
-                    message.ParseFromString(frames[-1])
+                    message.ParseFromString(frames[1])
                 except Exception:  # noqa: BLE001 -- any decode failure is the same verdict
-                    raise CaseFailure(f"sent {len(frames[-1])} bytes that are not an Envelope "
+                    raise CaseFailure(f"sent {len(frames[1])} bytes that are not an Envelope "
                                       f"while the coupler waited for {waiting_for}") from None
+                self.arrays_from_frames(message, frames[2:])
                 return message
             code = self.process.poll()
             if code is not None:
@@ -126,6 +147,29 @@ class Session:
                                   f"waited for {waiting_for}{self.last_words()}")
             if time.monotonic() > deadline:
                 raise CaseFailure(f"no {waiting_for} within {timeout:g} s")
+
+    def arrays_from_frames(self, message, frames):
+        """Puts raw array frames into the repeated fields (so the cases read one form), after
+        checking them against the header's counts."""
+        kind = body_name(message)
+        if not frames and not (self.raw and kind in ARRAY_FIELDS):
+            return
+        fields = ARRAY_FIELDS.get(kind, [])
+        if not self.raw:
+            raise CaseFailure(f"sent {kind} with {len(frames)} raw frames, but raw arrays were "
+                              "not negotiated (Welcome.raw_arrays = false)")
+        if len(frames) != len(fields):
+            raise CaseFailure(f"sent {kind} with {len(frames)} array frames after the header, "
+                              f"expected {len(fields)} ({', '.join(fields)})")
+        inner = getattr(message, kind)
+        for field, frame in zip(fields, frames):
+            count = getattr(inner, field + "_values")
+            if len(frame) != 8 * count:
+                raise CaseFailure(f"sent {kind}.{field} as a frame of {len(frame)} bytes, but "
+                                  f"{field}_values = {count} (8 bytes each)")
+            if len(getattr(inner, field)) > 0:
+                raise CaseFailure(f"sent {kind}.{field} both as a raw frame and a repeated field")
+            getattr(inner, field).extend(np.frombuffer(frame, dtype="<f8").tolist())
 
     def expect(self, kind, timeout, waiting_for=None):
         message = self.receive(timeout, waiting_for or kind)
@@ -194,12 +238,16 @@ class Context:
 
 # --- steps shared by the cases ----------------------------------------------------------------
 def hello(session):
-    return session.expect("hello", CONNECT_SECONDS, "Hello (the first message)")
+    h = session.expect("hello", CONNECT_SECONDS, "Hello (the first message)")
+    session.raw_requested = "raw_arrays" in h.capabilities
+    return h
 
 
 def welcome(session):
     session.send(welcome=coupling_pb2.Welcome(protocol_version=PROTOCOL_VERSION,
-                                              run_id="conformance"))
+                                              run_id="conformance",
+                                              raw_arrays=session.raw_requested))
+    session.raw = session.raw_requested
 
 
 def set_up(session, ctx):
@@ -271,7 +319,8 @@ def case_handshake(session, ctx):
                           "'NAME VERSION'")
     welcome(session)
     return (f"{role_name(h.role)}, version {h.protocol_version}, '{h.implementation}', "
-            f"capabilities [{', '.join(h.capabilities)}]")
+            f"capabilities [{', '.join(h.capabilities)}]"
+            + ("; arrays as raw frames" if session.raw else ""))
 
 
 def case_version_refusal(session, ctx):
