@@ -5,6 +5,8 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstring>
+#include <vector>
 
 #include "lbmlsm/common/channel.hpp"
 #include "lbmlsm/common/stopwatch.hpp"
@@ -100,5 +102,52 @@ TEST(Channel, UnexpectedMessageIsAProtocolError) {
     FAIL() << "no error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("expected ready"), std::string::npos) << e.what();
+  }
+}
+
+// Raw array frames (docs/protocol.md, "Raw array frames"): the same bits arrive whichever form
+// each end sends, and a raw frame is counted at its byte size (8 per value, the header aside).
+TEST(Channel, RawFramesAndRepeatedFieldsCarryTheSameBits) {
+  Channel coupler(Channel::Side::kCoupler, endpoint("raw"), "solid_solver");
+  Channel participant(Channel::Side::kParticipant, endpoint("raw"), "coupler");
+  participant.send(hello());
+  ASSERT_EQ(coupler.receive(5s).body_case(), proto::Envelope::kHello);
+  // Values a decimal or float32 round trip would change; 3000 of them (> ZeroMQ's in-place size).
+  std::vector<double> values(3000);
+  for (std::size_t i = 0; i < values.size(); ++i) values[i] = (i % 2 ? -1.0 : 1.0) / static_cast<double>(i + 3);
+  values[0] = -0.0;
+  values[1] = 5e-324;
+  for (const bool coupler_raw : {true, false}) {
+    for (const bool participant_raw : {true, false}) {
+      coupler.set_raw_arrays(coupler_raw);
+      participant.set_raw_arrays(participant_raw);
+      CouplingMessage step;
+      step.envelope.mutable_fluid_step()->set_step(3);
+      step.arrays.emplace_back(values.data(), values.size());
+      step.arrays.emplace_back(values.data() + 1, values.size() - 1);
+      const std::int64_t sent_before = coupler.statistics().bytes_sent;
+      coupler.send(std::move(step));
+      if (coupler_raw) {
+        // The header is a few bytes; the frames are exactly 8 bytes per value.
+        EXPECT_LT(coupler.statistics().bytes_sent - sent_before - 8 * (2 * 3000 - 1), 64);
+      }
+      const CouplingMessage received = participant.receive_message(5s);
+      ASSERT_EQ(received.arrays.size(), 2u);
+      EXPECT_EQ(received.envelope.fluid_step().positions_size(), 0) << "arrays are moved into frames";
+      ASSERT_EQ(received.arrays[0].size(), values.size());
+      ASSERT_EQ(received.arrays[1].size(), values.size() - 1);
+      EXPECT_EQ(std::memcmp(received.arrays[0].data(), values.data(), 8 * values.size()), 0);
+      EXPECT_EQ(std::memcmp(received.arrays[1].data(), values.data() + 1, 8 * (values.size() - 1)), 0);
+      // And back: the reply's frame reaches the coupler with the same bits.
+      CouplingMessage reply;
+      reply.envelope.mutable_fluid_forces()->set_step(3);
+      reply.arrays.push_back(ArrayFrame(received.arrays[1].data(), received.arrays[1].size()));
+      participant.send(std::move(reply));
+      const CouplingMessage back = coupler.expect(proto::Envelope::kFluidForces, 5s);
+      ASSERT_EQ(back.arrays.size(), 1u);
+      ASSERT_EQ(back.arrays[0].size(), values.size() - 1);
+      EXPECT_EQ(std::memcmp(back.arrays[0].data(), values.data() + 1, 8 * (values.size() - 1)), 0)
+          << "coupler raw " << coupler_raw << ", participant raw " << participant_raw;
+    }
   }
 }
