@@ -19,6 +19,7 @@ foreach(script
     test_render_snapshot.py
     test_raw_frames.py
     test_bench_coupled.py
+    test_moving_capsule.py
     )
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME integration.${name}
