@@ -36,6 +36,10 @@ class FluidModel {
   /// @throws lbmlsm::Error (check_inside_box()) if an interface LSM node is within one node of a
   ///         face of the box: the run stops at that step instead of wrapping the fluid around.
   void step(const double* positions, const double* velocities, double* forces);
+  /// The parts of the last step() in seconds (StepTiming.compute_parts): "classification"
+  /// (input, coverage, creation/destruction, geometry, link lists), "eq13" (wall velocities),
+  /// "lattice" (stream, bounce-back, collide), "eq16" (force spreading).
+  void add_compute_parts(proto::StepTiming* timing) const;
 
   proto::FluidObservables observables() const;
   /// One snapshot for ParaView: density, velocity and node type on the whole lattice.
@@ -61,6 +65,7 @@ class FluidModel {
   std::unique_ptr<FluidLattice> lattice_;
   std::unique_ptr<ShellCoupling> coupling_;
   CouplingStepReport last_report_;
+  double seconds_lattice_ = 0, seconds_eq16_ = 0;  // of the last step()
   Eigen::Vector3d last_force_ = Eigen::Vector3d::Zero();
   /// Mean interface position (index order).
   Eigen::Vector3d centroid(const double* positions) const;

@@ -17,6 +17,8 @@ foreach(script
     test_protocol_page.py
     test_convergence_study.py
     test_render_snapshot.py
+    test_raw_frames.py
+    test_bench_coupled.py
     test_moving_capsule.py
     )
   get_filename_component(name ${script} NAME_WE)
