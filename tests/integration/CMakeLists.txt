@@ -17,6 +17,9 @@ foreach(script
     test_protocol_page.py
     test_convergence_study.py
     test_render_snapshot.py
+    test_raw_frames.py
+    test_bench_coupled.py
+    test_moving_capsule.py
     test_bad_input.py
     test_guards.py
     )
