@@ -38,10 +38,10 @@ class FluidGuards(unittest.TestCase):
         self.assertEqual(r.stderr.count("warning: Mach number"), 1)
 
     def test_impulsive_fast_wall_stops_naming_the_density_and_node(self):
-        # The rigid shell starts at v = 0.22 (Mach 0.38, accepted) into fluid at rest: the
+        # The rigid shell starts at v = 0.22 (Mach 0.38, accepted) into fluid set at rest: the
         # compression drives the density negative within 10 steps (measured: step 8).
         r = run("neg-density", CAVITY, "steps: 30 shell { prescribed { kind: TRANSLATION "
-                "velocity { x: 0.22 } } } fluid { initial_density_perturbation: 0 "
+                "velocity { x: 0.22 } } } fluid { initial_velocity { x: 0 } initial_density_perturbation: 0 "
                 "shear_viscosity: 0.005 bulk_viscosity: 0.005 }")
         self.assertNotEqual(r.returncode, 0)
         self.assertIn("fluid guard: negative density rho = -", r.stderr)
