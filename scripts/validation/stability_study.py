@@ -30,23 +30,41 @@ import time
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 C_F = 3 ** -0.5
 
-# Guards and refusals by the words their messages contain (docs/stability.md lists them).
+# Guards by the text that follows "fluid guard: " / "solid guard: " (docs/stability.md lists them),
+# then refusals and other stops by words of their messages. The guard prefix is matched first: a
+# guard's message also names the scene field to change, which may contain another keyword.
+GUARD_PREFIXES = [
+    ("fluid guard: non-finite", "fluid non-finite values"),
+    ("fluid guard: negative density", "fluid negative density"),
+    ("fluid guard: Mach", "fluid Mach number"),
+    ("fluid guard: fluid mass drift", "fluid mass balance"),
+    ("solid guard: wall speed", "solid wall speed (Mach)"),
+    ("solid guard: non-finite", "solid non-finite values"),
+    ("solid guard: spring strain", "spring strain"),
+    ("solid guard: the shell's energy", "solid energy"),
+]
 GUARD_WORDS = [
-    ("Mach", "fluid Mach number"),
-    ("density", "fluid density"),
-    ("mass drift", "fluid mass balance"),
-    ("mass balance", "fluid mass balance"),
-    ("strain", "spring strain"),
-    ("energy", "solid energy"),
     ("crossed the wall", "wall crossing"),
-    ("wall", "wall"),
     ("time step unstable", "LSM stable time step"),
     ("substeps", "LSM stable time step"),
-    ("leave the box", "fluid box"),
+    ("leaves the fluid box", "fluid box"),
+    ("Mach", "Mach limit"),
+    ("wall", "wall"),
     ("box", "fluid box"),
     ("non-finite", "non-finite values"),
     ("NaN", "non-finite values"),
+    ("allowed", "scene range check"),
 ]
+
+
+def guard_of(text):
+    for prefix, name in GUARD_PREFIXES:
+        if prefix in text:
+            return name, prefix
+    for word, name in GUARD_WORDS:
+        if word in text:
+            return name, word
+    return "", ""
 
 
 def cases(R, h):
@@ -113,10 +131,9 @@ def classify(result, summary):
     if result.returncode == 0 and status in (None, "completed"):
         return "stable", "", ""
     steps = summary.get("steps", 0) if summary else 0
-    guard = next((name for word, name in GUARD_WORDS if word in text), "")
+    guard, key = guard_of(text)
     lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
-    message = next((ln for ln in lines if any(w in ln for w, _ in GUARD_WORDS)),
-                   lines[-1] if lines else "")
+    message = next((ln for ln in lines if key and key in ln), lines[-1] if lines else "")
     if not summary or steps == 0:
         return ("refused" if guard else "failed"), guard, message
     return ("stopped" if guard else "failed"), guard, message
