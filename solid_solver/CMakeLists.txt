@@ -9,6 +9,7 @@ add_library(lbmlsm_solid
   src/lattice_spring_solver.cpp
   src/time_step_stability.cpp
   src/equivalent_strain.cpp
+  src/surface_correction.cpp
 )
 add_library(lbmlsm::solid ALIAS lbmlsm_solid)
 target_include_directories(lbmlsm_solid PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

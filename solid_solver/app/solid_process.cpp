@@ -1,5 +1,6 @@
 #include "solid_process.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -14,6 +15,7 @@
 #include "lbmlsm/solid/equivalent_strain.hpp"
 #include "lbmlsm/solid/shell_lattice.hpp"
 #include "lbmlsm/solid/spring_network.hpp"
+#include "lbmlsm/solid/surface_correction.hpp"
 
 namespace lbmlsm::solid {
 
@@ -29,6 +31,18 @@ SolidModelSetup build_solid_model(const proto::Scenario& scenario, bool fluid_pr
   LBMLSM_CHECK(!sites.empty(), "shell with R = " << shell.middle_radius() << ", h = "
                                                  << shell.thickness() << " contains no lattice node");
   SpringNetwork network(sites, model.reference_center, shell.young_modulus(), shell.density());
+  switch (shell.surface_correction()) {
+    case proto::Shell::NONE:
+      break;
+    case proto::Shell::MEMBRANE:  // surface_correction.hpp: the derivation
+      network.set_stiffness_scales(membrane_stiffness_scales(network, model.reference_center));
+      break;
+    default:
+      throw SceneFieldError({"shell", "surface_correction"},
+                            "shell.surface_correction = " +
+                                std::to_string(static_cast<int>(shell.surface_correction())) +
+                                " is not implemented by solid_solver (NONE, MEMBRANE)");
+  }
   try {
     model.stability = check_stability(network, shell.substeps(), 1.0);
   } catch (const Error& e) {
@@ -66,12 +80,19 @@ proto::SolverPlan solid_plan(const SolidModelSetup& model) {
   plan.set_stability_limit_time_step(model.stability.stability_limit_dt);
   // 4 NodeArrays of state + reference + external force (3 doubles each) + 18 int32 neighbours.
   const std::int64_t n = plan.node_count();
-  plan.set_memory_bytes(n * (6 * 3 * 8 + 18 * 4));
+  // (+ 2 doubles per node for the surface correction's scales and half constants).
+  const bool scaled = !network.stiffness_scales().empty();
+  plan.set_memory_bytes(n * (6 * 3 * 8 + 18 * 4 + (scaled ? 16 : 0)));
   std::ostringstream s;
   s << "lattice spring shell: " << n << " nodes, " << plan.bond_count() << " springs (k = "
     << network.spring_constant() << ", M = " << network.node_mass() << "), omega_max = "
     << model.stability.omega_max << ", " << plan.substeps() << " LSM substeps of dt = "
     << plan.time_step() << " (stability limit " << plan.stability_limit_time_step() << ")";
+  if (scaled) {
+    const auto& sc = network.stiffness_scales();
+    const auto [lo, hi] = std::minmax_element(sc.begin(), sc.end());
+    s << ", membrane surface correction (node scales " << *lo << " ... " << *hi << ")";
+  }
   if (!model.interface_nodes.empty()) s << ", " << model.interface_nodes.size() << " interface nodes";
   plan.set_description(s.str());
   return plan;

@@ -199,6 +199,20 @@ SpringNetwork::SpringNetwork(const std::vector<Eigen::Vector3i>& sites,
   }
 }
 
+void SpringNetwork::set_stiffness_scales(const std::vector<double>& scales) {
+  LBMLSM_CHECK(scales.size() == node_count_, "spring network: " << scales.size()
+                                                                << " stiffness scales for "
+                                                                << node_count_ << " nodes");
+  half_constants_.resize(node_count_);
+  for (std::size_t i = 0; i < node_count_; ++i) {
+    LBMLSM_CHECK(std::isfinite(scales[i]) && scales[i] > 0.0 && scales[i] < 1e6,
+                 "spring network: stiffness scale " << scales[i] << " of node " << i
+                                                    << " must be positive, finite and below 1e6");
+    half_constants_[i] = 0.5 * spring_constant_ * scales[i];
+  }
+  scales_ = scales;
+}
+
 int SpringNetwork::coordination(std::size_t node) const {
   int c = 0;
   for (int s = 0; s < kSlots; ++s) c += neighbour(node, s) != static_cast<std::int32_t>(node);
@@ -217,6 +231,7 @@ void SpringNetwork::reference_spring_forces(const NodeArrays& positions, NodeArr
   double* fy = forces.y.data();
   double* fz = forces.z.data();
   const double k = spring_constant_;
+  const double* kh = half_constants_.empty() ? nullptr : half_constants_.data();
   const std::size_t n = node_count_;
   const bool parallel = n >= SpringNetwork::kMinParallelNodes;
   const Index blocks = static_cast<Index>((n + kForceBlock - 1) / kForceBlock);
@@ -245,8 +260,10 @@ void SpringNetwork::reference_spring_forces(const NodeArrays& positions, NodeArr
         const double dy = py[j] - py[i0 + l];
         const double dz = pz[j] - pz[i0 + l];
         const double r2 = dx * dx + dy * dy + dz * dz + kTinySquaredLength;
-        // Eq. (9): k (|r| − r0)/|r| times the bond vector, pulling i towards j when stretched.
-        const double c = k * (1.0 - r0 / std::sqrt(r2));
+        // Eq. (9): k (|r| − r0)/|r| times the bond vector, pulling i towards j when stretched
+        // (k_ij = k s_i/2 + k s_j/2 with stiffness scales, the same bits from both ends).
+        const double kb = kh != nullptr ? kh[i0 + l] + kh[j] : k;
+        const double c = kb * (1.0 - r0 / std::sqrt(r2));
         sx[l] += c * dx;
         sy[l] += c * dy;
         sz[l] += c * dz;
@@ -275,7 +292,7 @@ double SpringNetwork::elastic_energy(const NodeArrays& positions) const {
       const double dy = positions.y[j] - positions.y[i];
       const double dz = positions.z[j] - positions.z[i];
       const double stretch = std::sqrt(dx * dx + dy * dy + dz * dz) - kRestLength[s];
-      e += half_k * stretch * stretch;
+      e += (half_constants_.empty() ? half_k : 0.5 * bond_constant(i, s)) * stretch * stretch;
     }
     return e;
   });
@@ -293,7 +310,7 @@ Eigen::Matrix3d SpringNetwork::node_stress(const NodeArrays& positions, std::siz
     const Eigen::Vector3d d = Eigen::Vector3d(positions.x[j], positions.y[j], positions.z[j]) - xi;
     const double r = d.norm();
     // Tension k(|r| − r0) along the bond; half of each bond's virial belongs to each end.
-    sigma += 0.5 * spring_constant_ * (r - kRestLength[s]) / r * (d * d.transpose());
+    sigma += 0.5 * bond_constant(node, s) * (r - kRestLength[s]) / r * (d * d.transpose());
   }
   return sigma;  // node volume Δx³ = 1
 }
@@ -312,6 +329,8 @@ void SpringNetwork::dynamical_matrix_kernel(const NodeArrays& u, NodeArrays& out
   std::array<Eigen::Vector3d, kSlots> unit;
   for (int s = 0; s < kSlots; ++s) unit[s] = kSlotOffsets[s].cast<double>().normalized();
   const double k_over_m = spring_constant_ / node_mass_;
+  const double* kh = half_constants_.empty() ? nullptr : half_constants_.data();
+  const double inv_k = 1.0 / spring_constant_;
   const std::size_t n = node_count_;
   const bool parallel = n >= SpringNetwork::kMinParallelNodes;
   const Index blocks = static_cast<Index>((n + kForceBlock - 1) / kForceBlock);
@@ -329,8 +348,9 @@ void SpringNetwork::dynamical_matrix_kernel(const NodeArrays& u, NodeArrays& out
 #pragma omp simd
       for (std::size_t l = 0; l < len; ++l) {
         const std::int32_t j = nb[l];
-        const double proj =
+        double proj =
             nx * (u.x[i0 + l] - u.x[j]) + ny * (u.y[i0 + l] - u.y[j]) + nz * (u.z[i0 + l] - u.z[j]);
+        if (kh != nullptr) proj *= (kh[i0 + l] + kh[j]) * inv_k;  // k_ij / k
         sx[l] += proj * nx;
         sy[l] += proj * ny;
         sz[l] += proj * nz;
@@ -359,8 +379,9 @@ double SpringNetwork::gershgorin_max_eigenvalue() const {
     for (int s = 0; s < kSlots; ++s) {
       if (neighbour(i, s) == static_cast<std::int32_t>(i)) continue;
       const Eigen::Vector3d& e = unit[s];
-      diagonal_block += e * e.transpose();
-      off_block_abs += e.cwiseAbs() * e.cwiseAbs().sum();  // Σ_β |n_α n_β|
+      const double w = bond_constant(i, s) / spring_constant_;  // k_ij / k
+      diagonal_block += w * (e * e.transpose());
+      off_block_abs += w * e.cwiseAbs() * e.cwiseAbs().sum();  // Σ_β |n_α n_β|
     }
     for (int a = 0; a < 3; ++a) {
       const double row = diagonal_block.row(a).cwiseAbs().sum() + off_block_abs(a);

@@ -31,9 +31,13 @@ namespace {
 // bits in both kernels; the j end gets exactly −t (its bond vector is exactly −d, its |d|² the
 // same). Adds t to fi[l] (if kAddI) and subtracts it from fj[l]; the two ranges must not
 // overlap (they may lie in the same buffer).
-template <bool kAddI>
+// With kScaled the spring constant of bond l is ki[l] + kj[l] (the two end nodes' half
+// constants, SpringNetwork::set_stiffness_scales), else k; the sum is symmetric in i and j, so
+// both ends see the same bits.
+template <bool kAddI, bool kScaled>
 [[gnu::always_inline]] inline void run_disjoint(
-    std::int32_t len, double k, double r0, const double* __restrict xi, const double* __restrict yi,
+    std::int32_t len, double k, const double* __restrict ki, const double* __restrict kj,
+    double r0, const double* __restrict xi, const double* __restrict yi,
     const double* __restrict zi, const double* __restrict xj, const double* __restrict yj,
     const double* __restrict zj, double* __restrict fix, double* __restrict fiy,
     double* __restrict fiz, double* __restrict fjx, double* __restrict fjy,
@@ -44,7 +48,9 @@ template <bool kAddI>
     const double dy = yj[l] - yi[l];
     const double dz = zj[l] - zi[l];
     const double r2 = dx * dx + dy * dy + dz * dz + kTinySquaredLength;
-    const double c = k * (1.0 - r0 / std::sqrt(r2));
+    double kb = k;
+    if constexpr (kScaled) kb = ki[l] + kj[l];
+    const double c = kb * (1.0 - r0 / std::sqrt(r2));
     if constexpr (kAddI) {
       fix[l] += c * dx;
       fiy[l] += c * dy;
@@ -59,7 +65,9 @@ template <bool kAddI>
 // The same for a run whose i and j ranges overlap in one buffer (slot (0,0,1) along a row,
 // j = i + 1): the + ends are updated with the bond forces kept in a stack buffer, then all the
 // − ends (node m thus gets +t_m before −t_{m−1}; any fixed order is deterministic).
-[[gnu::always_inline]] inline void run_overlapping(std::int32_t len, double k, double r0,
+template <bool kScaled>
+[[gnu::always_inline]] inline void run_overlapping(std::int32_t len, double k, const double* ki,
+                                                   const double* kj, double r0,
                                                    const double* xi, const double* yi,
                                                    const double* zi, const double* xj,
                                                    const double* yj, const double* zj, double* fix,
@@ -72,7 +80,9 @@ template <bool kAddI>
     const double dy = yj[l] - yi[l];
     const double dz = zj[l] - zi[l];
     const double r2 = dx * dx + dy * dy + dz * dz + kTinySquaredLength;
-    const double c = k * (1.0 - r0 / std::sqrt(r2));
+    double kb = k;
+    if constexpr (kScaled) kb = ki[l] + kj[l];
+    const double c = kb * (1.0 - r0 / std::sqrt(r2));
     tx[l] = c * dx;
     ty[l] = c * dy;
     tz[l] = c * dz;
@@ -140,17 +150,24 @@ void SpringNetwork::carry_into(const NodeArrays& positions, std::size_t q, doubl
   const double* py = positions.y.data();
   const double* pz = positions.z.data();
   const double k = spring_constant_;
+  const double* kh = half_constants_.data();
   // Exactly the j-end updates of the up runs of plane q − 1, in the sweep's order.
   for (std::size_t r = run_begin_[2 * q - 1]; r < run_begin_[2 * q]; ++r) {
     const BondRun& b = runs_[r];
     double* g = carry + (static_cast<std::size_t>(b.j) - base);
-    run_disjoint<false>(b.length, k, kRestLength[b.slot], px + b.i, py + b.i, pz + b.i, px + b.j,
-                        py + b.j, pz + b.j, nullptr, nullptr, nullptr, g, g + stride,
-                        g + 2 * stride);
+    if (kh != nullptr) {
+      run_disjoint<false, true>(b.length, k, kh + b.i, kh + b.j, kRestLength[b.slot], px + b.i,
+                                py + b.i, pz + b.i, px + b.j, py + b.j, pz + b.j, nullptr, nullptr,
+                                nullptr, g, g + stride, g + 2 * stride);
+    } else {
+      run_disjoint<false, false>(b.length, k, nullptr, nullptr, kRestLength[b.slot], px + b.i,
+                                 py + b.i, pz + b.i, px + b.j, py + b.j, pz + b.j, nullptr, nullptr,
+                                 nullptr, g, g + stride, g + 2 * stride);
+    }
   }
 }
 
-template <class Finish>
+template <bool kScaled, class Finish>
 void SpringNetwork::sweep_planes(const NodeArrays& positions, std::size_t q_begin,
                                  std::size_t q_end, double* carry, double* next, std::size_t stride,
                                  Finish&& finish) const {
@@ -158,6 +175,8 @@ void SpringNetwork::sweep_planes(const NodeArrays& positions, std::size_t q_begi
   const double* py = positions.y.data();
   const double* pz = positions.z.data();
   const double k = spring_constant_;
+  const double* kh = half_constants_.data();  // used only if kScaled
+  const auto half = [kh](std::int32_t node) { return kScaled ? kh + node : nullptr; };
   const std::size_t planes = plane_begin_.size() - 1;
   for (std::size_t q = q_begin; q < q_end; ++q) {
     // Node i of plane q: its force starts as the carry (the − ends of the springs from plane
@@ -176,22 +195,22 @@ void SpringNetwork::sweep_planes(const NodeArrays& positions, std::size_t q_begi
       double* fj = f + (static_cast<std::size_t>(b.j) - base);
       const bool disjoint = b.j >= b.i + b.length || b.i >= b.j + b.length;
       if (disjoint) {
-        run_disjoint<true>(b.length, k, kRestLength[b.slot], px + b.i, py + b.i, pz + b.i, px + b.j,
-                           py + b.j, pz + b.j, fi, fi + stride, fi + 2 * stride, fj, fj + stride,
-                           fj + 2 * stride);
+        run_disjoint<true, kScaled>(b.length, k, half(b.i), half(b.j), kRestLength[b.slot],
+                                    px + b.i, py + b.i, pz + b.i, px + b.j, py + b.j, pz + b.j, fi,
+                                    fi + stride, fi + 2 * stride, fj, fj + stride, fj + 2 * stride);
       } else {
-        run_overlapping(b.length, k, kRestLength[b.slot], px + b.i, py + b.i, pz + b.i, px + b.j,
-                        py + b.j, pz + b.j, fi, fi + stride, fi + 2 * stride, fj, fj + stride,
-                        fj + 2 * stride);
+        run_overlapping<kScaled>(b.length, k, half(b.i), half(b.j), kRestLength[b.slot], px + b.i,
+                                 py + b.i, pz + b.i, px + b.j, py + b.j, pz + b.j, fi, fi + stride,
+                                 fi + 2 * stride, fj, fj + stride, fj + 2 * stride);
       }
     }
     for (std::size_t r = run_begin_[2 * q + 1]; r < run_begin_[2 * q + 2]; ++r) {
       const BondRun& b = runs_[r];
       double* fi = f + (static_cast<std::size_t>(b.i) - base);
       double* fj = next + (static_cast<std::size_t>(b.j) - next_base);
-      run_disjoint<true>(b.length, k, kRestLength[b.slot], px + b.i, py + b.i, pz + b.i, px + b.j,
-                         py + b.j, pz + b.j, fi, fi + stride, fi + 2 * stride, fj, fj + stride,
-                         fj + 2 * stride);
+      run_disjoint<true, kScaled>(b.length, k, half(b.i), half(b.j), kRestLength[b.slot], px + b.i,
+                                  py + b.i, pz + b.i, px + b.j, py + b.j, pz + b.j, fi, fi + stride,
+                                  fi + 2 * stride, fj, fj + stride, fj + 2 * stride);
     }
     finish(q, f, f + stride, f + 2 * stride);
     std::swap(carry, next);
@@ -215,15 +234,20 @@ void SpringNetwork::compute_spring_forces(const NodeArrays& positions, NodeArray
     if (bounds[t] < bounds[t + 1]) {
       PlaneBuffers buffers(max_plane_nodes_);
       carry_into(positions, bounds[t], buffers.first, buffers.stride);
-      sweep_planes(positions, bounds[t], bounds[t + 1], buffers.first, buffers.second,
-                   buffers.stride,
-                   [&](std::size_t q, const double* fx, const double* fy, const double* fz) {
-                     const std::size_t base = plane_begin_[q];
-                     const std::size_t len = plane_begin_[q + 1] - base;
-                     std::copy(fx, fx + len, forces.x.data() + base);
-                     std::copy(fy, fy + len, forces.y.data() + base);
-                     std::copy(fz, fz + len, forces.z.data() + base);
-                   });
+      const auto store = [&](std::size_t q, const double* fx, const double* fy, const double* fz) {
+        const std::size_t base = plane_begin_[q];
+        const std::size_t len = plane_begin_[q + 1] - base;
+        std::copy(fx, fx + len, forces.x.data() + base);
+        std::copy(fy, fy + len, forces.y.data() + base);
+        std::copy(fz, fz + len, forces.z.data() + base);
+      };
+      if (half_constants_.empty()) {
+        sweep_planes<false>(positions, bounds[t], bounds[t + 1], buffers.first, buffers.second,
+                            buffers.stride, store);
+      } else {
+        sweep_planes<true>(positions, bounds[t], bounds[t + 1], buffers.first, buffers.second,
+                           buffers.stride, store);
+      }
     }
   }
 }
@@ -335,8 +359,8 @@ void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocitie
       }
 #pragma omp barrier
       if (active) {
-        sweep_planes(positions, q_begin, q_end, buffers.first, buffers.second, buffers.stride,
-                     [&](std::size_t q, const double* gx, const double* gy, const double* gz) {
+        const auto finish = [&](std::size_t q, const double* gx, const double* gy,
+                                const double* gz) {
                        const std::size_t base = plane_begin_[q];
                        const std::size_t len = plane_begin_[q + 1] - base;
                        if (last) {  // keep F(r) and a(t) for the next coupling step
@@ -368,7 +392,14 @@ void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocitie
                            z[i] += vz[i] * dt;
                          }
                        }
-                     });
+                     };
+        if (half_constants_.empty()) {
+          sweep_planes<false>(positions, q_begin, q_end, buffers.first, buffers.second,
+                              buffers.stride, finish);
+        } else {
+          sweep_planes<true>(positions, q_begin, q_end, buffers.first, buffers.second,
+                             buffers.stride, finish);
+        }
       }
     }
   }

@@ -81,6 +81,23 @@ class SpringNetwork {
   /// Number of springs attached to node (18 for a node with all neighbours present).
   int coordination(std::size_t node) const;
 
+  /// Per-node stiffness scales s_i (docs/scenarios.md, `shell.surface_correction`): the spring
+  /// i–j then has the constant k_ij = k (s_i + s_j)/2 instead of k, in every kernel (forces,
+  /// Verlet, energy, stress, dynamical matrix, ω_max bounds). Symmetric per spring, so Newton's
+  /// third law and energy conservation hold as before; Σ_bonds k_ij e_ij = Σ_i s_i W_i for any
+  /// per-bond energies e_ij, W_i = ½ Σ_{j} k e_ij the node's half-bond energy. Scales of 1 give
+  /// the same forces to round-off (the uniform network does not store scales: bit for bit the
+  /// paper's model). Throws lbmlsm::Error unless there are node_count() positive finite scales.
+  void set_stiffness_scales(const std::vector<double>& scales);
+  /// The scales set by set_stiffness_scales (empty: the paper's uniform k).
+  const std::vector<double>& stiffness_scales() const { return scales_; }
+  /// Spring constant of the bond of node in slot (k_ij; k for the uniform network). The bond
+  /// must be present (neighbour(node, slot) != node).
+  double bond_constant(std::size_t node, int slot) const {
+    if (half_constants_.empty()) return spring_constant_;
+    return half_constants_[node] + half_constants_[static_cast<std::size_t>(neighbour(node, slot))];
+  }
+
   /// Spring forces, Eq. (9): F_i = Σ_j k (|r_ij| − |r_ij⁰|)/|r_ij| (r_j − r_i), summed over the
   /// {100} and {110} springs of node i. Overwrites forces (resized to node_count() if needed).
   /// The fast plane-sweep kernel (see the class comment), bit-for-bit the forces that
@@ -150,7 +167,7 @@ class SpringNetwork {
   /// Sweeps planes [q_begin, q_end): for each plane, its forces in `force` (plane-local, 3
   /// components of stride `stride`), then finish(q, fx, fy, fz). carry must hold the carry into
   /// plane q_begin (see carry_into()); `next` is scratch of the same size.
-  template <class Finish>
+  template <bool kScaled, class Finish>
   void sweep_planes(const NodeArrays& positions, std::size_t q_begin, std::size_t q_end,
                     double* carry, double* next, std::size_t stride, Finish&& finish) const;
   /// carry = minus the forces of the springs from plane q − 1 into plane q (zero for q = 0), in
@@ -167,6 +184,9 @@ class SpringNetwork {
   Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
   std::vector<Eigen::Vector3i> sites_;
   NodeArrays reference_;
+  /// Optional per-node scales s_i and half constants k s_i / 2 (empty: uniform k).
+  std::vector<double> scales_;
+  std::vector<double> half_constants_;
   /// kSlots entries per node, slot-major ([slot][node]); absent bonds point back at the node.
   std::vector<std::int32_t> neighbours_;
   /// Plane-sweep structure (only if sweepable_): plane q holds nodes [plane_begin_[q],
