@@ -10,5 +10,6 @@ lbmlsm_add_gtest(solid_tests
     test_breathing.cpp
     test_kernels.cpp
     test_equivalent_strain.cpp
+    test_surface_correction.cpp
   LIBS lbmlsm::solid
   LABELS solid)
