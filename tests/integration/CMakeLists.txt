@@ -17,6 +17,7 @@ foreach(script
     test_protocol_page.py
     test_convergence_study.py
     test_render_snapshot.py
+    test_surface_correction.py
     )
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME integration.${name}

@@ -13,6 +13,11 @@ y = (1/N) sum_i X_i/|X_i| . u_i. In the linear limit y(t) = sum_j c_j cos(omega_
 normal modes. Lanczos on K/M from u0 gives the Ritz pairs that carry u0; the one with the
 largest |c_j| is the mode the frequency estimator reports as dominant. Velocity Verlet with
 step dt rings at (2/dt) asin(omega dt / 2) instead of omega (exact for a harmonic mode).
+
+The membrane surface correction (shell.surface_correction = MEMBRANE, docs/scenarios.md) is
+built here from its definition too: node i's membrane stiffness T_i = sum over its springs of
+l^2 (1 - (n . nu_i)^2)^2, nu_i = X_i / |X_i|, its scale s_i = 16 / T_i (16: all 18 springs),
+and the spring i-j gets k (s_i + s_j) / 2.
 """
 import functools
 import math
@@ -58,14 +63,32 @@ def spring_deficit(middle_radius, thickness):
     return 1.0 - len(first) / len(sites) / 9.0  # a bulk node has 18 springs, 9 of its own
 
 
+def membrane_scales(lattice):
+    """s_i = 16 / T_i of the MEMBRANE surface correction for the sites `lattice` (centre 0)."""
+    sites = lattice.astype(float)
+    normal = sites / np.linalg.norm(sites, axis=1)[:, None]
+    occupied = {tuple(x) for x in lattice.tolist()}
+    t = np.zeros(len(sites))
+    for d in np.concatenate([OFFSETS, -OFFSETS]):
+        present = np.array([(x + d[0], y + d[1], z + d[2]) in occupied
+                            for x, y, z in lattice.tolist()])
+        l2 = float(d @ d)
+        tangential = 1.0 - (normal @ d) ** 2 / l2
+        t += present * l2 * tangential ** 2
+    return np.where(t > 1e-12 * 16.0, 16.0 / np.maximum(t, 1e-300), 1.0)
+
+
 @functools.lru_cache(maxsize=None)
-def breathing_mode(middle_radius, thickness, young_modulus, density, iterations=100):
+def breathing_mode(middle_radius, thickness, young_modulus, density, iterations=100,
+                   surface_correction="NONE"):
     """The dominant mode of the mean radial displacement started from a uniform dilation.
 
     Returns dict(omega, weight, nodes, converged): omega the linear angular frequency of the
     network, weight its share of the signal (|c_j| / sum |c_j|), nodes the node count and
     converged the relative change of omega over the last 10 Lanczos steps (R = 20, h = 6:
-    omega converges from 4e-4 at 60 steps, 1e-7 at 80, 4e-10 at 90 to 4e-12 at 100)."""
+    omega converges from 4e-4 at 60 steps, 1e-7 at 80, 4e-10 at 90 to 4e-12 at 100).
+    surface_correction "MEMBRANE" scales the springs as in the module comment."""
+    assert surface_correction in ("NONE", "MEMBRANE"), surface_correction
     lattice = shell_sites(middle_radius, thickness)
     sites = lattice.astype(float)
     k = 0.4 * young_modulus  # E = 5k / (2 dx), Sec. II B
@@ -81,6 +104,10 @@ def breathing_mode(middle_radius, thickness, young_modulus, density, iterations=
     here = tuple(slice(1, c - 1) for c in cells)
     shifted = [tuple(slice(1 + e, c - 1 + e) for e, c in zip(d, cells)) for d in OFFSETS]
     present = [occupied[here] & occupied[s] for s in shifted]
+    if surface_correction == "MEMBRANE":  # spring constant k (s_i + s_j) / 2 instead of k
+        scale = np.zeros(cells)
+        scale[where] = membrane_scales(lattice)
+        present = [p * 0.5 * (scale[here] + scale[s]) for p, s in zip(present, shifted)]
     units = [d / np.linalg.norm(d) for d in OFFSETS]
 
     def apply(u):  # (K/M) u = -(spring forces)/M, linearised

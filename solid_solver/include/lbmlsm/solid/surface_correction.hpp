@@ -20,7 +20,9 @@
 /// the network's energy is exactly Σ_i s_i W_i (SpringNetwork::set_stiffness_scales), so
 ///   s_i = T_bulk / T_i
 /// makes the membrane energy of every node, and hence of the shell, N × the bulk value,
-/// i.e. ∫ E/(1 − ν) ε² dV over the continuum shell's volume. A node with all its springs
+/// i.e. the continuum's ½ ε:C:ε = 2(λ + μ)e² = 4ke² (λ = μ = k) over the shell's volume
+/// (N Δx³ ≈ 4πR²h). Only the affine (Cauchy–Born) energy is restored: the non-affine
+/// relaxation of the under-coordinated nodes still softens the network a little. A node with all its springs
 /// (and every node of a flat (100) face's interior layers) gets s = 1; the paper's model is
 /// the case s ≡ 1. The correction changes neither the node set, nor the masses, nor the
 /// number of springs: the same cost per step (one extra load per node pair in the force loop).
