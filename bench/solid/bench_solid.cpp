@@ -30,6 +30,7 @@
 #include "lbmlsm/common/check.hpp"
 #include "lbmlsm/solid/lattice_spring_solver.hpp"
 #include "lbmlsm/solid/shell_lattice.hpp"
+#include "lbmlsm/solid/surface_correction.hpp"
 #include "lbmlsm/solid/time_step_stability.hpp"
 
 namespace {
@@ -47,12 +48,13 @@ struct Options {
   int steps = 20;  // coupling steps per repetition
   int repetitions = 5;
   int substeps = 0;  // 0: chosen by check_stability
+  int membrane = 0;  // 1: shell.surface_correction = MEMBRANE (surface_correction.hpp)
 };
 
 void usage(const char* argv0) {
   std::printf(
       "usage: %s [--threads N] [--radius R] [--thickness H] [--steps N] [--repetitions N]\n"
-      "          [--substeps N]\n"
+      "          [--substeps N] [--membrane 0|1]\n"
       "Times the lattice spring solver (velocity Verlet, paper Eq. 11) on a spherical shell\n"
       "with E = 67.5, rho_s = 11.25 (paper Sec. III A).\n"
       "  --threads N      OpenMP threads (default: OpenMP default)\n"
@@ -60,7 +62,8 @@ void usage(const char* argv0) {
       "  --thickness H    shell thickness (default 10)\n"
       "  --steps N        coupling steps per timed repetition (default 20)\n"
       "  --repetitions N  timed repetitions, >= 3 (default 5); the median is reported\n"
-      "  --substeps N     LSM substeps per coupling step (default 0 = chosen for stability)\n",
+      "  --substeps N     LSM substeps per coupling step (default 0 = chosen for stability)\n"
+      "  --membrane 0|1   1: the membrane surface correction (scaled springs; default 0)\n",
       argv0);
 }
 
@@ -80,7 +83,8 @@ Options parse(int argc, char** argv) {
                  "option " << arg << ": '" << value << "' is not a number");
     const bool integral = std::abs(v) < 1e9 && v == std::floor(v);
     const bool known = arg == "--radius" || arg == "--thickness" || arg == "--threads" ||
-                       arg == "--steps" || arg == "--repetitions" || arg == "--substeps";
+                       arg == "--steps" || arg == "--repetitions" || arg == "--substeps" ||
+                       arg == "--membrane";
     LBMLSM_CHECK(known, "unknown option " << arg << " (see --help)");
     if (arg == "--radius") {
       o.radius = v;
@@ -94,6 +98,9 @@ Options parse(int argc, char** argv) {
         o.steps = static_cast<int>(v);
       } else if (arg == "--repetitions") {
         o.repetitions = static_cast<int>(v);
+      } else if (arg == "--membrane") {
+        LBMLSM_CHECK(v == 0 || v == 1, "--membrane " << v << " must be 0 or 1");
+        o.membrane = static_cast<int>(v);
       } else {
         o.substeps = static_cast<int>(v);
       }
@@ -241,6 +248,7 @@ int run(const Options& o) {
 
   Clock::time_point t0 = Clock::now();
   SpringNetwork network(spherical_shell_sites(o.radius, o.thickness), center, E, rho);
+  if (o.membrane == 1) network.set_stiffness_scales(membrane_stiffness_scales(network, center));
   const double build_s = seconds_since(t0);
   t0 = Clock::now();
   const StabilityReport stability = check_stability(network, o.substeps, 1.0);
