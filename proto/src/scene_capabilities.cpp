@@ -27,6 +27,10 @@ std::vector<CapabilityUse> required_capabilities(const proto::Scenario& scenario
       uses.push_back({"substeps", "shell.substeps", "take this many LSM steps per coupling step"});
     if (scenario.has_wall())
       uses.push_back({"wall", "wall", "apply the wall forces of Eqs. (18)-(19) to the LSM nodes"});
+    // Only a spring model has spring constants to correct; a prescribed solid has none.
+    if (shell.model() == proto::LATTICE_SPRING && shell.surface_correction() != proto::Shell::NONE)
+      uses.push_back({"surface_correction", "shell.surface_correction",
+                      "scale the spring constants of the surface nodes (docs/scenarios.md)"});
   }
   if (role == proto::ROLE_FLUID && scenario.has_fluid()) {
     const proto::Fluid& fluid = scenario.fluid();

@@ -22,6 +22,7 @@ foreach(script
     test_moving_capsule.py
     test_bad_input.py
     test_guards.py
+    test_surface_correction.py
     )
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME integration.${name}

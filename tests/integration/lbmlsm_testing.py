@@ -19,6 +19,7 @@ SCENARIOS = os.path.join(REPO, "scenarios")
 # Hello.capabilities of the scripted participants of these tests: every scene capability
 # (docs/protocol.md, Capabilities), as they stand in for ours whatever the scene sets.
 SCRIPTED_CAPABILITIES = ["initial_radial_strain", "initial_velocity", "substeps", "wall",
+                         "surface_correction",
                          "fluid.initial_density_perturbation"]
 
 
