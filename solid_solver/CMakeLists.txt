@@ -4,11 +4,13 @@
 add_library(lbmlsm_solid
   src/node_arrays.cpp
   src/shell_lattice.cpp
+  src/solid_guards.cpp
   src/spring_network.cpp
   src/spring_network_sweep.cpp
   src/lattice_spring_solver.cpp
   src/time_step_stability.cpp
   src/equivalent_strain.cpp
+  src/surface_correction.cpp
 )
 add_library(lbmlsm::solid ALIAS lbmlsm_solid)
 target_include_directories(lbmlsm_solid PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

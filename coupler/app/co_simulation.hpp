@@ -76,7 +76,7 @@ class CoSimulation {
   std::unique_ptr<TraceRecorder> trace_;  // null unless --record: the hooks cost one check
   std::int64_t steps_done_ = 0;
   double wall_seconds_ = 0;
-  std::vector<double> forces_;  // last FluidForces, fed to the next SolidStep
+  ArrayFrame forces_;  // the last FluidForces frame, forwarded to the next SolidStep
   proto::ObservablesHistory history_;  // kept only when checkpointing
   std::int64_t restart_step_ = 0;
   std::vector<std::string> checkpoints_;  // written so far
@@ -84,6 +84,10 @@ class CoSimulation {
   double last_progress_ = 0;
   double last_summary_ = 0;
   double slowest_reply_seconds_ = 0;
+  double check_seconds_ = 0;   // NaN checks of the exchanged arrays
+  double record_seconds_ = 0;  // trace hooks (record_solid/record_fluid)
+  double loop_seconds_ = 0;    // the step loop so far
+  double exchange_before_loop_ = 0;  // the channels' exchange seconds of the handshake and set-up
   static constexpr double kMinimumAutoStepTimeout = 30.0;
 };
 

@@ -17,6 +17,7 @@
 #include "lbmlsm/common/vec3.hpp"
 #include "lbmlsm/fluid/d3q19.hpp"
 #include "lbmlsm/fluid/fast_fluid_lattice.hpp"
+#include "lbmlsm/fluid/fluid_guards.hpp"
 #include "lbmlsm/fluid/reference_fluid_lattice.hpp"
 #include "scene_box.hpp"
 
@@ -154,12 +155,25 @@ void FluidModel::step(const double* positions, const double* velocities, double*
   check_inside_box(lattice_->grid(), positions, node_ids_, steps_done_, scenario_.fluid().has_box());
   track_center(positions);
   last_report_ = coupling_->prepare_step(positions, velocities);
+  Stopwatch part;
   lattice_->step();
+  seconds_lattice_ = part.seconds();
+  part.restart();
   coupling_->spread_forces(forces);
+  seconds_eq16_ = part.seconds();
   last_force_.setZero();
   const Index n = coupling_->interface_node_count();
   for (Index i = 0; i < n; ++i)
     last_force_ += Eigen::Vector3d(forces[3 * i], forces[3 * i + 1], forces[3 * i + 2]);
+}
+
+void FluidModel::add_compute_parts(proto::StepTiming* timing) const {
+  auto& parts = *timing->mutable_compute_parts();
+  const CouplingStepReport& r = last_report_;
+  parts["classification"] = r.seconds_input + r.seconds_classify + r.seconds_geometry + r.seconds_lists;
+  parts["eq13"] = r.seconds_wall_velocity;
+  parts["lattice"] = seconds_lattice_;
+  parts["eq16"] = seconds_eq16_;
 }
 
 proto::FluidObservables FluidModel::observables() const {
@@ -342,9 +356,15 @@ std::vector<double> FluidModel::restore_checkpoint(const std::string& path, std:
   return forces;
 }
 
+const std::vector<std::string>& fluid_capabilities() {
+  static const std::vector<std::string> capabilities{
+      "d3q19", "ladd_mrt", "initial_velocity", "fluid.initial_density_perturbation", "checkpoint"};
+  return capabilities;
+}
+
 int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_seconds) {
   return run_participant(
-      "fluid_solver", proto::ROLE_FLUID, coupler, {"d3q19", "ladd_mrt", "checkpoint"},
+      "fluid_solver", proto::ROLE_FLUID, coupler, fluid_capabilities(),
       connect_timeout_seconds,
       [](Participant& link, const proto::Setup& setup, std::int64_t& step) {
         FluidModel model(setup.scenario(), setup.interface());
@@ -354,6 +374,8 @@ int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_
           forces = model.restore_checkpoint(setup.restart_file(), setup.restart_step());
           step = setup.restart_step();
         }
+        FluidGuards guards(model.lattice());  // docs/stability.md
+        guards.reset(step);
         proto::Ready ready;
         *ready.mutable_plan() = model.plan();
         *ready.mutable_fluid_observables() = model.observables();
@@ -365,22 +387,30 @@ int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_
           model.write_fields(step, *fields);  // step 0, or the restart step
         }
         while (auto request = link.next_step(proto::Envelope::kFluidStep, step)) {
-          const proto::FluidStep& s = request->fluid_step();
-          LBMLSM_CHECK(s.positions_size() == n3 && s.velocities_size() == n3,
-                       "protocol error: " << s.positions_size() << " positions and "
-                                          << s.velocities_size() << " velocities for " << n3 / 3
-                                          << " interface nodes");
+          const proto::FluidStep& s = request->envelope.fluid_step();
+          const ArrayFrame &positions = request->arrays[0], &velocities = request->arrays[1];
+          LBMLSM_CHECK(positions.size() == static_cast<std::size_t>(n3) &&
+                           velocities.size() == static_cast<std::size_t>(n3),
+                       "protocol error: " << positions.size() << " positions and " << velocities.size()
+                                          << " velocities for " << n3 / 3 << " interface nodes");
           Stopwatch compute;
-          model.step(s.positions().data(), s.velocities().data(), forces.data());
+          try {
+            model.step(positions.data(), velocities.data(), forces.data());
+          } catch (const Error& e) {
+            throw Error(guards.diagnose(s.step(), e.what()));  // names Mach, density, node
+          }
           step = s.step();
-          proto::Envelope reply;
-          proto::FluidForces* out = reply.mutable_fluid_forces();
+          const std::string warning = guards.after_step(step, model.last_report(), step == setup.scenario().steps());
+          if (!warning.empty()) std::fprintf(stderr, "fluid_solver: %s\n", warning.c_str());
+          CouplingMessage reply;
+          proto::FluidForces* out = reply.envelope.mutable_fluid_forces();
           out->set_step(step);
-          out->mutable_forces()->Add(forces.begin(), forces.end());
+          reply.arrays.emplace_back(forces.data(), forces.size());
           if (s.want_observables()) *out->mutable_observables() = model.observables();
           if (!s.checkpoint_file().empty())
-            model.write_checkpoint(step, s.checkpoint_file(), s.positions().data(),
-                                   s.velocities().data(), forces.data());
+            model.write_checkpoint(step, s.checkpoint_file(), positions.data(), velocities.data(),
+                                   forces.data());
+          model.add_compute_parts(out->mutable_timing());
           link.send_reply(reply, out->mutable_timing(), compute.seconds());
           if (fields && step % fields_every == 0) model.write_fields(step, *fields);
         }

@@ -37,12 +37,18 @@ class FluidModel {
   /// @throws lbmlsm::Error (check_inside_box()) if an interface LSM node is within one node of a
   ///         face of the box: the run stops at that step instead of wrapping the fluid around.
   void step(const double* positions, const double* velocities, double* forces);
+  /// The parts of the last step() in seconds (StepTiming.compute_parts): "classification"
+  /// (input, coverage, creation/destruction, geometry, link lists), "eq13" (wall velocities),
+  /// "lattice" (stream, bounce-back, collide), "eq16" (force spreading).
+  void add_compute_parts(proto::StepTiming* timing) const;
 
   proto::FluidObservables observables() const;
   /// One snapshot for ParaView: density, velocity and node type on the whole lattice.
   void write_fields(std::int64_t step, FieldSeriesFile& file) const;
   proto::SolverPlan plan() const;
   FluidLattice& lattice() { return *lattice_; }
+  /// What the last step's prepare_step() changed (the mass balance of the guards).
+  const CouplingStepReport& last_report() const { return last_report_; }
 
   /// Writes the full state after coupling step `step` to `path` (docs/output.md,
   /// "Checkpoints"): the node types, the distributions of every fluid node, the lattice time,
@@ -62,6 +68,7 @@ class FluidModel {
   std::unique_ptr<FluidLattice> lattice_;
   std::unique_ptr<ShellCoupling> coupling_;
   CouplingStepReport last_report_;
+  double seconds_lattice_ = 0, seconds_eq16_ = 0;  // of the last step()
   Eigen::Vector3d last_force_ = Eigen::Vector3d::Zero();
   /// Mean interface position (index order).
   Eigen::Vector3d centroid(const double* positions) const;
@@ -77,6 +84,9 @@ class FluidModel {
   /// C moved with the interface nodes' centroid: the centre of mean_link_radius.
   Eigen::Vector3d current_center_ = Eigen::Vector3d::Zero();
 };
+
+/// The Hello capabilities of fluid_solver (docs/protocol.md, Capabilities).
+const std::vector<std::string>& fluid_capabilities();
 
 /// Runs the participant loop against the coupler at `endpoint`; returns the exit code.
 int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_seconds);

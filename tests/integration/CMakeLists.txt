@@ -17,7 +17,12 @@ foreach(script
     test_protocol_page.py
     test_convergence_study.py
     test_render_snapshot.py
+    test_raw_frames.py
+    test_bench_coupled.py
     test_moving_capsule.py
+    test_bad_input.py
+    test_guards.py
+    test_surface_correction.py
     test_security.py
     )
   get_filename_component(name ${script} NAME_WE)
