@@ -8,6 +8,7 @@ add_library(lbmlsm_solid
   src/spring_network_sweep.cpp
   src/lattice_spring_solver.cpp
   src/time_step_stability.cpp
+  src/wall_force.cpp
 )
 add_library(lbmlsm::solid ALIAS lbmlsm_solid)
 target_include_directories(lbmlsm_solid PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

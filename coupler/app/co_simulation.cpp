@@ -621,7 +621,8 @@ int CoSimulation::run() {
     }
     summary("running", "", false).write(out("summary.json"));
     recorder_ = std::make_unique<ObservablesRecorder>(out("observables.h5"), fluid_ != nullptr,
-                                                      scene_to_text(scenario));
+                                                      scene_to_text(scenario), 1.0,
+                                                      scenario.has_wall());
     if (restart_step_ > 0) {
       // The rows of the run up to the checkpoint, exactly as that run recorded them.
       const proto::ObservablesHistory saved = std::move(history_);

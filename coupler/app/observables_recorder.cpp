@@ -3,8 +3,12 @@
 namespace lbmlsm::coupler {
 
 ObservablesRecorder::ObservablesRecorder(const std::string& path, bool fluid_present,
-                                         const std::string& scene_text, double flush_seconds)
-    : file_(path, "observables"), fluid_present_(fluid_present), flush_seconds_(flush_seconds) {
+                                         const std::string& scene_text, double flush_seconds,
+                                         bool wall_present)
+    : file_(path, "observables"),
+      fluid_present_(fluid_present),
+      wall_present_(wall_present),
+      flush_seconds_(flush_seconds) {
   file_.set_root_attribute("scene", scene_text);
   file_.set_root_attribute("units", "lattice units: dx = dt = 1");
   step_ = file_.add_column("step", 1, "1", "coupling step (0 = initial state)", true);
@@ -16,6 +20,14 @@ ObservablesRecorder::ObservablesRecorder(const std::string& path, bool fluid_pre
   kinetic_ = file_.add_column("kinetic_energy", 1, "M dx^2/dt^2", "solid kinetic energy");
   elastic_ = file_.add_column("elastic_energy", 1, "M dx^2/dt^2", "spring energy, Eq. (8)");
   solid_energy_ = file_.add_column("solid_energy", 1, "M dx^2/dt^2", "kinetic + elastic");
+  if (wall_present) {
+    contact_nodes_ = file_.add_column("contact_nodes", 1, "1",
+                                      "LSM nodes in contact with the wall (r_x < r_x,c; HARD: r_x < cutoff)", true);
+    wall_force_ = file_.add_column("wall_force", 1, "M dx/dt^2", "total x force of the wall on the LSM nodes (Eqs. 18-19)");
+    wall_energy_ = file_.add_column("wall_energy", 1, "M dx^2/dt^2", "wall potential energy (docs/scenarios.md)");
+    total_energy_ = file_.add_column("total_energy", 1, "M dx^2/dt^2", "kinetic + elastic + wall");
+    substeps_ = file_.add_column("substeps", 1, "1", "LSM substeps of the coupling step", true);
+  }
   if (fluid_present) {
     fluid_mass_ = file_.add_column("fluid_mass", 1, "rho dx^3", "total mass of fluid nodes");
     fluid_momentum_ = file_.add_column("fluid_momentum", 3, "rho dx^4/dt", "total fluid momentum");
@@ -46,6 +58,13 @@ void ObservablesRecorder::record(std::int64_t step, double time, const proto::So
   file_.set(kinetic_, s.kinetic_energy());
   file_.set(elastic_, s.elastic_energy());
   file_.set(solid_energy_, s.kinetic_energy() + s.elastic_energy());
+  if (wall_present_) {
+    file_.set(contact_nodes_, static_cast<double>(s.contact_nodes()));
+    file_.set(wall_force_, s.wall_force());
+    file_.set(wall_energy_, s.wall_energy());
+    file_.set(total_energy_, s.kinetic_energy() + s.elastic_energy() + s.wall_energy());
+    file_.set(substeps_, static_cast<double>(s.substeps()));
+  }
   if (fluid_present_ && f != nullptr) {
     file_.set(fluid_mass_, f->fluid_mass());
     const double p[3] = {f->fluid_momentum().x(), f->fluid_momentum().y(), f->fluid_momentum().z()};

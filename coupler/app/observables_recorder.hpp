@@ -14,8 +14,9 @@ namespace lbmlsm::coupler {
 
 class ObservablesRecorder {
  public:
+  /// wall_present adds the wall columns (contact_nodes, wall_force, wall_energy, total_energy).
   ObservablesRecorder(const std::string& path, bool fluid_present, const std::string& scene_text,
-                      double flush_seconds = 1.0);
+                      double flush_seconds = 1.0, bool wall_present = false);
 
   /// One row: the solid's (and, with a fluid, the fluid's) observables after `step`.
   void record(std::int64_t step, double time, const proto::SolidObservables& solid,
@@ -34,6 +35,7 @@ class ObservablesRecorder {
  private:
   TimeSeriesFile file_;
   bool fluid_present_;
+  bool wall_present_;
   double flush_seconds_;
   Stopwatch since_flush_;
   int step_, time_, mrd_, mean_velocity_, center_of_mass_, kinetic_, elastic_, solid_energy_;
@@ -41,6 +43,7 @@ class ObservablesRecorder {
       created_ = -1, destroyed_ = -1, created_mass_ = -1, destroyed_mass_ = -1,
       center_density_ = -1, links_ = -1, link_radius_ = -1, force_on_solid_ = -1,
       created_momentum_ = -1, destroyed_momentum_ = -1;
+  int contact_nodes_ = -1, wall_force_ = -1, wall_energy_ = -1, total_energy_ = -1, substeps_ = -1;
   std::vector<double> times_, mean_radial_displacement_, center_density_series_;
   double first_link_radius_ = 0;
   double first_fluid_nodes_ = 0;

@@ -193,6 +193,28 @@ void validate_scene(const LoadedScene& scene) {
             "must be > 0: Eq. (7) then gives lambda_B = -2/(1 + 9 eta_B/rho) in (-2, 0); allowed "
             "bulk_viscosity range (0, inf)");
   }
+  if (s.has_wall()) {
+    // Paper Eqs. (18)–(19); the wall (yz plane) lies on the −x side of the shell and pushes +x.
+    const proto::Wall& w = s.wall();
+    const bool hard = w.kind() == proto::Wall::HARD;
+    require(scene, finite(w.sigma()) && w.sigma() > 0, {"wall", "sigma"}, str(w.sigma()),
+            "must be > 0 (the range of the wall force)");
+    require(scene, finite(w.epsilon()) && (hard ? w.epsilon() > 0 : w.epsilon() >= 0),
+            {"wall", "epsilon"}, str(w.epsilon()),
+            hard ? "must be > 0 (the amplitude of Eq. 18; 1 as printed in the paper)"
+                 : "must be >= 0 (the depth of the Lennard-Jones potential, Eq. 19)");
+    const double a = shell.middle_radius() + 0.5 * shell.thickness();
+    const double left = shell.center().x() - a;
+    require(scene, finite(w.position()) && w.position() < left, {"wall", "position"},
+            str(w.position()),
+            "must lie outside the shell, left of its outer surface at C_x - (R + h/2) = " +
+                str(left) + " (the wall acts on nodes to its right, pushing them towards +x)");
+    const double floor = hard ? w.position() : w.position() + std::pow(2.0, 1.0 / 6.0) * w.sigma();
+    require(scene, w.cutoff() > floor, {"wall", "cutoff"}, str(w.cutoff()),
+            hard ? "must exceed wall.position = " + str(floor) + " (the force acts below the cutoff)"
+                 : "must exceed r_x,c = position + 2^(1/6) sigma = " + str(floor) +
+                       " (the cut may only remove the attractive tail; inf for no cut)");
+  }
 }
 
 std::string scene_to_text(const proto::Scenario& scenario) {

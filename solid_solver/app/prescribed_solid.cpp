@@ -28,6 +28,11 @@ class PrescribedShell {
     LBMLSM_CHECK(shell.model() == proto::PRESCRIBED,
                  "shell.model = " << proto::SolidModel_Name(shell.model())
                                   << ": prescribed_solid only moves PRESCRIBED shells");
+    if (scenario.has_wall())
+      throw SceneFieldError({"wall"},
+                            "wall: prescribed_solid does not implement walls (its nodes move by "
+                            "the prescribed law, no force acts on them); remove the wall or use "
+                            "the lattice spring shell (shell.model = LATTICE_SPRING)");
     const proto::PrescribedMotion& m = shell.prescribed();
     if (m.kind() == proto::PrescribedMotion::RADIAL_OSCILLATION) {
       if (!(std::abs(m.amplitude()) < 0.5))

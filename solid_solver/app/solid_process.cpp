@@ -39,6 +39,22 @@ SolidModelSetup build_solid_model(const proto::Scenario& scenario, bool fluid_pr
   if (shell.initial_radial_strain() != 0.0)
     model.solver->apply_radial_strain(model.reference_center, shell.initial_radial_strain());
   model.solver->set_uniform_velocity(to_eigen(shell.initial_velocity()));
+  if (scenario.has_wall()) {
+    // Paper Eqs. (18)–(19): evaluated at every LSM step; substeps: 0 lets the solver add
+    // substeps while nodes are near the wall (LatticeSpringSolver::set_wall).
+    const proto::Wall& w = scenario.wall();
+    try {
+      model.solver->set_wall(
+          WallForce(w.kind() == proto::Wall::ADHESIVE ? WallForce::Kind::kAdhesive
+                                                      : WallForce::Kind::kHard,
+                    w.position(), w.sigma(), w.epsilon(), w.cutoff()),
+          model.stability.omega_max, shell.substeps() == 0);
+    } catch (const SceneFieldError&) {
+      throw;
+    } catch (const Error& e) {
+      throw SceneFieldError({"wall"}, e.what());
+    }
+  }
 
   if (fluid_present) {
     const double b = shell.middle_radius() - 0.5 * shell.thickness();
@@ -72,6 +88,12 @@ proto::SolverPlan solid_plan(const SolidModelSetup& model) {
     << model.stability.omega_max << ", " << plan.substeps() << " LSM substeps of dt = "
     << plan.time_step() << " (stability limit " << plan.stability_limit_time_step() << ")";
   if (!model.interface_nodes.empty()) s << ", " << model.interface_nodes.size() << " interface nodes";
+  if (const auto& wall = model.solver->wall())
+    s << ", " << wall->describe() << " evaluated at every LSM step"
+      << (network.plane_sweep() ? " on the node planes near it" : "")
+      << (model.solver->adaptive_substeps()
+              ? "; more substeps per coupling step while nodes are near the wall (U'')"
+              : "; substeps fixed by the scene, checked against U'' every step");
   plan.set_description(s.str());
   return plan;
 }
@@ -84,6 +106,18 @@ proto::SolidObservables solid_observables(const SolidModelSetup& model) {
   set_vec3(out.mutable_center_of_mass(), o.center_of_mass);
   out.set_kinetic_energy(o.kinetic_energy);
   out.set_elastic_energy(o.elastic_energy);
+  out.set_substeps(o.substeps);
+  if (model.solver->wall()) {
+    out.set_contact_nodes(o.contact_nodes);
+    out.set_wall_force(o.wall_force);
+    out.set_wall_energy(o.wall_energy);
+  }
+  // The guard of the wall checks the nodes near it; this catches a blow-up anywhere else.
+  LBMLSM_CHECK(std::isfinite(o.kinetic_energy + o.elastic_energy + o.wall_energy),
+               "lattice spring solver: the shell's energy is not finite (kinetic "
+                   << o.kinetic_energy << ", elastic " << o.elastic_energy << ", wall "
+                   << o.wall_energy << ") at t = " << model.solver->time()
+                   << ": the solid is unstable; use more shell { substeps }");
   return out;
 }
 
@@ -156,6 +190,12 @@ void write_solid_checkpoint(const SolidModelSetup& model, std::int64_t step, con
   file.write("solid/positions", arrays_to_interleaved(solver.positions()), 3);
   file.write("solid/velocities", arrays_to_interleaved(solver.velocities()), 3);
   file.write("solid/external_forces", arrays_to_interleaved(solver.external_forces()), 3);
+  if (solver.wall()) {
+    // Eq. (19)'s switch state (the half-step velocity that decided it) and the coupling steps
+    // (the adaptive substep count varies, so the LSM steps do not give the time).
+    file.write("solid/wall_forces", solver.wall_forces(), 1);
+    file.set_attribute("coupling_steps", static_cast<std::int64_t>(step));
+  }
   file.close();
 }
 
@@ -172,6 +212,11 @@ void restore_solid_checkpoint(SolidModelSetup& model, const std::string& path, s
                               interleaved_to_arrays(file.read_doubles("solid/velocities", n3)),
                               interleaved_to_arrays(file.read_doubles("solid/external_forces", n3)),
                               file.int_attribute("lsm_steps"));
+  if (model.solver->wall())
+    model.solver->restore_wall_forces(
+        file.read_doubles("solid/wall_forces",
+                          static_cast<std::int64_t>(model.solver->network().node_count())),
+        file.int_attribute("coupling_steps"));
 }
 
 int run_solid_participant(const std::string& endpoint, double connect_timeout_seconds) {

@@ -3,15 +3,26 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
+#include <sstream>
+#include <string>
 #include <utility>
 
 #include "deterministic_sum.hpp"
 #include "lbmlsm/common/check.hpp"
+#include "lbmlsm/solid/time_step_stability.hpp"
 
 namespace lbmlsm::solid {
 
 namespace {
 using Index = std::int64_t;  // signed loop index for OpenMP
+// The wall is evaluated on planes whose lowest node is within this distance (Δx) above the
+// cutoff: a node moves far less than Δx per coupling step (|v| ≪ 1; advance() checks it).
+constexpr double kWallReach = 1.0;
+// Velocity Verlet's stability limit ω Δt < 2 and the target of the adaptive choice (as
+// choose_substeps()).
+constexpr double kVerletLimit = 2.0;
+constexpr double kTargetOmegaDt = 1.5;
 }  // namespace
 
 LatticeSpringSolver::LatticeSpringSolver(SpringNetwork network, int substeps,
@@ -47,9 +58,12 @@ void LatticeSpringSolver::refresh_accelerations() {
   const double inv_m = 1.0 / network_.node_mass();
   const Index n = static_cast<Index>(network_.node_count());
   const bool parallel = static_cast<std::size_t>(n) >= SpringNetwork::kMinParallelNodes;
+  const double* wx = wall_ ? wall_force_x_.data() : nullptr;
 #pragma omp parallel for schedule(static) if (parallel)
   for (Index i = 0; i < n; ++i) {
-    accelerations_.x[i] = (spring_forces_.x[i] + external_forces_.x[i]) * inv_m;
+    // Same expression as the fused kernel's, so a(t) has the same bits either way.
+    accelerations_.x[i] = wx != nullptr ? (spring_forces_.x[i] + external_forces_.x[i] + wx[i]) * inv_m
+                                        : (spring_forces_.x[i] + external_forces_.x[i]) * inv_m;
     accelerations_.y[i] = (spring_forces_.y[i] + external_forces_.y[i]) * inv_m;
     accelerations_.z[i] = (spring_forces_.z[i] + external_forces_.z[i]) * inv_m;
   }
@@ -64,6 +78,7 @@ void LatticeSpringSolver::set_state(const NodeArrays& positions, const NodeArray
   positions_ = positions;
   velocities_ = velocities;
   network_.compute_spring_forces(positions_, spring_forces_);
+  if (wall_) evaluate_wall_forces();
   refresh_accelerations();
 }
 
@@ -91,6 +106,7 @@ void LatticeSpringSolver::apply_radial_strain(const Eigen::Vector3d& center, dou
     positions_.z[i] = center.z() + s * (X.z[i] - center.z());
   }
   network_.compute_spring_forces(positions_, spring_forces_);
+  if (wall_) evaluate_wall_forces();
   refresh_accelerations();
 }
 
@@ -98,6 +114,139 @@ void LatticeSpringSolver::set_uniform_velocity(const Eigen::Vector3d& v) {
   std::fill(velocities_.x.begin(), velocities_.x.end(), v.x());
   std::fill(velocities_.y.begin(), velocities_.y.end(), v.y());
   std::fill(velocities_.z.begin(), velocities_.z.end(), v.z());
+  if (wall_) {
+    evaluate_wall_forces();
+    refresh_accelerations();
+  }
+}
+
+void LatticeSpringSolver::set_wall(const WallForce& wall, double omega_max_springs,
+                                   bool adaptive_substeps) {
+  LBMLSM_CHECK(std::isfinite(omega_max_springs) && omega_max_springs >= 0.0,
+               "lattice spring solver: omega_max = " << omega_max_springs);
+  wall_ = wall;
+  omega_springs_ = omega_max_springs;
+  adaptive_ = adaptive_substeps;
+  base_substeps_ = substeps_;
+  wall_force_x_.assign(network_.node_count(), 0.0);
+  plane_near_.assign(network_.plane_count(), 0);
+  plane_min_x_.assign(network_.plane_count(), 0.0);
+  evaluate_wall_forces();
+  refresh_accelerations();
+}
+
+void LatticeSpringSolver::restore_wall_forces(const std::vector<double>& wall_forces,
+                                              long long coupling_steps) {
+  LBMLSM_CHECK(wall_ && wall_forces.size() == network_.node_count() && coupling_steps >= 0,
+               "lattice spring solver: restored " << wall_forces.size() << " wall forces ("
+                                                  << (wall_ ? "" : "the scene has no wall, ")
+                                                  << network_.node_count() << " nodes)");
+  wall_force_x_ = wall_forces;
+  coupling_steps_ = coupling_steps;
+  refresh_accelerations();
+}
+
+void LatticeSpringSolver::evaluate_wall_forces() {
+  // At a set state there is no half-step velocity: the switch of Eq. (19) reads v itself.
+  const std::size_t n = network_.node_count();
+  for (std::size_t i = 0; i < n; ++i)
+    wall_force_x_[i] = wall_->force(positions_.x[i], velocities_.x[i]);
+  for (std::size_t q = 0; q < network_.plane_count(); ++q) {
+    double m = std::numeric_limits<double>::infinity();
+    for (std::size_t i = network_.plane_begin(q); i < network_.plane_begin(q + 1); ++i)
+      m = std::min(m, positions_.x[i]);
+    plane_min_x_[q] = m;
+  }
+}
+
+void LatticeSpringSolver::mark_planes_near_wall() {
+  const double reach = wall_->cutoff() + kWallReach;  // +inf for an uncut tail: every plane
+  for (std::size_t q = 0; q < plane_near_.size(); ++q)
+    plane_near_[q] = plane_min_x_[q] < reach ? 1 : 0;
+}
+
+double LatticeSpringSolver::omega_squared_with_wall(double curvature) const {
+  // Weyl: λ_max(K/M + diag(κ_i)/M) ≤ λ_max(K/M) + max κ_i/M (a negative κ, in the attractive
+  // tail, only lowers the frequencies).
+  return omega_springs_ * omega_springs_ + std::max(curvature, 0.0) / network_.node_mass();
+}
+
+int LatticeSpringSolver::adaptive_wall_substeps() const {
+  // The deepest approach within this coupling step: each near node is assumed to move towards
+  // the wall twice as far as its current velocity and acceleration would carry it in Δt_c
+  // (δ = 2 (v⁻Δt_c + ½ a⁻Δt_c²), v⁻ = max(−v_x, 0)); an ADHESIVE node is not assumed to halve
+  // its distance to the wall (its U'' grows like d⁻¹⁴). The guard after the step checks the
+  // outcome, so the margin only has to make a failure rare, not impossible.
+  const double dtc = coupling_time_step_;
+  const WallForce& w = *wall_;
+  double kappa = 0.0;
+  for (std::size_t q = 0; q < plane_near_.size(); ++q) {
+    if (!plane_near_[q]) continue;
+    for (std::size_t i = network_.plane_begin(q); i < network_.plane_begin(q + 1); ++i) {
+      const double x = positions_.x[i];
+      // a_x with this coupling step's external force (accelerations_ still holds the last's).
+      const double ax =
+          (spring_forces_.x[i] + external_forces_.x[i] + wall_force_x_[i]) / network_.node_mass();
+      const double delta = 2.0 * (std::max(-velocities_.x[i], 0.0) * dtc +
+                                  0.5 * std::max(-ax, 0.0) * dtc * dtc);
+      double deepest = x - delta;
+      if (w.kind() == WallForce::Kind::kAdhesive)
+        deepest = std::max(deepest, w.position() + 0.5 * (x - w.position()));
+      kappa = std::max(kappa, w.curvature(deepest));
+    }
+  }
+  const double omega = std::sqrt(omega_squared_with_wall(kappa));
+  if (!std::isfinite(omega)) {
+    check_wall_guard();  // a node at or behind an ADHESIVE wall, or a non-finite state
+    LBMLSM_CHECK(false, "lattice spring solver: wall stiffness not finite at t = "
+                            << time() << " (" << wall_->describe() << ")");
+  }
+  return std::max(base_substeps_, choose_substeps(omega, dtc, kTargetOmegaDt));
+}
+
+void LatticeSpringSolver::check_wall_guard() const {
+  const WallForce& w = *wall_;
+  const std::size_t planes = plane_near_.size();
+  const auto fail = [&](std::size_t i, const std::string& what, int use) {
+    std::ostringstream s;
+    s << "lattice spring solver: node " << i << " at r = (" << positions_.x[i] << ", "
+      << positions_.y[i] << ", " << positions_.z[i] << "), r_x - r_x,w = "
+      << positions_.x[i] - w.position() << ", v_x = " << velocities_.x[i] << ", " << what
+      << " at t = " << time() << " (" << w.describe() << "), with " << substeps_
+      << " LSM substeps of dt = " << time_step_ << "; use shell { substeps: " << use
+      << " } or more"
+      << (adaptive_ ? " (the automatic choice fell short)" : ", or substeps: 0 to choose them "
+                                                             "per coupling step");
+    throw Error(s.str());
+  };
+  for (std::size_t q = 0; q < planes; ++q) {
+    if (!plane_near_[q]) {
+      // Not evaluated this step: its nodes must still be out of the wall's range.
+      if (!(plane_min_x_[q] >= w.cutoff())) {
+        for (std::size_t i = network_.plane_begin(q); i < network_.plane_begin(q + 1); ++i)
+          if (!(positions_.x[i] >= w.cutoff()))
+            fail(i, "moved more than " + std::to_string(kWallReach) +
+                        " dx in one coupling step into the wall's range (cutoff) without its force",
+                 2 * substeps_);
+      }
+      continue;
+    }
+    for (std::size_t i = network_.plane_begin(q); i < network_.plane_begin(q + 1); ++i) {
+      const double x = positions_.x[i];
+      if (!std::isfinite(x) || !std::isfinite(velocities_.x[i]) || !std::isfinite(wall_force_x_[i]))
+        fail(i, "has a non-finite position, velocity or wall force (the solid blew up)",
+             4 * substeps_);
+      if (w.kind() == WallForce::Kind::kAdhesive && !(x > w.position()))
+        fail(i, "crossed the wall (r_x <= r_x,w)", 4 * substeps_);
+      const double omega = std::sqrt(omega_squared_with_wall(w.curvature(x)));
+      if (!(omega * time_step_ < kVerletLimit))
+        fail(i, "is so deep in the wall that omega dt = sqrt(omega_springs^2 + U''/M) dt = " +
+                    std::to_string(omega * time_step_) + " >= 2 (velocity Verlet is unstable; " +
+                    "omega_springs = " + std::to_string(omega_springs_) +
+                    ", U'' = " + std::to_string(w.curvature(x)) + ")",
+             choose_substeps(omega, coupling_time_step_, kTargetOmegaDt));
+    }
+  }
 }
 
 void LatticeSpringSolver::advance() {
@@ -105,9 +254,28 @@ void LatticeSpringSolver::advance() {
   // half kick; it then stays constant over the substeps (paper Fig. 2: fluid forces are an input
   // of each LSM update). Eq. (11), fused with the force pass (SpringNetwork::velocity_verlet).
   check_external_forces();
+  if (!wall_) {
+    network_.velocity_verlet(positions_, velocities_, accelerations_, spring_forces_,
+                             external_forces_, time_step_, substeps_);
+    lsm_steps_ += substeps_;
+    ++coupling_steps_;
+    return;
+  }
+  mark_planes_near_wall();
+  if (adaptive_) {
+    substeps_ = adaptive_wall_substeps();
+    time_step_ = coupling_time_step_ / substeps_;
+  }
+  WallSweep sweep;
+  sweep.wall = &*wall_;
+  sweep.force_x = wall_force_x_.data();
+  sweep.plane_near = plane_near_.data();
+  sweep.plane_min_x = plane_min_x_.data();
   network_.velocity_verlet(positions_, velocities_, accelerations_, spring_forces_,
-                           external_forces_, time_step_, substeps_);
+                             external_forces_, time_step_, substeps_, &sweep);
   lsm_steps_ += substeps_;
+  ++coupling_steps_;
+  check_wall_guard();
 }
 
 double LatticeSpringSolver::kinetic_energy() const {
@@ -156,6 +324,21 @@ SolidObservables LatticeSpringSolver::observables(const Eigen::Vector3d& referen
         return r - r0;
       });
   obs.elastic_energy = network_.elastic_energy(positions_);
+  obs.substeps = substeps_;
+  if (wall_) {
+    // Only the near planes can hold nodes the wall acts on (force and W are 0 elsewhere);
+    // serial loops in node order: the sums do not depend on the thread count.
+    const WallForce& w = *wall_;
+    for (std::size_t q = 0; q < network_.plane_count(); ++q) {
+      if (!(plane_min_x_[q] < w.cutoff())) continue;
+      for (std::size_t i = network_.plane_begin(q); i < network_.plane_begin(q + 1); ++i) {
+        const double x = positions_.x[i];
+        if (w.in_contact(x)) ++obs.contact_nodes;
+        obs.wall_force += wall_force_x_[i];
+        obs.wall_energy += w.energy(x, w.active(x, wall_force_x_[i]));
+      }
+    }
+  }
   return obs;
 }
 

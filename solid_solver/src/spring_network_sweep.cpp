@@ -15,6 +15,7 @@
 
 #include "deterministic_sum.hpp"
 #include "lbmlsm/common/check.hpp"
+#include "lbmlsm/solid/wall_force.hpp"
 
 #include "spring_network_detail.hpp"
 
@@ -230,8 +231,8 @@ void SpringNetwork::compute_spring_forces(const NodeArrays& positions, NodeArray
 
 void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocities,
                                     NodeArrays& accelerations, NodeArrays& spring_forces,
-                                    const NodeArrays& external_forces, double dt,
-                                    int substeps) const {
+                                    const NodeArrays& external_forces, double dt, int substeps,
+                                    const WallSweep* wall) const {
   const std::size_t n = node_count_;
   LBMLSM_CHECK(positions.size() == n && velocities.size() == n && accelerations.size() == n &&
                    spring_forces.size() == n && external_forces.size() == n,
@@ -241,6 +242,23 @@ void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocitie
                    << " nodes, network has " << n);
   LBMLSM_CHECK(substeps >= 1 && std::isfinite(dt) && dt > 0.0,
                "velocity Verlet: " << substeps << " steps of dt = " << dt);
+  if (wall == nullptr) {
+    velocity_verlet_steps<false>(positions, velocities, accelerations, spring_forces,
+                                 external_forces, dt, substeps, WallSweep{});
+    return;
+  }
+  LBMLSM_ASSERT(wall->wall != nullptr && wall->force_x != nullptr &&
+                wall->plane_near != nullptr && wall->plane_min_x != nullptr);
+  velocity_verlet_steps<true>(positions, velocities, accelerations, spring_forces,
+                              external_forces, dt, substeps, *wall);
+}
+
+template <bool kWall>
+void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& velocities,
+                                          NodeArrays& accelerations, NodeArrays& spring_forces,
+                                          const NodeArrays& external_forces, double dt,
+                                          int substeps, const WallSweep& wall) const {
+  const std::size_t n = node_count_;
   const double inv_m = 1.0 / node_mass_;
   const double half_dt = 0.5 * dt;
   double* x = positions.x.data();
@@ -258,7 +276,19 @@ void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocitie
   const double* ex = external_forces.x.data();
   const double* ey = external_forces.y.data();
   const double* ez = external_forces.z.data();
+  double* wx = wall.force_x;  // wall force (x only), kWall
   const bool parallel = n >= SpringNetwork::kMinParallelNodes;
+  // Eqs. (18)–(19) on the nodes [b, e) at their current positions, with the velocity they have
+  // now (the half-step velocity: the kick that follows a force evaluation has not happened yet).
+  const auto wall_forces = [&](std::size_t b, std::size_t e) {
+    const WallForce& law = *wall.wall;
+    for (std::size_t i = b; i < e; ++i) wx[i] = law.force(x[i], vx[i]);
+  };
+  const auto plane_min = [&](std::size_t q) {
+    double m = std::numeric_limits<double>::infinity();
+    for (std::size_t i = plane_begin(q); i < plane_begin(q + 1); ++i) m = std::min(m, x[i]);
+    wall.plane_min_x[q] = m;
+  };
 
   if (!sweepable_) {
     // Unfused textbook velocity Verlet with the reference kernel (node order not sorted by x).
@@ -267,7 +297,11 @@ void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocitie
     for (int step = 0; step < substeps; ++step) {
 #pragma omp parallel for schedule(static) if (parallel)
       for (Index i = 0; i < nn; ++i) {
-        ax[i] = (fx[i] + ex[i]) * inv_m;
+        if constexpr (kWall) {
+          ax[i] = (fx[i] + ex[i] + wx[i]) * inv_m;
+        } else {
+          ax[i] = (fx[i] + ex[i]) * inv_m;
+        }
         ay[i] = (fy[i] + ey[i]) * inv_m;
         az[i] = (fz[i] + ez[i]) * inv_m;
         x[i] += vx[i] * dt + ax[i] * half_dt2;
@@ -278,9 +312,16 @@ void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocitie
         vz[i] += az[i] * half_dt;
       }
       reference_spring_forces(positions, spring_forces);
+      if constexpr (kWall) {
+        if (wall.plane_near[0]) wall_forces(0, n);
+      }
 #pragma omp parallel for schedule(static) if (parallel)
       for (Index i = 0; i < nn; ++i) {
-        ax[i] = (fx[i] + ex[i]) * inv_m;
+        if constexpr (kWall) {
+          ax[i] = (fx[i] + ex[i] + wx[i]) * inv_m;
+        } else {
+          ax[i] = (fx[i] + ex[i]) * inv_m;
+        }
         ay[i] = (fy[i] + ey[i]) * inv_m;
         az[i] = (fz[i] + ez[i]) * inv_m;
         vx[i] += ax[i] * half_dt;
@@ -288,6 +329,7 @@ void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocitie
         vz[i] += az[i] * half_dt;
       }
     }
+    if constexpr (kWall) plane_min(0);
     return;
   }
 
@@ -297,6 +339,8 @@ void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocitie
   // positions (the springs to the previous plane were evaluated with the previous plane, into
   // the carry), so a plane is drifted as soon as its force is known, except each thread's first
   // plane, which the previous thread still reads: its drift waits for the next step's barrier.
+  // The wall force of a plane needs only that plane's positions and velocities, so it is
+  // evaluated in the same place, just before the plane's kick.
 #pragma omp parallel if (parallel)
   {
     const std::vector<std::size_t> bounds = plane_partition(omp_get_num_threads());
@@ -309,14 +353,26 @@ void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocitie
     PlaneBuffers buffers(active ? max_plane_nodes_ : 0);
     // First half kick and drift, with a(t) from the entry spring forces and this coupling
     // step's external forces.
+    if constexpr (kWall) {
 #pragma omp simd
-    for (std::size_t i = i_begin; i < i_end; ++i) {
-      vx[i] += (fx[i] + ex[i]) * inv_m * half_dt;
-      vy[i] += (fy[i] + ey[i]) * inv_m * half_dt;
-      vz[i] += (fz[i] + ez[i]) * inv_m * half_dt;
-      x[i] += vx[i] * dt;
-      y[i] += vy[i] * dt;
-      z[i] += vz[i] * dt;
+      for (std::size_t i = i_begin; i < i_end; ++i) {
+        vx[i] += (fx[i] + ex[i] + wx[i]) * inv_m * half_dt;
+        vy[i] += (fy[i] + ey[i]) * inv_m * half_dt;
+        vz[i] += (fz[i] + ez[i]) * inv_m * half_dt;
+        x[i] += vx[i] * dt;
+        y[i] += vy[i] * dt;
+        z[i] += vz[i] * dt;
+      }
+    } else {
+#pragma omp simd
+      for (std::size_t i = i_begin; i < i_end; ++i) {
+        vx[i] += (fx[i] + ex[i]) * inv_m * half_dt;
+        vy[i] += (fy[i] + ey[i]) * inv_m * half_dt;
+        vz[i] += (fz[i] + ez[i]) * inv_m * half_dt;
+        x[i] += vx[i] * dt;
+        y[i] += vy[i] * dt;
+        z[i] += vz[i] * dt;
+      }
     }
     for (int step = 0; step < substeps; ++step) {
       const bool last = step + 1 == substeps;
@@ -339,6 +395,9 @@ void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocitie
                      [&](std::size_t q, const double* gx, const double* gy, const double* gz) {
                        const std::size_t base = plane_begin_[q];
                        const std::size_t len = plane_begin_[q + 1] - base;
+                       if constexpr (kWall) {
+                         if (wall.plane_near[q]) wall_forces(base, base + len);
+                       }
                        if (last) {  // keep F(r) and a(t) for the next coupling step
 #pragma omp simd
                          for (std::size_t l = 0; l < len; ++l) {
@@ -346,20 +405,29 @@ void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocitie
                            fx[i] = gx[l];
                            fy[i] = gy[l];
                            fz[i] = gz[l];
-                           ax[i] = (gx[l] + ex[i]) * inv_m;
+                           if constexpr (kWall) {
+                             ax[i] = (gx[l] + ex[i] + wx[i]) * inv_m;
+                           } else {
+                             ax[i] = (gx[l] + ex[i]) * inv_m;
+                           }
                            ay[i] = (gy[l] + ey[i]) * inv_m;
                            az[i] = (gz[l] + ez[i]) * inv_m;
                            vx[i] += ax[i] * kick;
                            vy[i] += ay[i] * kick;
                            vz[i] += az[i] * kick;
                          }
+                         if constexpr (kWall) plane_min(q);  // final positions (no drift)
                          return;
                        }
                        const bool drift = q != q_begin;
 #pragma omp simd
                        for (std::size_t l = 0; l < len; ++l) {
                          const std::size_t i = base + l;
-                         vx[i] += (gx[l] + ex[i]) * inv_m * kick;
+                         if constexpr (kWall) {
+                           vx[i] += (gx[l] + ex[i] + wx[i]) * inv_m * kick;
+                         } else {
+                           vx[i] += (gx[l] + ex[i]) * inv_m * kick;
+                         }
                          vy[i] += (gy[l] + ey[i]) * inv_m * kick;
                          vz[i] += (gz[l] + ez[i]) * inv_m * kick;
                          if (drift) {

@@ -4,9 +4,13 @@
 /// every node, integrated with velocity Verlet, Eq. (11), under the spring forces of Eq. (9) plus
 /// external forces (from the fluid, Eq. (16), or from a wall, Eqs. (18)–(19)).
 #include <Eigen/Core>
+#include <cstdint>
+#include <optional>
+#include <vector>
 
 #include "lbmlsm/solid/node_arrays.hpp"
 #include "lbmlsm/solid/spring_network.hpp"
+#include "lbmlsm/solid/wall_force.hpp"
 
 namespace lbmlsm::solid {
 
@@ -19,6 +23,11 @@ struct SolidObservables {
   Eigen::Vector3d center_of_mass;  ///< c = (1/N) Σ x_i (all nodes have the same mass)
   double kinetic_energy;           ///< Σ ½ M v_i²
   double elastic_energy;           ///< Eq. (8), each spring once
+  // With a wall (zero without):
+  long long contact_nodes = 0;  ///< nodes with r_x < WallForce::contact_limit()
+  double wall_force = 0.0;      ///< Σ F_x,wall over the nodes (the last evaluation)
+  double wall_energy = 0.0;     ///< Σ W (WallForce::energy)
+  int substeps = 0;             ///< LSM steps of the last coupling step
 };
 
 /// Owns a SpringNetwork and its dynamical state (positions, velocities, accelerations, external
@@ -47,8 +56,27 @@ class LatticeSpringSolver {
   /// Sets x_i = C + (1 + ε)(X_i − C) from the reference positions X_i (the paper's initial
   /// radial expansion, Sec. III A); velocities are unchanged, accelerations recomputed.
   void apply_radial_strain(const Eigen::Vector3d& center, double strain);
-  /// Sets every node's velocity to v (accelerations do not depend on velocity).
+  /// Sets every node's velocity to v (with an ADHESIVE wall the wall force is re-evaluated with
+  /// it: at a set state the switch of Eq. 19 reads v itself).
   void set_uniform_velocity(const Eigen::Vector3d& v);
+
+  /// Adds a wall (Eqs. 18–19), evaluated at every velocity-Verlet step on the nodes near it.
+  /// omega_max_springs is the springs' ω_max (StabilityReport::omega_max). With
+  /// adaptive_substeps, each coupling step takes the smallest substep count (≥ substeps()) with
+  /// √(ω_springs² + κ_max/M) Δt ≤ 1.5, where κ_max is the largest wall curvature U'' the nodes
+  /// can reach within the step (see advance()); otherwise substeps() stays fixed. The wall
+  /// force is evaluated now at the current positions, with the current velocities.
+  void set_wall(const WallForce& wall, double omega_max_springs, bool adaptive_substeps);
+  /// The wall, if any.
+  const std::optional<WallForce>& wall() const { return wall_; }
+  /// True if set_wall() chose adaptive substeps.
+  bool adaptive_substeps() const { return adaptive_; }
+  /// Wall force F_x per node (node_count() entries with a wall, empty without): its value at
+  /// the current positions, from the half-step velocity that led there.
+  const std::vector<double>& wall_forces() const { return wall_force_x_; }
+  /// Restart with a wall: the checkpointed wall forces (they carry Eq. 19's switch state, which
+  /// the full-step velocities do not) and the coupling steps taken. Call after restore_state().
+  void restore_wall_forces(const std::vector<double>& wall_forces, long long coupling_steps);
   /// External force per node (fluid, Eq. (16), or wall), zero by default. Write it before
   /// advance(); it is held constant over the substeps of that coupling step. Must keep
   /// node_count() entries.
@@ -57,8 +85,17 @@ class LatticeSpringSolver {
   const NodeArrays& external_forces() const { return external_forces_; }
 
   /// One coupling step: `substeps` velocity-Verlet steps, Eq. (11), of Δt = time_step(), with
-  /// accelerations (spring + external)/M. The accelerations at the start are refreshed with the
-  /// current external forces, so a force written since the last step acts from its first kick.
+  /// accelerations (spring + external [+ wall])/M. The accelerations at the start are refreshed
+  /// with the current external forces, so a force written since the last step acts from its
+  /// first kick.
+  ///
+  /// With a wall: the wall is evaluated on the node planes whose minimum r_x is below
+  /// cutoff + 1 Δx (nodes move far less than Δx per coupling step; checked after the step).
+  /// Adaptive substeps are chosen from the current state (a deterministic function of it, so a
+  /// restart recomputes the same count). After the step a guard throws lbmlsm::Error, naming the
+  /// node, its position, the wall and the substeps to use, if a node crossed an ADHESIVE wall
+  /// (r_x ≤ r_x,w), if the stiffness bound √(ω_springs² + U''/M) Δt reached 2 (velocity Verlet's
+  /// limit) or a position or velocity near the wall is not finite; the state is then invalid.
   void advance();
 
   const NodeArrays& positions() const { return positions_; }          ///< r_i(t)
@@ -70,8 +107,12 @@ class LatticeSpringSolver {
   int substeps() const { return substeps_; }                 ///< LSM steps per coupling step
   double coupling_time_step() const { return coupling_time_step_; }  ///< one advance()
   double time_step() const { return time_step_; }  ///< the LSM (velocity Verlet) Δt
-  /// Simulated time: number of LSM steps taken × time_step().
-  double time() const { return static_cast<double>(lsm_steps_) * time_step_; }
+  /// Simulated time: coupling steps taken × coupling_time_step() (from the LSM steps when the
+  /// substep count is fixed).
+  double time() const {
+    return wall_ && adaptive_ ? static_cast<double>(coupling_steps_) * coupling_time_step_
+                              : static_cast<double>(lsm_steps_) * time_step_;
+  }
   /// LSM (velocity Verlet) steps taken since the start of the run.
   long long lsm_steps() const { return lsm_steps_; }
 
@@ -83,14 +124,29 @@ class LatticeSpringSolver {
   SolidObservables observables(const Eigen::Vector3d& reference_center) const;
 
  private:
-  void refresh_accelerations();  // a = (F_spring + F_external)/M from the cached spring forces
+  void refresh_accelerations();  // a = (F_spring + F_external [+ F_wall])/M, cached forces
   void check_external_forces() const;
+  void evaluate_wall_forces();   // F_wall at the current positions and velocities, all nodes
+  void mark_planes_near_wall();  // plane_near_ from plane_min_x_
+  int adaptive_wall_substeps() const;
+  void check_wall_guard() const;
+  /// Upper bound (Weyl) on ω_max² of springs + wall for a node with wall curvature κ.
+  double omega_squared_with_wall(double curvature) const;
 
   SpringNetwork network_;
   int substeps_;
   double coupling_time_step_;
   double time_step_;
   long long lsm_steps_ = 0;
+  long long coupling_steps_ = 0;
+  // The wall (paper Eqs. 18–19); empty arrays without one.
+  std::optional<WallForce> wall_;
+  double omega_springs_ = 0.0;
+  bool adaptive_ = false;
+  int base_substeps_ = 1;
+  std::vector<double> wall_force_x_;
+  std::vector<std::uint8_t> plane_near_;
+  std::vector<double> plane_min_x_;
   NodeArrays positions_, velocities_, accelerations_, external_forces_, spring_forces_;
 };
 

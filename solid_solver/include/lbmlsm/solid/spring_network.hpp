@@ -15,6 +15,20 @@
 
 namespace lbmlsm::solid {
 
+class WallForce;
+
+/// The wall term of SpringNetwork::velocity_verlet (paper Eqs. 18–19; LatticeSpringSolver owns
+/// the arrays). The wall force depends on the position (and, Eq. 19, the velocity), so it is
+/// evaluated at every velocity-Verlet step, unlike the external forces held over a coupling
+/// step; it is evaluated only on the nodes of the planes flagged in plane_near (the wall acts on
+/// the few nodes with r_x near it), and force_x must be 0 on all other nodes.
+struct WallSweep {
+  const WallForce* wall = nullptr;
+  double* force_x = nullptr;                 ///< node_count(): F_x,wall at the current positions
+  const std::uint8_t* plane_near = nullptr;  ///< plane_count(): evaluate the wall on this plane
+  double* plane_min_x = nullptr;             ///< plane_count(): on return, min r_x of each plane
+};
+
 /// A lattice spring network built from a set of simple-cubic lattice sites.
 ///
 /// Storage: neighbour table with kSlots = 18 fixed slots per node (6 {100} + 12 {110}
@@ -96,6 +110,13 @@ class SpringNetwork {
   /// True if the node order is sorted by site x, so the fast plane-sweep kernels apply
   /// (otherwise compute_spring_forces and velocity_verlet use the reference kernel).
   bool plane_sweep() const { return sweepable_; }
+  /// Node planes: the x = const site planes of the sweep (one plane of all nodes if the node
+  /// order is not sorted by x). Plane q holds the nodes [plane_begin(q), plane_begin(q + 1)).
+  std::size_t plane_count() const { return sweepable_ ? plane_begin_.size() - 1 : 1; }
+  /// First node of plane q (q ≤ plane_count(); plane_begin(plane_count()) = node_count()).
+  std::size_t plane_begin(std::size_t q) const {
+    return sweepable_ ? plane_begin_[q] : (q == 0 ? 0 : node_count_);
+  }
 
   /// `substeps` velocity-Verlet steps (Eq. 11) of Δt = dt for nodes of mass M = node_mass()
   /// under spring plus external forces, with the force pass fused with the position and velocity
@@ -105,9 +126,16 @@ class SpringNetwork {
   /// spring_forces = F(positions) (bit for bit compute_spring_forces) and accelerations =
   /// (spring_forces + external_forces)/M. Algebraically identical to the textbook velocity Verlet
   /// (r += vΔt + ½aΔt², v += ½aΔt, a = F/M, v += ½aΔt), equal to it to round-off.
+  ///
+  /// With a wall (wall non-null): the wall force (x only) joins the spring and external forces
+  /// in every kick. On entry wall->force_x must be the wall force at the entry positions; at each
+  /// step it is re-evaluated on the flagged planes at r(t + Δt) with the half-step velocity
+  /// v(t + Δt/2) (the velocity that decides Eq. 19's switch, see wall_force.hpp), and on return
+  /// accelerations include it and plane_min_x holds the planes' minimum r_x. Without a wall the
+  /// code path is the wall-free one, instruction for instruction.
   void velocity_verlet(NodeArrays& positions, NodeArrays& velocities, NodeArrays& accelerations,
                        NodeArrays& spring_forces, const NodeArrays& external_forces, double dt,
-                       int substeps) const;
+                       int substeps, const WallSweep* wall = nullptr) const;
 
   /// Elastic energy, Eq. (8) summed over nodes with each spring counted once:
   /// Σ_bonds (k/2)(|r_ij| − |r_ij⁰|)².
@@ -145,6 +173,11 @@ class SpringNetwork {
   struct BondRun {
     std::int32_t i, j, length, slot;
   };
+  template <bool kWall>
+  void velocity_verlet_steps(NodeArrays& positions, NodeArrays& velocities,
+                             NodeArrays& accelerations, NodeArrays& spring_forces,
+                             const NodeArrays& external_forces, double dt, int substeps,
+                             const WallSweep& wall) const;
   /// Threads' plane ranges: thread t sweeps planes [bounds[t], bounds[t + 1]).
   std::vector<std::size_t> plane_partition(int threads) const;
   /// Sweeps planes [q_begin, q_end): for each plane, its forces in `force` (plane-local, 3
