@@ -214,9 +214,9 @@ void LatticeSpringSolver::check_wall_guard() const {
       << positions_.x[i] - w.position() << ", v_x = " << velocities_.x[i] << ", " << what
       << " at t = " << time() << " (" << w.describe() << "), with " << substeps_
       << " LSM substeps of dt = " << time_step_ << "; use shell { substeps: " << use
-      << " } or more"
-      << (adaptive_ ? " (the automatic choice fell short)" : ", or substeps: 0 to choose them "
-                                                             "per coupling step");
+      << " } or more (what this state needs; a deeper contact needs more)"
+      << (adaptive_ ? " (the automatic choice fell short)"
+                    : ", or substeps: 0 to choose them per coupling step from the wall's U''");
     throw Error(s.str());
   };
   for (std::size_t q = 0; q < planes; ++q) {
@@ -335,7 +335,7 @@ SolidObservables LatticeSpringSolver::observables(const Eigen::Vector3d& referen
         const double x = positions_.x[i];
         if (w.in_contact(x)) ++obs.contact_nodes;
         obs.wall_force += wall_force_x_[i];
-        obs.wall_energy += w.energy(x, w.active(x, wall_force_x_[i]));
+        obs.wall_energy += w.energy(x);
       }
     }
   }

@@ -42,8 +42,8 @@ WallForce::WallForce(Kind kind, double position, double sigma, double epsilon, d
   }
 }
 
-double WallForce::energy(double rx, bool is_active) const {
-  if (!is_active) return 0.0;
+double WallForce::energy(double rx) const {
+  if (!(rx < contact_limit_)) return 0.0;  // HARD: contact_limit_ = cutoff
   const double d = rx - position_;
   if (kind_ == Kind::kHard) return epsilon_ * sigma_ * std::exp(-d / sigma_) - energy_shift_;
   const double s2 = (sigma_ / d) * (sigma_ / d);

@@ -9,5 +9,6 @@ lbmlsm_add_gtest(solid_tests
     test_stability.cpp
     test_breathing.cpp
     test_kernels.cpp
+    test_wall.cpp
   LIBS lbmlsm::solid
   LABELS solid)

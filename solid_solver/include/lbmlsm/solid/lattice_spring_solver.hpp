@@ -26,7 +26,7 @@ struct SolidObservables {
   // With a wall (zero without):
   long long contact_nodes = 0;  ///< nodes with r_x < WallForce::contact_limit()
   double wall_force = 0.0;      ///< Σ F_x,wall over the nodes (the last evaluation)
-  double wall_energy = 0.0;     ///< Σ W (WallForce::energy)
+  double wall_energy = 0.0;     ///< Σ W (WallForce::energy; ADHESIVE: repulsive core)
   int substeps = 0;             ///< LSM steps of the last coupling step
 };
 

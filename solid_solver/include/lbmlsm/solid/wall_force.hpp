@@ -22,11 +22,13 @@
 ///   `cutoff` cuts the attractive tail: F = 0 for r_x ≥ cutoff (paper's −56 = r_{x,w} + 2.5σ at
 ///   σ = 0.8; +inf for no cut). The force jumps by |F(d_c)| = 0.039 ε/σ at a 2.5σ cut, and the
 ///   escape work of one node, U(d_c) − U(r_c) = ε(1 − 0.0163), is 1.6 % below the uncut ε.
-///   Wall energy of an active node W = U(d) − U(d_{r_c}) = U + ε (≥ 0: zero for a node at rest at
-///   the minimum, so it counts the compression of the repulsive core plus the adhesion work done
-///   on nodes pulling away); 0 for inactive nodes. W jumps when a node switches (turns towards
-///   the wall outside r_{x,c}, or leaves past the cut): that is the adhesion energy the
-///   velocity switch dissipates, at most ε per node. Contact: r_x < r_{x,c}.
+///   Energy: the switch makes the attractive part dissipative. Outside r_{x,c} the force acts
+///   only on a node moving away, and then it pulls back, so its work F_x v_x is never positive:
+///   it is the adhesion loss ("tackiness"), at most U(d_c) − U(r_c) ≤ ε per node that escapes.
+///   Inside r_{x,c} the force is conservative, with the potential W = U(d) − U(d_c,min) = U + ε
+///   (≥ 0, zero at the minimum). So the wall energy is W = U + ε for r_x < r_{x,c}, 0 above, and
+///   kinetic + elastic + W is continuous (W → 0 at r_{x,c}) and never increases except by
+///   velocity Verlet's O(Δt²) error. Contact: r_x < r_{x,c}.
 ///
 /// Velocity of the switch: inside velocity Verlet the force at r(t+Δt) is evaluated before the
 /// kick that gives v(t+Δt), so the switch uses the half-step velocity v(t+Δt/2) = (r(t+Δt) −
@@ -67,13 +69,9 @@ class WallForce {
     const double s6 = s2 * s2 * s2;
     return 24.0 * epsilon_ / d * s6 * (2.0 * s6 - 1.0);
   }
-  /// True if a node at r_x whose last force evaluation gave `force` feels the wall (for
-  /// ADHESIVE outside r_{x,c} the switch is read from that force: attractive ⇔ active).
-  bool active(double rx, double force) const {
-    return rx < cutoff_ && (kind_ == Kind::kHard || rx < contact_limit_ || force != 0.0);
-  }
-  /// Wall energy W of one node (see the file comment); `is_active` from active().
-  double energy(double rx, bool is_active) const;
+  /// Wall energy W of one node (see the file comment): HARD εσ[exp(−d/σ) − exp(−d_c/σ)] below
+  /// the cutoff; ADHESIVE U + ε below r_{x,c}; 0 elsewhere.
+  double energy(double rx) const;
   /// U''(r_x) of the acting potential (ADHESIVE: of the Lennard-Jones U, switch ignored), 0 for
   /// r_x ≥ cutoff; may be negative in the attractive tail. Infinite for d ≤ 0 (ADHESIVE).
   double curvature(double rx) const;
