@@ -32,6 +32,8 @@ LATTICE = "fluid_solver/src/fluid_lattice.cpp"
 MODES = "coupler/src/analysis/breathing_modes.cpp"
 EQUATIONS = "coupler/src/analysis/breathing_mode_equations.cpp"
 REPORT = "coupler/app/breathing_report.cpp"
+WALL_H = "solid_solver/include/lbmlsm/solid/wall_force.hpp"  # walls, Eqs. 18-19 (issue 10)
+WALL = "solid_solver/src/wall_force.cpp"
 
 
 def edit(file, snippet, replacement):
@@ -349,8 +351,52 @@ MUTANTS = [
     },
 ]
 
-# Named in issue 13 but not applicable to this tree (listed in the report).
-NOT_APPLICABLE = [
-    ("wall_force_eq18", "wall force of Eq. 18", "not applicable: no wall force yet"),
-    ("wall_force_eq19", "wall force of Eq. 19", "not applicable: no wall force yet"),
+# The walls of paper Sec. III B-C (issue 10).
+MUTANTS += [
+    {
+        "id": "wall_force_eq18",
+        "description": "hard-wall force amplitude of Eq. 18, exp(-(r_x - r_x,w)/sigma), 1 % high",
+        "edits": [edit(WALL_H, "return epsilon_ * std::exp(-d / sigma_);",
+                       "return 1.01 * epsilon_ * std::exp(-d / sigma_);")],
+    },
+    {
+        "id": "wall_range_eq18",
+        "description": "decay length sigma in the exponent of Eq. 18 1 % long",
+        "edits": [edit(WALL_H, "return epsilon_ * std::exp(-d / sigma_);",
+                       "return epsilon_ * std::exp(-d / (1.01 * sigma_));")],
+    },
+    {
+        "id": "wall_force_eq19",
+        "description": "Lennard-Jones force -dU/dx of Eq. 19 (24 eps/d) 1 % high",
+        "edits": [edit(WALL_H, "return 24.0 * epsilon_ / d * s6 * (2.0 * s6 - 1.0);",
+                       "return 24.24 * epsilon_ / d * s6 * (2.0 * s6 - 1.0);")],
+    },
+    {
+        "id": "wall_repulsion_eq19",
+        "description": "repulsive r^-12 term of the Eq. 19 force (2 (sigma/d)^12) 1 % high",
+        "edits": [edit(WALL_H, "return 24.0 * epsilon_ / d * s6 * (2.0 * s6 - 1.0);",
+                       "return 24.0 * epsilon_ / d * s6 * (2.02 * s6 - 1.0);")],
+    },
+    {
+        "id": "wall_contact_eq19",
+        "description": "repulsive range r_x,c - r_x,w = 2^(1/6) sigma of Eq. 19's switch 1 % wide",
+        "edits": [edit(WALL, "position + std::pow(2.0, 1.0 / 6.0) * sigma;",
+                       "position + 1.01 * std::pow(2.0, 1.0 / 6.0) * sigma;")],
+    },
+    {
+        "id": "wall_energy_eq19",
+        "description": "adhesive-wall energy 4 eps [(s/d)^12 - (s/d)^6] (Eq. 19) 1 % high",
+        "edits": [edit(WALL, "return 4.0 * epsilon_ * s6 * (s6 - 1.0) - energy_shift_;",
+                       "return 4.04 * epsilon_ * s6 * (s6 - 1.0) - energy_shift_;")],
+    },
+    {
+        "id": "wall_curvature_eq19",
+        "description": "U'' of Eq. 19 (the stiffness of the adaptive substeps and the guard), "
+                       "its r^-14 coefficient 156 1 % high",
+        "edits": [edit(WALL, "return 4.0 * epsilon_ / (d * d) * s6 * (156.0 * s6 - 42.0);",
+                       "return 4.0 * epsilon_ / (d * d) * s6 * (157.56 * s6 - 42.0);")],
+    },
 ]
+
+# Named in issue 13 but not applicable to this tree (listed in the report).
+NOT_APPLICABLE = []
