@@ -8,7 +8,10 @@ solid_solver, no fluid), small shell R = 10, h = 4 (leftmost nodes at x = -11):
 2. ADHESIVE wall at the paper's stiffest parameters (eps = 1, sigma = 0.8, E = 25/4) with
    `shell { substeps: 1 }`: the run stops during the first contact with a clean failure that
    names the node, the wall and the substeps to use.
-3. Refused before the run: a wall inside the shell (naming wall.position), and any wall with the
+3. A restart from a checkpoint taken in contact with the ADHESIVE wall (automatic substeps,
+   varying there) continues bit for bit: the checkpoint carries Eq. 19's switch state (the wall
+   forces) and the substep choice is a function of the state.
+4. Refused before the run: a wall inside the shell (naming wall.position), and any wall with the
    prescribed solid, which does not implement walls.
 """
 import unittest
@@ -67,6 +70,24 @@ class AdhesiveWall(unittest.TestCase):
         o = observables(out)
         self.assertLess(len(o["step"]), 200)
         self.assertTrue(np.isfinite(o["total_energy"]).all())
+
+
+class AdhesiveRestart(unittest.TestCase):
+    def test_restart_in_contact_is_bit_for_bit(self):
+        extra = ("wall { kind: ADHESIVE position: -13 sigma: 0.8 epsilon: 1 cutoff: -11 } "
+                 "output { checkpoint_every: 150 observables_every: 1 }")
+        a, result = run("wall-restart-a", 300, 6.25, 0, extra)
+        self.assertEqual(result.returncode, 0, result.stderr)
+        b = scratch("wall-restart-b")
+        result = lbmlsm("run", f"{SCENARIOS}/breathing_vacuo.textproto", "--out", b, "--quiet",
+                        "--set", "steps: 300 " + SHELL % (6.25, 0) + " " + extra,
+                        "--restart", f"{a}/checkpoint_150.h5")
+        self.assertEqual(result.returncode, 0, result.stderr)
+        oa, ob = observables(a), observables(b)
+        self.assertGreater(oa["contact_nodes"][150], 0, "the checkpoint is taken in contact")
+        self.assertGreater(len(set(oa["substeps"][150:])), 1, "the substeps vary after it")
+        for column, values in oa.items():
+            np.testing.assert_array_equal(values, ob[column], err_msg=column)
 
 
 class Refusals(unittest.TestCase):
