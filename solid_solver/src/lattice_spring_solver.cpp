@@ -150,7 +150,9 @@ void LatticeSpringSolver::evaluate_wall_forces() {
   // At a set state there is no half-step velocity: the switch of Eq. (19) reads v itself.
   const std::size_t n = network_.node_count();
   for (std::size_t i = 0; i < n; ++i)
-    wall_force_x_[i] = wall_->force(positions_.x[i], velocities_.x[i]);
+    wall_force_x_[i] =
+        wall_->force(positions_.x[i], velocities_.x[i], spring_forces_.x[i] + external_forces_.x[i],
+                     network_.node_mass() / time_step_);
   for (std::size_t q = 0; q < network_.plane_count(); ++q) {
     double m = std::numeric_limits<double>::infinity();
     for (std::size_t i = network_.plane_begin(q); i < network_.plane_begin(q + 1); ++i)

@@ -280,9 +280,12 @@ void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& vel
   const bool parallel = n >= SpringNetwork::kMinParallelNodes;
   // Eqs. (18)–(19) on the nodes [b, e) at their current positions, with the velocity they have
   // now (the half-step velocity: the kick that follows a force evaluation has not happened yet).
-  const auto wall_forces = [&](std::size_t b, std::size_t e) {
+  // The attraction of Eq. (19) is limited to stopping the node within the step (WallForce).
+  const double stop = node_mass_ / dt;
+  // other[l]: the spring force of node b + l (g: plane-local or global) plus the external one.
+  const auto wall_forces = [&](std::size_t b, std::size_t e, const double* g) {
     const WallForce& law = *wall.wall;
-    for (std::size_t i = b; i < e; ++i) wx[i] = law.force(x[i], vx[i]);
+    for (std::size_t i = b; i < e; ++i) wx[i] = law.force(x[i], vx[i], g[i - b] + ex[i], stop);
   };
   const auto plane_min = [&](std::size_t q) {
     double m = std::numeric_limits<double>::infinity();
@@ -313,7 +316,7 @@ void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& vel
       }
       reference_spring_forces(positions, spring_forces);
       if constexpr (kWall) {
-        if (wall.plane_near[0]) wall_forces(0, n);
+        if (wall.plane_near[0]) wall_forces(0, n, fx);
       }
 #pragma omp parallel for schedule(static) if (parallel)
       for (Index i = 0; i < nn; ++i) {
@@ -396,7 +399,7 @@ void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& vel
                        const std::size_t base = plane_begin_[q];
                        const std::size_t len = plane_begin_[q + 1] - base;
                        if constexpr (kWall) {
-                         if (wall.plane_near[q]) wall_forces(base, base + len);
+                         if (wall.plane_near[q]) wall_forces(base, base + len, gx);
                        }
                        if (last) {  // keep F(r) and a(t) for the next coupling step
 #pragma omp simd

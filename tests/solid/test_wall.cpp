@@ -118,6 +118,53 @@ TEST(SolidWall, AdhesiveForceIsMinusGradientAcrossEverySwitch) {
   EXPECT_NEAR(wall.curvature(rw + sigma) * sigma * sigma, 456.0, 1e-9);
 }
 
+TEST(SolidWall, AttractionOverOneStepIsTheContinuousTimeSolution) {
+  // Eq. (19) outside r_x,c for a node moving away, integrated exactly over one step of a node
+  // with constant other force G: v' = (G + F)/M while v > 0, v' = G/M after (force off).
+  const double rw = -58, sigma = 0.8, eps = 1.0, m = 11.25, dt = 0.25, stop = m / dt;
+  const WallForce wall(Kind::kAdhesive, rw, sigma, eps, rw + 2.5 * sigma);
+  const double x = rw + 1.3 * sigma;  // near the strongest attraction
+  const double f = wall.force(x, 0.01);
+  ASSERT_LT(f, -2.0);
+  // Oracle: the impulse J that takes v_x from v to its value after Δt, minus the other force's.
+  // Integrated in small substeps of the exact piecewise law (oracle independent of the closed
+  // form): the force is F while v > 0 or (v = 0 and G > |F|... the sliding rule: at v = 0 the
+  // node stays at rest if 0 < G <= |F|).
+  const auto exact_impulse = [&](double v, double g) {
+    const int k = 200000;
+    const double h = dt / k;
+    double u = v;
+    for (int n = 0; n < k; ++n) {
+      double a;
+      if (u > 0.0) {
+        a = (g + f) / m;
+      } else if (u == 0.0 && g > 0.0) {
+        a = g + f > 0.0 ? (g + f) / m : 0.0;  // sliding: stuck
+      } else {
+        a = g / m;
+      }
+      const double next = u + a * h;
+      u = (u > 0.0 && next < 0.0 && g > 0.0) || (u < 0.0 && next > 0.0 && g + f <= 0.0) ? 0.0
+                                                                                        : next;
+    }
+    return m * (u - v) - g * dt;
+  };
+  for (double v : {0.5, 0.05, 0.01, 0.001, 0.0, -0.001, -0.01}) {
+    for (double g : {1.0, 0.1, -0.5, -5.0}) {
+      const double j = wall.force(x, v, g, stop) * dt;
+      // The oracle's own error: one substep h = Δt/2e5 of the switching time, times |F| + G.
+      EXPECT_NEAR(j, exact_impulse(v, g), 1e-5 * dt * (std::abs(f) + std::abs(g)))
+          << "v = " << v << ", G = " << g;
+      EXPECT_GE(j, f * dt - 1e-15) << "never more than the attraction itself";
+    }
+  }
+  // Towards the wall and not turned round within the step, or inside the repulsive range: the
+  // plain law.
+  EXPECT_EQ(wall.force(x, -0.01, -1.0, stop), 0.0);
+  EXPECT_EQ(wall.force(x, -0.5, 1.0, stop), 0.0);
+  EXPECT_EQ(wall.force(rw + sigma, 0.01, -5.0, stop), wall.force(rw + sigma, 0.01));
+}
+
 TEST(SolidWall, RefusesBadParameters) {
   EXPECT_THROW(WallForce(Kind::kHard, -58, 0.0, 1, -56), Error);
   EXPECT_THROW(WallForce(Kind::kHard, -58, 0.2, 0.0, -56), Error);
@@ -263,22 +310,20 @@ TEST(SolidWall, AdhesiveWallBindsAStronglyAttractedShellAndReleasesAWeaklyAttrac
 
 TEST(SolidWall, AdaptiveSubstepsKeepTheStiffestPaperCaseStableAndTheGuardFiresAtOne) {
   // ε = 1, σ = 0.8, E = 25/4: U''/M reaches 63 at d = σ (ω ≈ 8), far past one step per
-  // coupling step. In continuous time the switch of Eq. (19) only removes energy. Discretely,
-  // a node stuck just outside r_x,c chatters around v_x = 0 (the attraction acts for one step,
-  // flips v_x, stops), each flip doing work up to F²Δt²/2M with F ≤ 2.4 ε/σ: a first-order
-  // error, measured (R = 10, 400 steps) as a max energy gain of 0.024 / 1.8e-4 / 3.6e-6 at
-  // 5 / 10 / 20 fixed substeps, 0.118 (1.0 % of E0) with the adaptive choice (2..5 substeps).
-  // An instability instead grows exponentially (×1.5 or more per step past ωΔt = 2, and the
-  // guard stops it). Bound: 2 % of E0 (twice the measured adaptive gain).
+  // coupling step. The switch of Eq. (19) only removes energy (its attraction acts on nodes
+  // moving away), and the solver applies it as the continuous-time solution over each step
+  // (WallForce::force with `other`), so kinetic + elastic + W may not grow by more than
+  // Verlet's excursion, taken twice as for the hard wall. (Without the step-consistent switch,
+  // nodes stuck outside r_x,c chatter around v_x = 0 and gain energy: +1 % of E0 here.)
   const WallForce wall(Kind::kAdhesive, kWall, 0.8, 1.0, kWall + 2.0);
   {
     LatticeSpringSolver s = impact_solver(25.0 / 4.0, wall);
     const ImpactRun r = run_impact(s, 400);
     LBMLSM_REPORT("stiffest case: max substeps %d (springs alone: 2), max energy gain %.3e "
                   "(bound %.3e), E0 %.4f -> %.4f",
-                  r.max_substeps, r.max_energy_gain, 0.02 * r.e0, r.e0, r.e_end);
+                  r.max_substeps, r.max_energy_gain, 2.0 * r.max_excursion, r.e0, r.e_end);
     EXPECT_GT(r.max_substeps, 2) << "the wall's stiffness raised the substeps";
-    EXPECT_LT(r.max_energy_gain, 0.02 * r.e0);
+    EXPECT_LT(r.max_energy_gain, 2.0 * r.max_excursion);
     EXPECT_LT(r.e_end, r.e0) << "net, the adhesion dissipates";
   }
   {

@@ -35,6 +35,7 @@
 /// r(t))/Δt: exactly the direction of the last drift ("moving away" = the last move increased
 /// r_x). It is the only velocity available without making the step implicit, and it is a
 /// deterministic function of the state the run (and a restart) carries.
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -65,9 +66,7 @@ class WallForce {
     const double d = rx - position_;
     if (kind_ == Kind::kHard) return epsilon_ * std::exp(-d / sigma_);
     if (!(rx < contact_limit_) && !(vx > 0.0)) return 0.0;
-    const double s2 = (sigma_ / d) * (sigma_ / d);
-    const double s6 = s2 * s2 * s2;
-    return 24.0 * epsilon_ / d * s6 * (2.0 * s6 - 1.0);
+    return lennard_jones(rx);
   }
   /// Wall energy W of one node (see the file comment): HARD εσ[exp(−d/σ) − exp(−d_c/σ)] below
   /// the cutoff; ADHESIVE U + ε below r_{x,c}; 0 elsewhere.
@@ -75,12 +74,47 @@ class WallForce {
   /// U''(r_x) of the acting potential (ADHESIVE: of the Lennard-Jones U, switch ignored), 0 for
   /// r_x ≥ cutoff; may be negative in the attractive tail. Infinite for d ≤ 0 (ADHESIVE).
   double curvature(double rx) const;
+  /// The force as velocity Verlet applies it over one step Δt to a node of mass M
+  /// (stop = M/Δt) on which the other forces (springs, fluid) sum to `other` = G: the impulse
+  /// of the continuous-time (Filippov) solution of Eq. (19) over the step, G held constant.
+  /// Outside r_{x,c} the attraction F acts only while the node moves away, so it can stop the
+  /// node and hold it ("sticking", while |F| > G > 0) but never push it towards the wall:
+  ///   v_x > 0: still moving away at the end (v_x + (F + G)/stop ≥ 0): F; else it stops at
+  ///     τ = M v_x/|F + G| and then stays stuck if G > 0 (impulse −M v_x − GΔt, i.e. force
+  ///     −stop·v_x − G) or moves towards the wall with the force off (force F τ/Δt);
+  ///   v_x ≤ 0: G > 0 turns it round after τ₀ = M|v_x|/G; for the rest of the step the force is
+  ///     F (if |F| < G) or −G (stuck), times the fraction (Δt − τ₀)/Δt; 0 if τ₀ ≥ Δt or G ≤ 0.
+  /// This is continuous in v_x and G (so round-off cannot flip a switch: without it the sign of
+  /// a ±1e-20 velocity of a stuck node decided the force), and never does positive work. A plain
+  /// evaluation of force(r_x, v_x) instead lets a stuck node chatter around v_x = 0, each
+  /// reversal doing work ≈ F²Δt²/2M: +4.6 % of the paper shell's energy in 350 steps.
+  /// HARD and the repulsive core: force(r_x, v_x).
+  double force(double rx, double vx, double other, double stop) const {
+    if (kind_ == Kind::kHard || rx < contact_limit_ || !(rx < cutoff_)) return force(rx, vx);
+    const double f = lennard_jones(rx);  // ≤ 0 outside r_{x,c}
+    const double g = other;
+    if (vx > 0.0) {
+      if (vx + (f + g) / stop >= 0.0) return f;
+      if (g > 0.0) return -stop * vx - g;
+      return -stop * vx * (f / (f + g));  // f + g < 0
+    }
+    if (!(g > 0.0) || vx + g / stop <= 0.0) return 0.0;
+    const double rest = (g + stop * vx) / g;  // (Δt − τ₀)/Δt in (0, 1]
+    return (f + g <= 0.0 ? -g : f) * rest;
+  }
   /// True if r_x is in contact: r_x < contact_limit().
   bool in_contact(double rx) const { return rx < contact_limit_; }
   /// "ADHESIVE wall at r_x,w = -58 (sigma = 0.8, epsilon = 1, cutoff = -56)".
   std::string describe() const;
 
  private:
+  double lennard_jones(double rx) const {  // −dU/dd of Eq. (19), no switch
+    const double d = rx - position_;
+    const double s2 = (sigma_ / d) * (sigma_ / d);
+    const double s6 = s2 * s2 * s2;
+    return 24.0 * epsilon_ / d * s6 * (2.0 * s6 - 1.0);
+  }
+
   Kind kind_;
   double position_, sigma_, epsilon_, cutoff_;
   double contact_limit_;
