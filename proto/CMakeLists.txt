@@ -8,11 +8,13 @@ add_library(lbmlsm_coupling
   src/check.cpp
   src/checkpoint_file.cpp
   src/command_line.cpp
+  src/coupling_message.cpp
   src/field_series_file.cpp
   src/hdf5_attribute.cpp
   src/json_object.cpp
   src/participant.cpp
   src/scene.cpp
+  src/scene_capabilities.cpp
   src/time_series_file.cpp
 )
 add_library(lbmlsm::coupling ALIAS lbmlsm_coupling)

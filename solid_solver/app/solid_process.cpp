@@ -1,5 +1,6 @@
 #include "solid_process.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -11,8 +12,11 @@
 #include "lbmlsm/common/scene.hpp"
 #include "lbmlsm/common/stopwatch.hpp"
 #include "lbmlsm/common/vec3.hpp"
+#include "lbmlsm/solid/equivalent_strain.hpp"
 #include "lbmlsm/solid/shell_lattice.hpp"
+#include "lbmlsm/solid/solid_guards.hpp"
 #include "lbmlsm/solid/spring_network.hpp"
+#include "lbmlsm/solid/surface_correction.hpp"
 
 namespace lbmlsm::solid {
 
@@ -28,6 +32,18 @@ SolidModelSetup build_solid_model(const proto::Scenario& scenario, bool fluid_pr
   LBMLSM_CHECK(!sites.empty(), "shell with R = " << shell.middle_radius() << ", h = "
                                                  << shell.thickness() << " contains no lattice node");
   SpringNetwork network(sites, model.reference_center, shell.young_modulus(), shell.density());
+  switch (shell.surface_correction()) {
+    case proto::Shell::NONE:
+      break;
+    case proto::Shell::MEMBRANE:  // surface_correction.hpp: the derivation
+      network.set_stiffness_scales(membrane_stiffness_scales(network, model.reference_center));
+      break;
+    default:
+      throw SceneFieldError({"shell", "surface_correction"},
+                            "shell.surface_correction = " +
+                                std::to_string(static_cast<int>(shell.surface_correction())) +
+                                " is not implemented by solid_solver (NONE, MEMBRANE)");
+  }
   try {
     model.stability = check_stability(network, shell.substeps(), 1.0);
   } catch (const Error& e) {
@@ -81,12 +97,19 @@ proto::SolverPlan solid_plan(const SolidModelSetup& model) {
   plan.set_stability_limit_time_step(model.stability.stability_limit_dt);
   // 4 NodeArrays of state + reference + external force (3 doubles each) + 18 int32 neighbours.
   const std::int64_t n = plan.node_count();
-  plan.set_memory_bytes(n * (6 * 3 * 8 + 18 * 4));
+  // (+ 2 doubles per node for the surface correction's scales and half constants).
+  const bool scaled = !network.stiffness_scales().empty();
+  plan.set_memory_bytes(n * (6 * 3 * 8 + 18 * 4 + (scaled ? 16 : 0)));
   std::ostringstream s;
   s << "lattice spring shell: " << n << " nodes, " << plan.bond_count() << " springs (k = "
     << network.spring_constant() << ", M = " << network.node_mass() << "), omega_max = "
     << model.stability.omega_max << ", " << plan.substeps() << " LSM substeps of dt = "
     << plan.time_step() << " (stability limit " << plan.stability_limit_time_step() << ")";
+  if (scaled) {
+    const auto& sc = network.stiffness_scales();
+    const auto [lo, hi] = std::minmax_element(sc.begin(), sc.end());
+    s << ", membrane surface correction (node scales " << *lo << " ... " << *hi << ")";
+  }
   if (!model.interface_nodes.empty()) s << ", " << model.interface_nodes.size() << " interface nodes";
   if (const auto& wall = model.solver->wall())
     s << ", " << wall->describe() << " evaluated at every LSM step"
@@ -123,24 +146,18 @@ proto::SolidObservables solid_observables(const SolidModelSetup& model) {
 
 namespace {
 
-/// Copies the interface nodes' positions and velocities into the reply.
-void fill_interface_state(const SolidModelSetup& model, proto::SolidState* state) {
-  const auto& ids = model.interface_nodes;
+/// The interface nodes' positions and velocities, the reply's two array frames.
+void fill_interface_state(const SolidModelSetup& model, std::vector<ArrayFrame>& arrays) {
   const NodeArrays& x = model.solver->positions();
   const NodeArrays& v = model.solver->velocities();
-  state->mutable_positions()->Resize(static_cast<int>(3 * ids.size()), 0.0);
-  state->mutable_velocities()->Resize(static_cast<int>(3 * ids.size()), 0.0);
-  double* p = state->mutable_positions()->mutable_data();
-  double* u = state->mutable_velocities()->mutable_data();
-  for (std::size_t k = 0; k < ids.size(); ++k) {
-    const auto i = static_cast<std::size_t>(ids[k]);
-    p[3 * k] = x.x[i], p[3 * k + 1] = x.y[i], p[3 * k + 2] = x.z[i];
-    u[3 * k] = v.x[i], u[3 * k + 1] = v.y[i], u[3 * k + 2] = v.z[i];
-  }
+  arrays.push_back(gather_xyz(x.x, x.y, x.z, model.interface_nodes));
+  arrays.push_back(gather_xyz(v.x, v.y, v.z, model.interface_nodes));
 }
 
-/// One snapshot of the shell for ParaView: node positions, velocities and displacements.
-void write_solid_fields(const SolidModelSetup& model, std::int64_t step, FieldSeriesFile& file) {
+/// One snapshot of the shell for ParaView: node positions, velocities, displacements and the
+/// equivalent strain u_eq of Sec. III B (the colour of Figs. 7 and 10).
+void write_solid_fields(const SolidModelSetup& model, const EquivalentStrain& strain,
+                        std::int64_t step, FieldSeriesFile& file) {
   const NodeArrays& x = model.solver->positions();
   const NodeArrays& v = model.solver->velocities();
   const NodeArrays& X = model.solver->network().reference_positions();
@@ -158,6 +175,9 @@ void write_solid_fields(const SolidModelSetup& model, std::int64_t step, FieldSe
   file.begin_point_snapshot(step, static_cast<double>(step), xyz);
   file.add_vector("velocity", velocity);
   file.add_vector("displacement", displacement);
+  std::vector<double> u_eq;
+  strain.compute(x, u_eq);
+  file.add_scalar("u_eq", std::vector<float>(u_eq.begin(), u_eq.end()));
   file.end_snapshot();
 }
 
@@ -219,9 +239,15 @@ void restore_solid_checkpoint(SolidModelSetup& model, const std::string& path, s
         file.int_attribute("coupling_steps"));
 }
 
+const std::vector<std::string>& solid_capabilities() {
+  static const std::vector<std::string> capabilities{
+      "lattice_spring", "initial_radial_strain", "initial_velocity", "substeps", "wall", "surface_correction", "checkpoint"};
+  return capabilities;
+}
+
 int run_solid_participant(const std::string& endpoint, double connect_timeout_seconds) {
   return run_participant(
-      "solid_solver", proto::ROLE_SOLID, endpoint, {"lattice_spring", "checkpoint"},
+      "solid_solver", proto::ROLE_SOLID, endpoint, solid_capabilities(),
       connect_timeout_seconds,
       [](Participant& link, const proto::Setup& setup, std::int64_t& step) {
         SolidModelSetup model = build_solid_model(setup.scenario(), setup.fluid_present());
@@ -246,45 +272,46 @@ int run_solid_participant(const std::string& endpoint, double connect_timeout_se
           step = setup.restart_step();
         }
         *ready.mutable_solid_observables() = solid_observables(model);
+        SolidGuards guards(*model.solver, model.interface_nodes);  // docs/stability.md
+        guards.reset(step);
         link.send_ready(ready);
 
         const int fields_every = setup.scenario().output().fields_every();
         std::unique_ptr<FieldSeriesFile> fields;
+        std::unique_ptr<EquivalentStrain> strain;
         if (fields_every > 0 && !setup.output_directory().empty()) {
           fields = std::make_unique<FieldSeriesFile>(setup.output_directory(), "fields_solid");
-          write_solid_fields(model, step, *fields);  // step 0, or the restart step
+          strain = std::make_unique<EquivalentStrain>(model.solver->network());
+          write_solid_fields(model, *strain, step, *fields);  // step 0, or the restart step
         }
         NodeArrays& external = model.solver->external_forces();
         const auto& ids = model.interface_nodes;
         while (auto request = link.next_step(proto::Envelope::kSolidStep, step)) {
-          const proto::SolidStep& request_step = request->solid_step();
+          const proto::SolidStep& request_step = request->envelope.solid_step();
           Stopwatch compute;
-          const auto& forces = request_step.fluid_forces();
+          const ArrayFrame& forces = request->arrays[0];  // fluid_forces
           if (forces.size() > 0) {
-            LBMLSM_CHECK(forces.size() == static_cast<int>(3 * ids.size()),
+            LBMLSM_CHECK(forces.size() == 3 * ids.size(),
                          "protocol error: " << forces.size() << " fluid force values for "
                                             << ids.size() << " interface nodes (expected "
                                             << 3 * ids.size() << ")");
-            for (std::size_t k = 0; k < ids.size(); ++k) {
-              const auto i = static_cast<std::size_t>(ids[k]);
-              external.x[i] = forces[3 * k];
-              external.y[i] = forces[3 * k + 1];
-              external.z[i] = forces[3 * k + 2];
-            }
+            // Copies the forces into `external` (and accumulates their work, checks the wall speed).
+            guards.load_forces(request_step.step(), forces.data(), external);
           }
           model.solver->advance();  // Eq. (11), `substeps` times
           step = request_step.step();
-          proto::Envelope reply;
-          proto::SolidState* state = reply.mutable_solid_state();
+          guards.after_step(step, step == setup.scenario().steps());
+          CouplingMessage reply;
+          proto::SolidState* state = reply.envelope.mutable_solid_state();
           state->set_step(step);
-          if (!ids.empty()) fill_interface_state(model, state);
+          fill_interface_state(model, reply.arrays);  // empty frames without interface nodes
           if (request_step.want_observables()) *state->mutable_observables() = solid_observables(model);
           // The state is written before the reply: when the coupler has the reply, the file is
           // complete.
           if (!request_step.checkpoint_file().empty())
             write_solid_checkpoint(model, step, request_step.checkpoint_file());
           link.send_reply(reply, state->mutable_timing(), compute.seconds());
-          if (fields && step % fields_every == 0) write_solid_fields(model, step, *fields);
+          if (fields && step % fields_every == 0) write_solid_fields(model, *strain, step, *fields);
         }
         return static_cast<int>(kExitSuccess);
       });

@@ -95,7 +95,8 @@ class Refusals(unittest.TestCase):
         result = lbmlsm("check", f"{SCENARIOS}/breathing_vacuo.textproto", "--set",
                         "wall { position: -50 }")
         self.assertNotEqual(result.returncode, 0)
-        self.assertIn("wall.position = -50: must lie outside the shell", result.stderr)
+        self.assertIn("wall.position = -50", result.stderr)
+        self.assertIn("outside the shell", result.stderr)
 
     def test_prescribed_solid_refuses_walls(self):
         result = lbmlsm("check", f"{SCENARIOS}/prescribed_oscillation.textproto", "--set",

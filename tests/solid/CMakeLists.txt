@@ -9,6 +9,9 @@ lbmlsm_add_gtest(solid_tests
     test_stability.cpp
     test_breathing.cpp
     test_kernels.cpp
+    test_equivalent_strain.cpp
+    test_solid_guards.cpp
+    test_surface_correction.cpp
     test_wall.cpp
   LIBS lbmlsm::solid
   LABELS solid)
