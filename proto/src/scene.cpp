@@ -440,8 +440,30 @@ void validate_scene(const LoadedScene& scene) {
   if (s.has_fluid()) check_fluid(check, s);
 
   // ---- wall { ... } -----------------------------------------------------------------------------
-  // The checks of the wall block itself (sigma, epsilon, the wall outside the shell) belong to
-  // the walls work (issue 11, walls helper) and go here.
+  // Paper Eqs. (18)–(19); the wall (yz plane) lies on the −x side of the shell and pushes +x.
+  if (s.has_wall()) {
+    const proto::Wall& w = s.wall();
+    const proto::Shell& shell = s.shell();
+    const bool hard = w.kind() == proto::Wall::HARD;
+    check.positive(w.sigma(), {"wall", "sigma"}, "the range of the wall force");
+    check.require(std::isfinite(w.epsilon()) && (hard ? w.epsilon() > 0 : w.epsilon() >= 0),
+                  {"wall", "epsilon"}, str(w.epsilon()), hard ? "range (0, inf)" : "range [0, inf)",
+                  hard ? "the amplitude of Eq. 18 (1 as printed in the paper)"
+                       : "the depth of the Lennard-Jones potential, Eq. 19");
+    const double left = shell.center().x() - (shell.middle_radius() + 0.5 * shell.thickness());
+    check.require(std::isfinite(w.position()) && w.position() < left, {"wall", "position"},
+                  str(w.position()), "range (-inf, C_x - (R + h/2) = " + str(left) + ")",
+                  "the wall must lie outside the shell, left of its outer surface (it acts on "
+                  "nodes to its right, pushing them towards +x)");
+    const double floor =
+        hard ? w.position() : w.position() + std::pow(2.0, 1.0 / 6.0) * w.sigma();
+    check.require(w.cutoff() > floor, {"wall", "cutoff"}, str(w.cutoff()),
+                  "range (" + str(floor) + ", inf]",
+                  hard ? "the hard-wall force acts below the cutoff, which must exceed "
+                         "wall.position"
+                       : "the cut of the attractive tail must exceed r_x,c = position + "
+                         "2^(1/6) sigma (it may not cut the repulsive core); inf for no cut");
+  }
 }
 
 std::string scene_to_text(const proto::Scenario& scenario) {

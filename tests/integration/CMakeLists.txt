@@ -24,6 +24,7 @@ foreach(script
     test_guards.py
     test_surface_correction.py
     test_security.py
+    test_wall.py
     )
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME integration.${name}

@@ -12,5 +12,6 @@ lbmlsm_add_gtest(solid_tests
     test_equivalent_strain.cpp
     test_solid_guards.cpp
     test_surface_correction.cpp
+    test_wall.cpp
   LIBS lbmlsm::solid
   LABELS solid)
