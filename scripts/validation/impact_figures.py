@@ -30,7 +30,6 @@ from fractions import Fraction
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import impact_report  # noqa: E402  (findings, CSV, plot)
 
 CF = 1.0 / math.sqrt(3.0)  # speed of sound of the D3Q19 fluid, c_f
 PAPER_R, PAPER_H, PAPER_V0 = 50.0, 10.0, 0.02
@@ -38,9 +37,12 @@ LJ_RANGE = 2.0 ** (1.0 / 6.0)  # r_{x,c} - r_{x,w} in units of sigma (Eq. 19)
 
 # Paper geometry (R = 50, h = 10, wall at -58): the outermost LSM nodes are at x = -54 (sites
 # have |r| < a = 55), so they fly FREE_FLIGHT lattice units before the wall acts: 2 to the
-# hard wall's cutoff -56, 4 - 0.898 = 3.102 to the adhesive wall's repulsive range. --scale S
-# scales the free flight (so contact begins at the paper's t c_f/R) and keeps the range.
-HARD_RANGE = 2.0  # cutoff - position of Eq. (18): exp(-2/0.2) = 4.5e-5 at the cutoff
+# hard wall's cutoff -56, 4 - 0.898 = 3.102 to the adhesive wall's repulsive range 2^(1/6) sigma.
+# --scale S scales the free flight (so that contact begins at the paper's t c_f/R) and keeps the
+# range. The cutoff stays 2 above the wall for both kinds: Eq. (18)'s -56 (exp(-2/0.2) = 4.5e-5
+# at the cutoff) and, for Eq. (19), the cut of the attractive tail at 2.5 sigma (sigma = 0.8;
+# solid_solver wall_force.hpp: the escape work of a node is 1.6 % below the uncut epsilon).
+WALL_CUTOFF = 2.0  # cutoff - position
 SCENES = {
     "hard_vacuo": {"file": "impact_hard_vacuo.textproto", "wall": "HARD", "fluid": False,
                    "E": 1.5625, "sigma": 0.2, "epsilon": None, "eta": None, "duration": 25.0},
@@ -135,29 +137,24 @@ def outermost_site(a):
 class Geometry:
     """R, h, wall position and cutoff, steps at scale S for one scene."""
 
-    def __init__(self, scene, scale, v0):
+    def __init__(self, scene, scale):
         base = SCENES[scene]
         self.R = PAPER_R * scale
         self.h = PAPER_H * scale
         x_out = -outermost_site(self.R + self.h / 2)
         x_out_paper = -outermost_site(PAPER_R + PAPER_H / 2)  # -54
-        if base["wall"] == "HARD":
-            reach = HARD_RANGE
-        else:
-            reach = LJ_RANGE * base["sigma"]
+        reach = WALL_CUTOFF if base["wall"] == "HARD" else LJ_RANGE * base["sigma"]
         free_flight = (x_out_paper - (-58.0)) - reach  # 2 (hard), 3.102 (adhesive) at R = 50
         self.wall = x_out - reach - free_flight * scale
-        self.cutoff = self.wall + HARD_RANGE if base["wall"] == "HARD" else None
+        self.cutoff = self.wall + WALL_CUTOFF
         self.steps = int(round(base["duration"] * self.R / CF))
         self.r_over_cf = self.R / CF
 
 
 def fragment(variant, scale, fields_every=0):
     """The --set override of the scene for one run."""
-    g = Geometry(variant.scene, scale, variant.v0)
-    wall = f"position: {g.wall!r}"
-    if g.cutoff is not None:
-        wall += f" cutoff: {g.cutoff!r}"
+    g = Geometry(variant.scene, scale)
+    wall = f"position: {g.wall!r} cutoff: {g.cutoff!r}"
     if variant.epsilon is not None:
         wall += f" epsilon: {variant.epsilon!r}"
     text = (f"steps: {g.steps} shell {{ middle_radius: {g.R!r} thickness: {g.h!r} "
@@ -233,7 +230,7 @@ class Run:
         self.dir = os.path.join(out, variant.key() + suffix)
         self.scene_file = os.path.join(REPO, "scenarios", SCENES[variant.scene]["file"])
         self.fragment = fragment(variant, scale, self.fields_every)
-        self.geometry = Geometry(variant.scene, scale, variant.v0)
+        self.geometry = Geometry(variant.scene, scale)
         self.reused = False
 
     def command(self, threads=None):
@@ -295,6 +292,7 @@ def run_all(runs, jobs, threads, rerun):
 
 
 def make_figure(number, out, scale=1.0, jobs=1, threads=None, rerun=False):
+    import impact_report  # findings, CSV, plot (numpy, matplotlib: loaded only here)
     spec = FIGURES[number]
     os.makedirs(out, exist_ok=True)
     runs = [Run(v, scale, out) for v in spec["variants"]]
