@@ -7,7 +7,7 @@ runs figure N's set of scenes (scenarios/impact_*.textproto with --set overrides
 DIR/<run>/ and writes DIR/figN.png, DIR/figN.csv (mean LSM node velocity v_x / v0, or v_x / c_f
 for Fig. 12, against t c_f / R) and DIR/figN_findings.json (the numbers the paper's findings are
 about, with a holds/does-not-hold verdict per finding). Figs. 7 and 10 also render the shell and
-fluid at the paper's times (DIR/figN_a.png ... via scripts/render_snapshot.py). A run that
+fluid at the paper's times (DIR/figN_snapshots.png, scripts/render_snapshot.py). A run that
 already exists in DIR with status "completed" and the same merged scene is reused, so a figure
 is rebuilt cheaply (--rerun forces new runs).
 
@@ -98,7 +98,7 @@ ETA_SET = [1 / 6, 7 / 6, 31 / 6, 127 / 6]
 FIGURES = {
     7: {"title": "fluid-filled shell on a hard wall: snapshots at t = 200, 600, 1000",
         "variants": [Variant("hard_filled", "η = 1/6", default=True)],
-        "snapshots": (200, 600, 1000), "norm": "v0", "vary": "η"},
+        "snapshots": (200, 600, 1000), "arrow_scales": (200, 1500, 200), "norm": "v0", "vary": "η"},
     8: {"title": "empty shell on a hard wall, several E",
         "variants": [Variant("hard_vacuo", f"E = {frac(E)}", E=E, default=E == 1.5625) for E in E_SET],
         "norm": "v0", "vary": "E"},
@@ -107,7 +107,7 @@ FIGURES = {
         "norm": "v0", "vary": "η"},
     10: {"title": "fluid-filled shell on an adhesive wall: snapshots at t = 300, 600, 900",
          "variants": [Variant("adhesive_filled", "ε = 1", default=True)],
-         "snapshots": (300, 600, 900), "norm": "v0", "vary": "ε"},
+         "snapshots": (300, 600, 900), "arrow_scales": (500, 500, 500), "norm": "v0", "vary": "ε"},
     11: {"title": "fluid-filled shell on an adhesive wall, several ε",
          "variants": [Variant("adhesive_filled", f"ε = {e:g}", epsilon=e, default=e == 1.0)
                       for e in (0.2, 0.4, 0.6, 0.8, 1.0)],
@@ -310,18 +310,19 @@ def make_figure(number, out, scale=1.0, jobs=1, threads=None, rerun=False):
             f["snapshot_times"] = [k / r.geometry.r_over_cf for k in snapshot_steps]
         rows.append(f)
     checks = impact_report.figure_checks(number, spec, rows)
-    images = impact_report.render_snapshots(runs[0], snapshot_steps, out, number) if snapshot_steps else None
+    snapshots = impact_report.render_snapshots(runs[0], snapshot_steps, spec["arrow_scales"], out,
+                                               number) if snapshot_steps else None
     csv_path = os.path.join(out, f"fig{number}.csv")
     header = impact_report.write_csv(csv_path, spec, runs, all_series)
     png_path = os.path.join(out, f"fig{number}.png")
-    impact_report.plot(png_path, number, spec, runs, all_series, scale, snapshot_steps, images)
+    impact_report.plot(png_path, number, spec, runs, all_series, scale, snapshot_steps, snapshots)
     g = runs[0].geometry
     findings = {"figure": number, "title": spec["title"], "scale": scale, "R": g.R, "h": g.h,
                 "wall_position": g.wall, "wall_cutoff": g.cutoff, "steps": g.steps,
                 "R_over_cf": g.r_over_cf, "normalisation": spec["norm"], "varied": spec["vary"],
                 "time_unit": "R/c_f", "velocity_unit": "v0 (the run's own)",
                 "csv_columns": header, "runs": rows, "checks": checks,
-                "snapshots": [p for _, p in images] if images else None}
+                "snapshots": snapshots}
     with open(os.path.join(out, f"fig{number}_findings.json"), "w") as f:
         json.dump(findings, f, indent=1, default=impact_report._json_default)
     impact_report.print_findings(number, spec, rows, checks)
@@ -359,7 +360,7 @@ def epilog():
             "given):\n" + figure_sets() + "\n\nOutputs: DIR/figN.png, DIR/figN.csv (step, "
             "t_cf_over_R, one vx_over_v0[...] or vx_over_cf[...] column per run), "
             "DIR/figN_findings.json, DIR/<run>/ (each run's outputs); Figs. 7 and 10 also "
-            "DIR/figN_a.png ... (the snapshots).")
+            "DIR/figN_snapshots.png.")
 
 
 def main(argv=None):

@@ -125,20 +125,20 @@ def write_csv(path, spec, runs, all_series):
     return header
 
 
-def plot(path, number, spec, runs, all_series, scale, snapshot_steps=None, images=None):
+def plot(path, number, spec, runs, all_series, scale, snapshot_steps=None, snapshots=None):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     norm = spec["norm"]
-    if images:
-        fig = plt.figure(figsize=(11, 8))
-        axes = [fig.add_subplot(2, 2, k + 1) for k in range(4)]
-        for ax, (step, png), tag in zip(axes, images, "abc"):
-            ax.imshow(plt.imread(png))
-            ax.set_axis_off()
-            ax.set_title(f"({tag}) t = {step} (t c_f/R = {step / runs[0].geometry.r_over_cf:.2f})",
-                         fontsize=9)
-        ax = axes[3]
+    if snapshots:
+        image = plt.imread(snapshots)
+        height = 4.2 + 11.0 * image.shape[0] / image.shape[1]
+        fig, (top, ax) = plt.subplots(2, 1, figsize=(11, height),
+                                      gridspec_kw={"height_ratios": [height - 4.2, 4.2]})
+        top.imshow(image)
+        top.set_axis_off()
+        top.set_title(", ".join(f"({tag}) t = {step} (t c_f/R = {step / runs[0].geometry.r_over_cf:.2f})"
+                                for tag, step in zip("abc", snapshot_steps)), fontsize=9)
     else:
         fig, ax = plt.subplots(figsize=(6.5, 4.2))
     for r, s in zip(runs, all_series):
@@ -158,22 +158,22 @@ def plot(path, number, spec, runs, all_series, scale, snapshot_steps=None, image
     plt.close(fig)
 
 
-def render_snapshots(run, steps, out, number):
-    """DIR/figN_{a,b,c}.png through scripts/render_snapshot.py (issue 10, the strain branch);
-    returns [(step, png)] or None (with the reason printed) when the renderer is missing."""
+def render_snapshots(run, steps, arrow_scales, out, number):
+    """DIR/figN_snapshots.png: the shell coloured by u_eq (half cut away) and the fluid velocity
+    at `steps`, one panel each, by scripts/render_snapshot.py (the paper's cone scale factors,
+    times the scale S so that arrows keep their size relative to the shell). Returns the PNG,
+    or None (the reason printed) when the renderer is not there."""
     renderer = os.path.join(REPO, "scripts", "render_snapshot.py")
     if not os.path.exists(renderer):
-        print(f"lbmlsm figure {number}: {renderer} not found: the snapshots (a)-(c) are not rendered "
+        print(f"lbmlsm figure {number}: {renderer} not found: the snapshots are not rendered "
               f"(the field files are in {run.dir})", file=sys.stderr)
         return None
-    images = []
-    for step, tag in zip(steps, "abc"):
-        png = os.path.join(out, f"fig{number}_{tag}.png")
-        command = [sys.executable, renderer, run.dir, "--step", str(step), "--png", png]
-        print("$ " + " ".join(shlex.quote(w) for w in command), file=sys.stderr, flush=True)
-        subprocess.run(command, check=True)
-        images.append((step, png))
-    return images
+    png = os.path.join(out, f"fig{number}_snapshots.png")
+    command = [sys.executable, renderer, run.dir, "--step"] + [str(s) for s in steps] + \
+        ["--arrow-scale"] + [f"{a * run.scale:g}" for a in arrow_scales] + ["--out", png]
+    print("$ " + " ".join(shlex.quote(w) for w in command), file=sys.stderr, flush=True)
+    subprocess.run(command, check=True)
+    return png
 
 
 def _json_default(x):
