@@ -3,7 +3,7 @@ set(LBMLSM_INTEGRATION_ENV "LBMLSM_BUILD_DIR=${CMAKE_BINARY_DIR}" "OMP_WAIT_POLI
 foreach(script test_launcher.py test_breathing_vacuo.py test_protocol.py test_fluid_process.py test_breathing_filled.py
                test_restart.py test_failures.py test_python_participant.py test_conformance.py
                test_record_replay.py test_trace_robustness.py test_breathing_branches.py
-               test_protocol_page.py test_render_snapshot.py)
+               test_protocol_page.py test_render_snapshot.py test_impact_figure.py)
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME integration.${name}
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/${script} -v)
