@@ -36,18 +36,31 @@ PAPER_R, PAPER_H, PAPER_V0 = 50.0, 10.0, 0.02
 LJ_RANGE = 2.0 ** (1.0 / 6.0)  # r_{x,c} - r_{x,w} in units of sigma (Eq. 19)
 
 # Paper geometry (R = 50, h = 10, wall at -58): the outermost LSM nodes are at x = -54 (sites
-# have |r| < a = 55), so they fly FREE_FLIGHT lattice units before the wall acts: 2 to the
-# hard wall's cutoff -56, 4 - 0.898 = 3.102 to the adhesive wall's repulsive range 2^(1/6) sigma.
-# --scale S scales the free flight (so that contact begins at the paper's t c_f/R) and keeps the
-# range. The cutoff stays 2 above the wall for both kinds: Eq. (18)'s -56 (exp(-2/0.2) = 4.5e-5
-# at the cutoff) and, for Eq. (19), the cut of the attractive tail at 2.5 sigma (sigma = 0.8;
-# solid_solver wall_force.hpp: the escape work of a node is 1.6 % below the uncut epsilon).
+# have |r| < a = 55), 4 lattice units from the wall. A node is stopped at APPROACH from the wall:
+# for Eq. (18) where sigma exp(-d/sigma) = M v0^2/2 (d = 0.2 ln(0.4/0.0045) = 0.897 at M = 11.25,
+# v0 = 0.02), for Eq. (19) at the repulsive range 2^(1/6) sigma = 0.898 (sigma = 0.8). --scale S
+# scales the free flight 4 - APPROACH (3.10 at R = 50) and keeps APPROACH, so that the shell
+# meets the wall at the paper's t c_f/R whatever S (the wall's range stays in lattice units).
+# The cutoff stays 2 above the wall for both kinds: Eq. (18)'s -56 (exp(-2/0.2) = 4.5e-5 at the
+# cutoff; at S < 0.4 the outermost nodes start inside it, feeling < 3e-4 each) and, for
+# Eq. (19), the cut of the attractive tail at 2.5 sigma (solid_solver wall_force.hpp: the escape
+# work of a node is 1.6 % below the uncut epsilon).
 WALL_CUTOFF = 2.0  # cutoff - position
+NODE_MASS = 11.25  # rho_s dx^3
+
+
+def approach(kind, sigma):
+    """Distance from the wall at which the wall stops an incoming node (see above)."""
+    if kind == "HARD":
+        return sigma * math.log(sigma / (0.5 * NODE_MASS * PAPER_V0 ** 2))
+    return LJ_RANGE * sigma
+
+
 SCENES = {
     "hard_vacuo": {"file": "impact_hard_vacuo.textproto", "wall": "HARD", "fluid": False,
-                   "E": 1.5625, "sigma": 0.2, "epsilon": None, "eta": None, "duration": 25.0},
+                   "E": 1.5625, "sigma": 0.2, "epsilon": None, "eta": None, "duration": 40.0},
     "hard_filled": {"file": "impact_hard_filled.textproto", "wall": "HARD", "fluid": True,
-                    "E": 1.5625, "sigma": 0.2, "epsilon": None, "eta": 1 / 6, "duration": 25.0},
+                    "E": 1.5625, "sigma": 0.2, "epsilon": None, "eta": 1 / 6, "duration": 40.0},
     "adhesive_filled": {"file": "impact_adhesive_filled.textproto", "wall": "ADHESIVE",
                         "fluid": True, "E": 6.25, "sigma": 0.8, "epsilon": 1.0, "eta": 1 / 6,
                         "duration": 50.0},
@@ -137,23 +150,24 @@ def outermost_site(a):
 class Geometry:
     """R, h, wall position and cutoff, steps at scale S for one scene."""
 
-    def __init__(self, scene, scale):
+    def __init__(self, scene, scale, duration=None):
         base = SCENES[scene]
         self.R = PAPER_R * scale
         self.h = PAPER_H * scale
         x_out = -outermost_site(self.R + self.h / 2)
         x_out_paper = -outermost_site(PAPER_R + PAPER_H / 2)  # -54
-        reach = WALL_CUTOFF if base["wall"] == "HARD" else LJ_RANGE * base["sigma"]
-        free_flight = (x_out_paper - (-58.0)) - reach  # 2 (hard), 3.102 (adhesive) at R = 50
+        reach = approach(base["wall"], base["sigma"])
+        free_flight = (x_out_paper - (-58.0)) - reach  # 3.10 at R = 50
         self.wall = x_out - reach - free_flight * scale
         self.cutoff = self.wall + WALL_CUTOFF
-        self.steps = int(round(base["duration"] * self.R / CF))
+        self.duration = base["duration"] if duration is None else duration  # in R/c_f
+        self.steps = int(round(self.duration * self.R / CF))
         self.r_over_cf = self.R / CF
 
 
-def fragment(variant, scale, fields_every=0):
+def fragment(variant, scale, fields_every=0, duration=None):
     """The --set override of the scene for one run."""
-    g = Geometry(variant.scene, scale)
+    g = Geometry(variant.scene, scale, duration)
     wall = f"position: {g.wall!r} cutoff: {g.cutoff!r}"
     if variant.epsilon is not None:
         wall += f" epsilon: {variant.epsilon!r}"
@@ -222,15 +236,16 @@ def completed_with(run_dir, scene_text):
 
 
 class Run:
-    def __init__(self, variant, scale, out):
+    def __init__(self, variant, scale, out, duration=None):
         self.variant = variant
         self.scale = scale
         self.fields_every = fields_every_for(variant, scale)
-        suffix = "" if scale == 1 else f"_s{scale:g}"
+        suffix = ("" if scale == 1 else f"_s{scale:g}") + ("" if duration is None else f"_T{duration:g}")
+        self.wall_kind = SCENES[variant.scene]["wall"]
         self.dir = os.path.join(out, variant.key() + suffix)
         self.scene_file = os.path.join(REPO, "scenarios", SCENES[variant.scene]["file"])
-        self.fragment = fragment(variant, scale, self.fields_every)
-        self.geometry = Geometry(variant.scene, scale)
+        self.fragment = fragment(variant, scale, self.fields_every, duration)
+        self.geometry = Geometry(variant.scene, scale, duration)
         self.reused = False
 
     def command(self, threads=None):
@@ -267,7 +282,7 @@ class Run:
             series["t"] = o["time"][:] / g.r_over_cf
             series["vx"] = o["mean_velocity"][:, 0]
             series["distance"] = (o["center_of_mass"][:, 0] - g.wall) / g.R
-            for name in ("contact_nodes", "wall_force", "wall_energy"):
+            for name in ("contact_nodes", "wall_force", "wall_energy", "substeps"):
                 if name in o:
                     series[name] = np.asarray(o[name][:])
         with open(os.path.join(self.dir, "summary.json")) as f:
@@ -291,11 +306,11 @@ def run_all(runs, jobs, threads, rerun):
         r.reused = unique[r.dir].reused
 
 
-def make_figure(number, out, scale=1.0, jobs=1, threads=None, rerun=False):
+def make_figure(number, out, scale=1.0, jobs=1, threads=None, rerun=False, duration=None):
     import impact_report  # findings, CSV, plot (numpy, matplotlib: loaded only here)
     spec = FIGURES[number]
     os.makedirs(out, exist_ok=True)
-    runs = [Run(v, scale, out) for v in spec["variants"]]
+    runs = [Run(v, scale, out, duration) for v in spec["variants"]]
     run_all(runs, jobs, threads, rerun)
     all_series = [r.load() for r in runs]
     snapshot_steps = None
@@ -350,6 +365,9 @@ def add_arguments(p):
     p.add_argument("--scale", type=float, default=1.0,
                    help="R = 50 S, h = 10 S, free flight and run length scaled with S; sigma, "
                         "epsilon, E, eta, rho, v0 kept (default 1: the paper's scale)")
+    p.add_argument("--duration", type=float, metavar="T",
+                   help="run length in R/c_f (default 40 for the hard wall, 50 for the adhesive "
+                        "wall)")
     p.add_argument("--jobs", type=int, default=1, help="runs at a time (default 1)")
     p.add_argument("--threads", type=int, help="OpenMP threads per solver process")
     p.add_argument("--rerun", action="store_true", help="run again even if a completed run exists")
@@ -376,7 +394,10 @@ def run_from_args(args):
         raise SystemExit(f"lbmlsm figure: --scale {args.scale} must be in (0, 1.5]")
     if args.jobs < 1:
         raise SystemExit(f"lbmlsm figure: --jobs {args.jobs} must be >= 1")
-    make_figure(args.number, args.out, args.scale, args.jobs, args.threads, args.rerun)
+    if args.duration is not None and not args.duration > 0:
+        raise SystemExit(f"lbmlsm figure: --duration {args.duration} must be > 0")
+    make_figure(args.number, args.out, args.scale, args.jobs, args.threads, args.rerun,
+                args.duration)
     return 0
 
 

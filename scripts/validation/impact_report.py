@@ -12,6 +12,7 @@ from impact_analysis import impact_findings, monotone
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 CF = 1.0 / math.sqrt(3.0)  # c_f
+CONTACT_FORCE_FRACTION = 0.01  # hard wall: contact while the wall force is > 1 % of its peak
 
 
 def parameter_of(variant, vary):
@@ -21,13 +22,22 @@ def parameter_of(variant, vary):
 def run_findings(run, series, norm):
     """impact_findings of one run, with what it ran."""
     v = series["vx"] / run.variant.v0
-    f = impact_findings(series["t"], v, series["distance"], series.get("contact_nodes"))
+    contact = series.get("contact_nodes")
+    if run.wall_kind == "HARD" and "wall_force" in series:
+        # Eq. (18) acts below its cutoff, 2 above the wall, where it is e^-10 of its value at the
+        # wall: "in contact" there says little. Contact is when the wall's total force exceeds
+        # CONTACT_FORCE_FRACTION of its peak (docs/figures.md).
+        force = series["wall_force"]
+        contact = (force > CONTACT_FORCE_FRACTION * force.max()).astype(int)
+    f = impact_findings(series["t"], v, series["distance"], contact)
     s = series["summary"]
     f.update({"label": run.variant.label, "run": run.dir, "reused": run.reused,
               "wall_seconds": s.get("wall_seconds"), "steps": s.get("steps"),
               "substeps": s.get("plan", {}).get("solid_solver", {}).get("substeps"),
               "command": " ".join(shlex.quote(w) for w in run.command()),
-              "contact_data": "contact_nodes" in series})
+              "contact_data": ("wall force > 1 % of its peak" if run.wall_kind == "HARD"
+                               else "contact_nodes (inside the repulsive range)"),
+              "max_substeps": int(series["substeps"].max()) if "substeps" in series else None})
     if norm == "cf":
         for key in ("rebound_velocity", "final_velocity", "late_mean_velocity"):
             if f.get(key) is not None:
@@ -194,7 +204,7 @@ def _fmt(x, spec="{:.3f}"):
 def print_findings(number, spec, rows, checks):
     print(f"Fig. {number}: {spec['title']}")
     print("| run | contact from | contact time | reversal | rebound v/v0 | escaped | "
-          "ω R/c_f | γ R/c_f | amplitude | substeps | wall time |")
+          "ω R/c_f | γ R/c_f | amplitude | max substeps | wall time |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         o = r.get("oscillation") or {}
@@ -202,7 +212,7 @@ def print_findings(number, spec, rows, checks):
         print(f"| {r['label']} | {_fmt(r['contact_start'], '{:.2f}')} | {_fmt(r['contact_time'], '{:.2f}')} | "
               f"{_fmt(r['reversal_time'], '{:.2f}')} | {_fmt(r['rebound_velocity'])} | {_fmt(r['escaped'])} | "
               f"{_fmt(o.get('omega'))} | {_fmt(o.get('gamma'), '{:.4f}')} | "
-              f"{_fmt(r.get('first_swing_amplitude'))} | {_fmt(r.get('substeps'), '{}')} | "
+              f"{_fmt(r.get('first_swing_amplitude'))} | {_fmt(r.get('max_substeps') or r.get('substeps'), '{}')} | "
               f"{_fmt(wall, '{:.0f} s')}{' (reused)' if r['reused'] else ''} |")
     for c in checks:
         print(f"- {'holds' if c['holds'] else 'DOES NOT HOLD'}: {c['claim']}")
