@@ -45,7 +45,7 @@ class ImpactFigure8(unittest.TestCase):
     def test_csv_columns_and_normalisation(self):
         header, body = self.rows[0], self.rows[1:]
         self.assertEqual(header, ["step", "t_cf_over_R"] + [f"vx_over_v0[{x}]" for x in LABELS])
-        steps = int(round(25 * R / CF))  # 25 R/c_f (docs/figures.md)
+        steps = int(round(40 * R / CF))  # 40 R/c_f (docs/figures.md)
         self.assertEqual(len(body), steps + 1)
         for row in body[:: max(1, steps // 20)]:
             # The CSV holds 9 significant digits: relative error <= 5e-9.
@@ -79,20 +79,32 @@ class ImpactFigure8(unittest.TestCase):
         self.assertEqual(len(check), 1)
         self.assertTrue(check[0]["holds"])
 
+    def test_contact_time_falls_with_E(self):
+        """A stiffer shell deforms less and regains its shape sooner (paper Fig. 8); measured at
+        R = 10: 29.5, 21.0, 15.6, 12.2 R/c_f for E = 25/16 ... 25/2, far apart (a ratio of 1.3
+        per doubling), so the ordering is not at the mercy of the contact threshold."""
+        times = [r["contact_time"] for r in self.findings["runs"]]
+        self.assertNotIn(None, times)
+        for softer, stiffer in zip(times, times[1:]):
+            self.assertGreater(softer, 1.15 * stiffer)
+
     def test_wall_impulse_equals_the_momentum_change(self):
         """Newton: the only external force is the wall's, so sum_t F_wall dt = M (V(T) - V(0)),
-        M = N rho_s (node mass rho_s dx^3). The observable is the force at the coupling steps;
-        the sum is the trapezoidal rule of an impulse spread over ~ 10^2 steps, so its error is
-        ~ (dt / t_contact)^2 < 1e-3 relative; 1e-2 leaves room for the substep sampling."""
+        M = N rho_s (node mass rho_s dx^3). With one LSM substep per coupling step velocity
+        Verlet kicks by (F_n + F_n+1)/2, so the trapezoidal sum of the recorded forces is the
+        momentum change exactly (measured: 7e-15 relative, round-off). With 2 substeps (E >=
+        25/4) the mid-step forces are not recorded and the sum is the trapezoidal rule at twice
+        the substep: measured 4e-7 relative; the tolerance 1e-5 is 25 x that."""
         for run in self.findings["runs"]:
             o = observables(run["run"])
             force = o["wall_force"]
             impulse = float(0.5 * (force[1:] + force[:-1]).sum())
-            nodes = json.load(open(os.path.join(run["run"], "summary.json")))["plan"]["solid_solver"]["node_count"]
+            with open(os.path.join(run["run"], "summary.json")) as f:
+                nodes = json.load(f)["plan"]["solid_solver"]["node_count"]
             change = nodes * 11.25 * (o["mean_velocity"][-1, 0] - o["mean_velocity"][0, 0])
             with self.subTest(run=run["label"]):
                 self.assertGreater(impulse, 0)
-                self.assertAlmostEqual(impulse / change, 1.0, delta=1e-2)
+                self.assertAlmostEqual(impulse / change, 1.0, delta=1e-5)
 
     def test_rerun_reuses_completed_runs(self):
         """A second `figure 8` finds every run completed with the same scene and only redraws;
