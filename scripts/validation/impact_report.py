@@ -26,7 +26,7 @@ def run_findings(run, series, norm):
     if run.wall_kind == "HARD" and "wall_force" in series:
         # Eq. (18) acts below its cutoff, 2 above the wall, where it is e^-10 of its value at the
         # wall: "in contact" there says little. Contact is when the wall's total force exceeds
-        # CONTACT_FORCE_FRACTION of its peak (docs/figures.md).
+        # CONTACT_FORCE_FRACTION of its peak (docs/impact_figures.md).
         force = series["wall_force"]
         contact = (force > CONTACT_FORCE_FRACTION * force.max()).astype(int)
     f = impact_findings(series["t"], v, series["distance"], contact)

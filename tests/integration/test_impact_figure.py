@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """`lbmlsm figure 8 --scale 0.2`: empty shells (R = 10, h = 2) hitting the hard wall of Eq. (18)
 at four Young's moduli, end to end through the launcher, and the figure's outputs (issue 10,
-docs/figures.md).
+docs/impact_figures.md).
 
 Asserts the CSV's documented columns and normalisation, the figure's finding against the
 mechanics (the mean velocity reverses; the rebound speed is below v0 by energy conservation and
@@ -45,7 +45,7 @@ class ImpactFigure8(unittest.TestCase):
     def test_csv_columns_and_normalisation(self):
         header, body = self.rows[0], self.rows[1:]
         self.assertEqual(header, ["step", "t_cf_over_R"] + [f"vx_over_v0[{x}]" for x in LABELS])
-        steps = int(round(40 * R / CF))  # 40 R/c_f (docs/figures.md)
+        steps = int(round(40 * R / CF))  # 40 R/c_f (docs/impact_figures.md)
         self.assertEqual(len(body), steps + 1)
         for row in body[:: max(1, steps // 20)]:
             # The CSV holds 9 significant digits: relative error <= 5e-9.
