@@ -54,10 +54,26 @@ def zero_crossings(t, y):
     return out
 
 
+def swing_crossings(t, y, band_fraction=0.1):
+    """Zero crossings of y that separate swings reaching beyond +-band (band_fraction of max|y|):
+    the lattice noise of a strongly damped tail crosses zero often but never leaves the band."""
+    band = band_fraction * float(np.max(np.abs(y)))
+    out, state, last_zero = [], 0, None
+    for i in range(1, len(y)):
+        if (y[i - 1] < 0 <= y[i]) or (y[i - 1] >= 0 > y[i]):
+            last_zero = float(t[i - 1] + (t[i] - t[i - 1]) * (-y[i - 1]) / (y[i] - y[i - 1]))
+        s = 1 if y[i] > band else (-1 if y[i] < -band else 0)
+        if s != 0 and s != state:
+            if state != 0 and last_zero is not None:
+                out.append(last_zero)
+            state = s
+    return out
+
+
 def damped_oscillation(t, v):
     """Fits v = c + A exp(-gamma t) cos(omega t + phi) to a window (t in R/c_f): returns
     {omega, gamma, amplitude, offset, periods, rms_residual} or None when the window holds fewer
-    than two oscillation periods (overdamped or too short).
+    than two swings out of the noise band (swing_crossings; overdamped or too short).
 
     The starting guess comes from the zero crossings of v - mean (half a period apart), the fit
     is scipy's least squares; `amplitude` is A at the window's start, in the units of v."""
@@ -65,11 +81,14 @@ def damped_oscillation(t, v):
 
     t = np.asarray(t, dtype=float)
     v = np.asarray(v, dtype=float)
-    crossings = zero_crossings(t, v - v.mean())
-    if len(crossings) < 4:
+    crossings = swing_crossings(t, v - v.mean())
+    if len(crossings) < 2:
         return None
     half = np.diff(crossings)
     omega0 = math.pi / float(np.median(half))
+    # The fit window ends half a period after the last swing out of the noise band.
+    keep = t <= crossings[-1] + float(np.median(half))
+    t, v = t[keep], v[keep]
     t0 = t[0]
     tau = t - t0
 
@@ -92,10 +111,38 @@ def damped_oscillation(t, v):
     if a < 0:
         a, phi = -a, phi + math.pi
     omega = abs(omega)
-    return {"omega": float(omega), "gamma": float(gamma), "amplitude": float(a),
-            "offset": float(c), "periods": float(omega * (t[-1] - t0) / (2 * math.pi)),
-            "rms_residual": rms, "window": [float(t0), float(t[-1])],
-            "omega_from_zero_crossings": float(omega0)}
+    decrement = log_decrement(t, v)
+    out = {"omega": float(omega), "gamma": float(gamma), "amplitude": float(a),
+           "offset": float(c), "periods": float(omega * (t[-1] - t0) / (2 * math.pi)),
+           "rms_residual": rms, "window": [float(t0), float(t[-1])],
+           "omega_from_zero_crossings": float(omega0), "gamma_log_decrement": decrement,
+           "fit": "accepted"}
+    # A fit that wandered off (a strongly damped signal whose tail is lattice noise) is
+    # replaced by the zero-crossing frequency and the log decrement of the first half-swings.
+    if not (0.5 * omega0 <= omega <= 2.0 * omega0) or gamma < -0.05 * omega:
+        out.update({"omega": float(omega0), "gamma": decrement, "fit": "rejected (omega "
+                    f"{omega:.3g}, gamma {gamma:.3g}): zero crossings and log decrement used"})
+    return out
+
+
+def log_decrement(t, v, count=3):
+    """Damping rate from the first `count` half-swings of v - mean: the slope of ln|extremum|
+    against the time of the extremum (None with fewer than two half-swings)."""
+    y = v - v.mean()
+    crossings = swing_crossings(t, y)
+    amps, times = [], []
+    for a, b in zip(crossings, crossings[1:]):
+        m = (t >= a) & (t <= b)
+        if m.sum() < 3:
+            continue
+        k = int(np.argmax(np.abs(y[m])))
+        amps.append(abs(float(y[m][k])))
+        times.append(float(t[m][k]))
+        if len(amps) == count:
+            break
+    if len(amps) < 2:
+        return None
+    return float(-np.polyfit(times, np.log(amps), 1)[0])
 
 
 def impact_findings(t, v, wall_distance, contact=None, bound_window=0.3):

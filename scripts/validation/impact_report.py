@@ -112,7 +112,8 @@ def figure_checks(number, spec, rows):
                                 parameter=[r["parameter"] for r in bound], amplitude=amp))
     if number == 14:
         # A shell that no longer oscillates (overdamped: no fit) counts as the most damped.
-        g = [r["oscillation"]["gamma"] if r.get("oscillation") else math.inf for r in rows]
+        g = [r["oscillation"]["gamma"] if r.get("oscillation") and r["oscillation"]["gamma"] is not None
+             else math.inf for r in rows]
         checks.append(check("the oscillations damp faster with η", monotone(g, True),
                             gamma_cf_over_R=[x if math.isfinite(x) else None for x in g], eta=xs))
     return checks
