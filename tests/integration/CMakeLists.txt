@@ -25,6 +25,7 @@ foreach(script
     test_surface_correction.py
     test_security.py
     test_wall.py
+    test_impact_figure.py
     )
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME integration.${name}
