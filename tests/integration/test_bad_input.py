@@ -16,7 +16,7 @@ from lbmlsm_testing import LAUNCHER, REPO, SCENARIOS, lbmlsm, scratch
 CAVITY = f"{SCENARIOS}/rigid_cavity.textproto"
 FILLED = f"{SCENARIOS}/breathing_filled.textproto"
 SMALL = "steps: 5 shell { middle_radius: 8 thickness: 3 }"
-WALL = "wall { position: -20 }"
+WALL = "wall { position: -20 cutoff: -18 }"  # cutoff above the wall (validate_scene)
 PYTHON_SOLID = f"{sys.executable} {REPO}/clients/python/prescribed_solid.py"
 
 
@@ -41,12 +41,13 @@ class BeforeTheRun(unittest.TestCase):
         self.assertIn("fluid.box", r.stderr)
 
     def test_wall_with_a_prescribed_solid_is_refused_by_check(self):
-        # prescribed_solid does not implement the wall: its --check plan does not list "wall".
+        # prescribed_solid does not implement the wall: its own --check refuses the field, naming
+        # it and why (no force acts on prescribed nodes); its plan does not list "wall" either
+        # (the capability refusal, checked after the handshake below).
         r = lbmlsm("check", CAVITY, "--set", SMALL, "--set", WALL)
         self.assertNotEqual(r.returncode, 0)
-        self.assertIn("the scene sets wall, which prescribed_solid does not implement", r.stderr)
-        self.assertIn('do not list "wall"', r.stderr)
-        self.assertIn("Eqs. (18)-(19)", r.stderr)  # why
+        self.assertIn("wall: prescribed_solid does not implement walls", r.stderr)
+        self.assertIn("no force acts on them", r.stderr)  # why
         # The same scene without the wall is accepted (the refusal is the wall's).
         r = lbmlsm("check", CAVITY, "--set", SMALL)
         self.assertEqual(r.returncode, 0, r.stderr)
