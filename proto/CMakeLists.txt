@@ -16,6 +16,7 @@ add_library(lbmlsm_coupling
   src/scene.cpp
   src/scene_capabilities.cpp
   src/time_series_file.cpp
+  src/wire_checks.cpp
 )
 add_library(lbmlsm::coupling ALIAS lbmlsm_coupling)
 

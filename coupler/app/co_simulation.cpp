@@ -19,6 +19,7 @@
 #include "lbmlsm/common/participant.hpp"
 #include "lbmlsm/common/scene_capabilities.hpp"
 #include "lbmlsm/common/stopwatch.hpp"
+#include "lbmlsm/common/wire_checks.hpp"
 #include "observables_recorder.hpp"
 
 namespace lbmlsm::coupler {
@@ -249,10 +250,9 @@ void CoSimulation::setup_participants() {
     solid_->ready = solid_->receive(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).envelope.ready();
     if (trace_) trace_->record_setup(proto::ROLE_SOLID, solid_->implementation, setup.setup(), solid_->ready);
     const auto& interface = solid_->ready.interface();
-    LBMLSM_CHECK(interface.reference_positions_size() == 3 * interface.node_ids_size(),
-                 "protocol error: solid interface has " << interface.node_ids_size() << " ids but "
-                                                        << interface.reference_positions_size()
-                                                        << " reference coordinates");
+    // All three arrays and the mass before the interface is forwarded: the fluid reads 3n
+    // values from each (fuzz/findings.md 1).
+    check_interface_nodes(interface, solid_->process);
     LBMLSM_CHECK(fluid_ == nullptr || interface.node_ids_size() > 0,
                  "the solid reported no interface nodes although a fluid is present");
   }

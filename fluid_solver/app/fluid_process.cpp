@@ -13,6 +13,7 @@
 #include "lbmlsm/common/field_series_file.hpp"
 #include "lbmlsm/common/participant.hpp"
 #include "lbmlsm/common/scene.hpp"
+#include "lbmlsm/common/wire_checks.hpp"
 #include "lbmlsm/common/stopwatch.hpp"
 #include "lbmlsm/common/vec3.hpp"
 #include "lbmlsm/fluid/d3q19.hpp"
@@ -82,6 +83,8 @@ FluidModel::FluidModel(const proto::Scenario& scenario, const proto::InterfaceNo
   } else {
     lattice_ = std::make_unique<FastFluidLattice>(grid, f.density(), relaxation);
   }
+  // Sizes and values first: ShellCoupling reads 3n values from each array.
+  check_interface_nodes(interface, "the solid (interface in the coupler's setup)");
   const int n3 = interface.reference_positions_size();
   LBMLSM_CHECK(n3 > 0 && interface.initial_positions_size() == n3,
                "the solid sent " << n3 / 3 << " interface nodes with "

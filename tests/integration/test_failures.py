@@ -262,6 +262,27 @@ class NonFiniteValues(unittest.TestCase):
         self.assertEqual(s["last_messages"], {"scripted_solid": "solid_state of step 3",
                                               "scripted_fluid": "fluid_forces of step 2"})
 
+    def test_ready_with_short_initial_velocities_is_refused(self):
+        # Found by branch i11-fuzz's fuzz targets: the coupler checked only reference_positions
+        # against node_ids and forwarded the interface; the fluid then read 3n initial velocities
+        # from a shorter array.
+        coupler, out, endpoints = self.start_coupler("short-interface", FILLED,
+                                                     "steps: 10 shell { middle_radius: 8 thickness: 3 }", True)
+        solid = connect(endpoints["solid"], coupling_pb2.ROLE_SOLID, "scripted_solid")
+        fluid = connect(endpoints["fluid"], coupling_pb2.ROLE_FLUID, "scripted_fluid")
+        self.assertEqual(receive(solid).WhichOneof("body"), "setup")
+        xyz = [0.0, 0.0, 2.0, 0.0, 0.0, -2.0]
+        send(solid, ready=coupling_pb2.Ready(interface=coupling_pb2.InterfaceNodes(
+            node_ids=[101, 205], reference_positions=xyz, initial_positions=xyz,
+            initial_velocities=[0.0] * 5, node_mass=1.0)))
+        for socket in (solid, fluid):  # no Setup reaches the fluid: both are shut down
+            self.assertEqual(receive(socket).WhichOneof("body"), "shutdown")
+            send(socket, goodbye=coupling_pb2.Goodbye())
+        _, stderr = coupler.communicate(timeout=30)
+        self.assertEqual(coupler.returncode, 1)
+        self.assertIn("protocol error: scripted_solid sent 5 interface initial velocity values for 2 "
+                      "interface nodes (expected 6)", stderr)
+
     def test_infinite_observable_names_the_field(self):
         coupler, out, endpoints = self.start_coupler(
             "nan-observable", f"{SCENARIOS}/breathing_vacuo.textproto",
