@@ -45,33 +45,6 @@ std::string format_duration(double seconds) {
 }
 
 
-/// The first non-finite floating-point field of `message` (recursively), as "path = value", or
-/// "" when all are finite. Observables are checked with it, so a field added to the protocol
-/// is checked without anyone remembering to.
-std::string first_non_finite(const google::protobuf::Message& message, const std::string& prefix = "") {
-  using google::protobuf::FieldDescriptor;
-  const auto* reflection = message.GetReflection();
-  std::vector<const FieldDescriptor*> fields;
-  reflection->ListFields(message, &fields);
-  for (const FieldDescriptor* field : fields) {
-    const std::string name = prefix + field->name();
-    if (field->cpp_type() == FieldDescriptor::CPPTYPE_DOUBLE) {
-      if (field->is_repeated()) {
-        for (int i = 0; i < reflection->FieldSize(message, field); ++i) {
-          const double v = reflection->GetRepeatedDouble(message, field, i);
-          if (!std::isfinite(v)) return name + "[" + std::to_string(i) + "] = " + std::to_string(v);
-        }
-      } else if (const double v = reflection->GetDouble(message, field); !std::isfinite(v)) {
-        return name + " = " + std::to_string(v);
-      }
-    } else if (field->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE && !field->is_repeated()) {
-      const std::string inner = first_non_finite(reflection->GetMessage(message, field), name + ".");
-      if (!inner.empty()) return inner;
-    }
-  }
-  return "";
-}
-
 /// A scene with the fields a restart may change (the step count, the outputs) cleared.
 proto::Scenario restart_invariant(proto::Scenario scenario) {
   scenario.clear_steps();
@@ -80,30 +53,6 @@ proto::Scenario restart_invariant(proto::Scenario scenario) {
 }
 
 constexpr const char* kCheckpointFormat = "lbmlsm checkpoint 1";
-
-/// Stops the run at `step` if an observable message holds a NaN or an infinity.
-void check_finite_message(const google::protobuf::Message& message, const std::string& process,
-                          std::int64_t step, const std::string& what) {
-  const std::string bad = first_non_finite(message);
-  LBMLSM_CHECK(bad.empty(), process << " reported a non-finite value in its " << what << " at step "
-                                    << step << ": " << bad
-                                    << "; the run is numerically unstable, stopped at this step");
-}
-
-/// Stops the run at `step` if an exchanged array holds a NaN or an infinity, naming the
-/// interface node (the solid's id) and the component. One read-only pass over the frame.
-void check_finite_array(const ArrayFrame& values, const char* field, const std::string& process,
-                        std::int64_t step, const google::protobuf::RepeatedField<std::int64_t>& node_ids) {
-  const long k = first_non_finite_index(values.data(), values.size());
-  if (k < 0) return;
-  const int node = static_cast<int>(k / 3);
-  std::ostringstream s;
-  s << process << " sent a non-finite " << field << " value (" << values.data()[k] << ") at step " << step
-    << " for interface node " << (node < node_ids.size() ? node_ids[node] : node) << " (index "
-    << node << "), component " << "xyz"[k % 3]
-    << "; the run is numerically unstable, stopped at this step";
-  throw Error(s.str());
-}
 
 }  // namespace
 
@@ -330,15 +279,8 @@ void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkp
   CouplingMessage forces_message;
   if (fluid_) {
     // 2. LBM iteration with the new boundary: reclassify, bounce-back, stream, collide.
-    const std::size_t n3 = 3 * static_cast<std::size_t>(solid_->ready.interface().node_ids_size());
-    LBMLSM_CHECK(positions.size() == n3 && velocities.size() == n3,
-                 "protocol error: solid sent " << positions.size() << " positions and "
-                                               << velocities.size() << " velocities for "
-                                               << n3 / 3 << " interface nodes at step " << step);
-    const auto& ids = solid_->ready.interface().node_ids();
     Stopwatch checking;
-    check_finite_array(positions, "position", solid_->process, step, ids);
-    check_finite_array(velocities, "velocity", solid_->process, step, ids);
+    check_solid_arrays(positions, velocities, step, solid_->ready.interface(), solid_->process);
     check_seconds_ += checking.seconds();
     // The solid's frames, forwarded as they came (no parsing, no re-serialising).
     CouplingMessage fluid_request;
@@ -356,13 +298,9 @@ void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkp
     fluid_->coupler_wait_seconds += fluid_->channel->statistics().wait_seconds - blocked_before;
     slowest_reply_seconds_ = std::max(slowest_reply_seconds_, waited.seconds());
     const proto::FluidForces& forces = forces_message.envelope.fluid_forces();
-    LBMLSM_CHECK(forces.step() == step, "protocol error: fluid answered step " << forces.step()
-                                                                              << " to a request for step " << step);
     ArrayFrame& force_values = forces_message.arrays[0];
-    LBMLSM_CHECK(force_values.size() == n3, "protocol error: fluid sent " << force_values.size()
-                                                                          << " force values, expected " << n3);
     checking.restart();
-    check_finite_array(force_values, "force", fluid_->process, step, ids);
+    check_fluid_forces(forces, force_values, step, solid_->ready.interface(), fluid_->process);
     check_seconds_ += checking.seconds();
     fluid_->add_timing(forces.timing());
     if (trace_) {

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "lbmlsm/common/stopwatch.hpp"
+#include "lbmlsm/common/wire_checks.hpp"
 
 namespace lbmlsm {
 
@@ -161,45 +162,8 @@ CouplingMessage Channel::receive_message(std::chrono::milliseconds timeout) {
     extra.emplace_back();
     (void)socket_.recv(extra.back());
   }
-  CouplingMessage message;
-  LBMLSM_CHECK(message.envelope.ParseFromArray(frame.data(), static_cast<int>(frame.size())),
-               "malformed message from " << peer_name_ << " (" << frame.size()
-                                         << " bytes): not a lbmlsm.proto.Envelope");
-  std::int64_t received = static_cast<std::int64_t>(frame.size());
-  const auto body = message.envelope.body_case();
-  const auto& names = array_field_names(body);
-  const std::vector<std::int64_t> declared = declared_array_values(message.envelope);
-  if (!extra.empty()) {
-    // Raw arrays (docs/protocol.md, "Raw array frames"): exactly one frame per array of the
-    // body, each of 8 × the declared count bytes; the repeated fields stay empty.
-    LBMLSM_CHECK(extra.size() == names.size(),
-                 "malformed message from " << peer_name_ << ": " << body_name(body) << " has "
-                                           << names.size() << " array frames, the message carries "
-                                           << extra.size() << " frames after the header");
-    for (std::size_t k = 0; k < names.size(); ++k) {
-      const std::size_t bytes = extra[k].size();
-      LBMLSM_CHECK(declared[k] >= 0 && bytes == static_cast<std::size_t>(declared[k]) * sizeof(double),
-                   "malformed message from " << peer_name_ << ": " << body_name(body) << "." << names[k]
-                                             << "_values = " << declared[k] << " declares "
-                                             << declared[k] * 8 << " bytes, array frame " << k + 1
-                                             << " has " << bytes << " bytes");
-      received += static_cast<std::int64_t>(bytes);
-      message.arrays.push_back(ArrayFrame::adopt(std::move(extra[k])));
-    }
-    CouplingMessage fields_only(message.envelope);
-    arrays_from_fields(fields_only);
-    for (std::size_t k = 0; k < names.size(); ++k)
-      LBMLSM_CHECK(fields_only.arrays[k].empty(),
-                   "malformed message from " << peer_name_ << ": " << body_name(body) << "." << names[k]
-                                             << " is both a raw frame and a repeated field");
-  } else {
-    for (std::size_t k = 0; k < names.size(); ++k)
-      LBMLSM_CHECK(declared[k] == 0,
-                   "malformed message from " << peer_name_ << ": " << body_name(body) << "." << names[k]
-                                             << "_values = " << declared[k]
-                                             << ", but no array frames follow the header");
-    arrays_from_fields(message);  // a peer without raw arrays: the repeated fields into frames
-  }
+  std::int64_t received = 0;
+  CouplingMessage message = decode_coupling_message(frame, std::move(extra), peer_name_, received);
   statistics_.bytes_received += received;
   statistics_.messages_received += 1;
   statistics_.exchange_seconds += clock.seconds();

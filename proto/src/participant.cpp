@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <memory>
 
+#include "lbmlsm/common/wire_checks.hpp"
+
 namespace lbmlsm {
 
 Participant::Participant(proto::Role role, const std::string& endpoint, std::string implementation,
@@ -108,24 +110,10 @@ void Participant::send_goodbye(std::int64_t steps) noexcept {
 std::optional<CouplingMessage> Participant::next_step(proto::Envelope::BodyCase body,
                                                      std::int64_t steps_done) {
   CouplingMessage message = next_request();
-  const proto::Envelope& request = message.envelope;
-  if (request.body_case() == proto::Envelope::kShutdown) {
+  if (!check_step_request(message, body, steps_done)) {  // Shutdown
     send_goodbye(steps_done);
     return std::nullopt;
   }
-  LBMLSM_CHECK(request.body_case() == body, "protocol error: expected " << body_name(body)
-                                                                         << " or shutdown, got "
-                                                                         << body_name(request.body_case()));
-  const std::int64_t step = body == proto::Envelope::kSolidStep ? request.solid_step().step()
-                                                                : request.fluid_step().step();
-  LBMLSM_CHECK(step == steps_done + 1, "protocol error: expected step " << steps_done + 1
-                                                                         << ", coupler sent step " << step);
-  // A NaN/Inf input would silently turn the solver's state into garbage: refuse it here, once
-  // for every participant, naming the value. (Array sizes are each solver's check: only it
-  // knows its interface.)
-  const auto& names = array_field_names(body);
-  for (std::size_t k = 0; k < names.size(); ++k)
-    check_finite_input((body_name(body) + "." + names[k]).c_str(), message.arrays[k], step);
   return message;
 }
 

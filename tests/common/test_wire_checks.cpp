@@ -78,3 +78,92 @@ TEST(WireChecks, InterfaceWithNonFiniteValueOrMassIsRefusedNamingNodeAndComponen
   in.set_node_mass(kInf);
   EXPECT_TRUE(contains(error_of([&] { check_interface_nodes(in, "p"); }), "node mass inf"));
 }
+
+TEST(WireChecks, GarbageFrameIsRefusedNamingPeerAndSize) {
+  const std::string garbage = "\xff\xff\xff\xff\xff";  // a truncated varint tag
+  const std::string e = error_of([&] { decode_envelope(garbage.data(), garbage.size(), "solid_solver"); });
+  EXPECT_TRUE(contains(e, "malformed message from solid_solver (5 bytes)")) << e;
+  proto::Envelope ok;
+  ok.mutable_shutdown()->set_reason("done");
+  const std::string bytes = ok.SerializeAsString();
+  EXPECT_EQ(decode_envelope(bytes.data(), bytes.size(), "coupler").shutdown().reason(), "done");
+}
+
+TEST(WireChecks, RawFramesMustMatchTheDeclaredCounts) {
+  // docs/protocol.md, "Raw array frames": one frame per array, 8 bytes per declared value.
+  proto::Envelope e;
+  e.mutable_fluid_forces()->set_step(1);
+  e.mutable_fluid_forces()->set_forces_values(2);
+  const std::string header = e.SerializeAsString();
+  const double values[2] = {1.5, -2.0};
+  auto decode = [&](std::size_t bytes, int frames) {
+    std::vector<zmq::message_t> extra;
+    for (int k = 0; k < frames; ++k) extra.emplace_back(values, bytes);
+    std::int64_t received = 0;
+    CouplingMessage m = decode_coupling_message(zmq::message_t(header.data(), header.size()),
+                                                std::move(extra), "fluid_solver", received);
+    EXPECT_EQ(received, static_cast<std::int64_t>(header.size() + frames * bytes));
+    return m;
+  };
+  const CouplingMessage m = decode(16, 1);
+  ASSERT_EQ(m.arrays.size(), 1u);
+  EXPECT_EQ(m.arrays[0].to_vector(), std::vector<double>({1.5, -2.0}));
+  std::string err = error_of([&] { decode(8, 1); });
+  EXPECT_TRUE(contains(err, "fluid_forces.forces_values = 2 declares 16 bytes, array frame 1 has 8 bytes")) << err;
+  err = error_of([&] { decode(16, 2); });
+  EXPECT_TRUE(contains(err, "fluid_forces has 1 array frames, the message carries 2 frames")) << err;
+  err = error_of([&] { decode(16, 0); });
+  EXPECT_TRUE(contains(err, "forces_values = 2, but no array frames follow the header")) << err;
+}
+
+TEST(WireChecks, StepRequestOfWrongKindStepOrWithNaNIsRefused) {
+  CouplingMessage request;
+  request.envelope.mutable_fluid_step()->set_step(4);
+  for (int i = 0; i < 12; ++i) request.envelope.mutable_fluid_step()->add_positions(i);
+  for (int i = 0; i < 12; ++i) request.envelope.mutable_fluid_step()->add_velocities(0.0);
+  request.envelope.mutable_fluid_step()->set_velocities(5, kInf);
+  CouplingMessage good(request.envelope);
+  good.envelope.mutable_fluid_step()->set_velocities(5, 0.0);
+  arrays_from_fields(good);
+  arrays_from_fields(request);
+  EXPECT_TRUE(check_step_request(good, proto::Envelope::kFluidStep, 3));
+  EXPECT_TRUE(contains(error_of([&] { check_step_request(good, proto::Envelope::kFluidStep, 4); }),
+                       "expected step 5, coupler sent step 4"));
+  EXPECT_TRUE(contains(error_of([&] { check_step_request(good, proto::Envelope::kSolidStep, 3); }),
+                       "expected solid_step or shutdown, got fluid_step"));
+  const std::string e = error_of([&] { check_step_request(request, proto::Envelope::kFluidStep, 3); });
+  EXPECT_TRUE(contains(e, "fluid_step.velocities[5] = inf (interface node 1, component z) at step 4")) << e;
+  CouplingMessage shutdown;
+  shutdown.envelope.mutable_shutdown();
+  EXPECT_FALSE(check_step_request(shutdown, proto::Envelope::kSolidStep, 0));
+}
+
+TEST(WireChecks, SolidArraysOfWrongSizeOrWithNaNAreRefused) {
+  const proto::InterfaceNodes in = four_nodes();
+  std::vector<double> x(12, 1.0), v(12, 0.0);
+  EXPECT_EQ(error_of([&] { check_solid_arrays(ArrayFrame(x.data(), 12), ArrayFrame(v.data(), 12), 2, in, "s"); }), "");
+  EXPECT_TRUE(contains(error_of([&] { check_solid_arrays(ArrayFrame(x.data(), 12), ArrayFrame(v.data(), 11), 2, in, "s"); }),
+                       "12 positions and 11 velocities for 4 interface nodes at step 2"));
+  x[9] = kNaN;  // node index 3 = id 37, component x
+  const std::string e = error_of([&] { check_solid_arrays(ArrayFrame(x.data(), 12), ArrayFrame(v.data(), 12), 2, in, "solid_solver"); });
+  EXPECT_TRUE(contains(e, "non-finite position value (nan) at step 2 for interface node 37 (index 3), component x")) << e;
+}
+
+TEST(WireChecks, FluidForcesOfWrongStepSizeOrWithNaNAreRefused) {
+  const proto::InterfaceNodes in = four_nodes();
+  proto::FluidForces header;
+  header.set_step(2);
+  std::vector<double> f(13);
+  for (int i = 0; i < 13; ++i) f[i] = 1e-4 * i;
+  EXPECT_EQ(error_of([&] { check_fluid_forces(header, ArrayFrame(f.data(), 12), 2, in, "fluid_solver"); }), "");
+  EXPECT_TRUE(contains(error_of([&] { check_fluid_forces(header, ArrayFrame(f.data(), 12), 1, in, "fluid_solver"); }),
+                       "fluid answered step 2 to a request for step 1"));
+  EXPECT_TRUE(contains(error_of([&] { check_fluid_forces(header, ArrayFrame(f.data(), 13), 2, in, "fluid_solver"); }),
+                       "fluid sent 13 force values, expected 12"));
+  f[4] = -kInf;
+  EXPECT_TRUE(contains(error_of([&] { check_fluid_forces(header, ArrayFrame(f.data(), 12), 2, in, "fluid_solver"); }),
+                       "non-finite force value (-inf) at step 2 for interface node 17 (index 1), component y"));
+  header.mutable_observables()->mutable_force_on_solid()->set_y(-kInf);
+  EXPECT_TRUE(contains(error_of([&] { check_finite_message(header.observables(), "fluid_solver", 2, "observables"); }),
+                       "observables at step 2: force_on_solid.y = -inf"));
+}
