@@ -12,6 +12,9 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 option(LBMLSM_NATIVE "Compile with -march=native" ON)
 option(LBMLSM_BUILD_TESTS "Build the GoogleTest suite" ON)
+# Fuzz targets (fuzz/, clang's libFuzzer); everything is then built with ASan + UBSan and
+# coverage instrumentation. Off by default, outside CI: see fuzz/run_fuzzers.sh.
+option(LBMLSM_FUZZ "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
@@ -22,6 +25,12 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
 endif()
 if(LBMLSM_NATIVE AND CMAKE_BUILD_TYPE STREQUAL "Release")
   add_compile_options(-march=native)
+endif()
+
+if(LBMLSM_FUZZ)
+  add_compile_options(-g -fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fsanitize=fuzzer-no-link)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -43,6 +52,9 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fluid_solver/CMakeLists.txt)
   add_subdirectory(fluid_solver)
 endif()
 add_subdirectory(bench)
+if(LBMLSM_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 if(LBMLSM_BUILD_TESTS)
   find_package(GTest REQUIRED)
