@@ -365,9 +365,9 @@ const std::vector<std::string>& fluid_capabilities() {
   return capabilities;
 }
 
-int run_fluid_participant(const std::string& endpoint, double connect_timeout_seconds) {
+int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_seconds) {
   return run_participant(
-      "fluid_solver", proto::ROLE_FLUID, endpoint, fluid_capabilities(),
+      "fluid_solver", proto::ROLE_FLUID, coupler, fluid_capabilities(),
       connect_timeout_seconds,
       [](Participant& link, const proto::Setup& setup, std::int64_t& step) {
         FluidModel model(setup.scenario(), setup.interface());

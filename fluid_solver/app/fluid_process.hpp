@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "lbmlsm/common/participant.hpp"
 #include "lbmlsm/fluid/fluid_lattice.hpp"
 #include "lbmlsm/fluid/relaxation.hpp"
 #include "lbmlsm/fluid/shell_coupling.hpp"
@@ -88,6 +89,6 @@ class FluidModel {
 const std::vector<std::string>& fluid_capabilities();
 
 /// Runs the participant loop against the coupler at `endpoint`; returns the exit code.
-int run_fluid_participant(const std::string& endpoint, double connect_timeout_seconds);
+int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_seconds);
 
 }  // namespace lbmlsm::fluid

@@ -1,5 +1,6 @@
 #include "lbmlsm/common/participant.hpp"
 
+#include <malloc.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -10,12 +11,28 @@
 
 namespace lbmlsm {
 
+CurveSecurity CouplerAddress::curve() const {
+  if (curve_key_file.empty()) {
+    // Plain tcp can be read and joined by anyone on the network path (docs/protocol.md).
+    if (endpoint.rfind("tcp://", 0) == 0)
+      std::fprintf(stderr, "warning: connecting to %s without --curve-keys: the connection is neither "
+                           "authenticated nor encrypted\n", endpoint.c_str());
+    return {};
+  }
+  return participant_curve_security(curve_key_file);
+}
+
 Participant::Participant(proto::Role role, const std::string& endpoint, std::string implementation,
+                         std::vector<std::string> capabilities)
+    : Participant(role, CouplerAddress{endpoint, ""}, std::move(implementation), std::move(capabilities)) {}
+
+Participant::Participant(proto::Role role, const CouplerAddress& coupler, std::string implementation,
                          std::vector<std::string> capabilities)
     : role_(role),
       implementation_(std::move(implementation)),
       capabilities_(std::move(capabilities)),
-      channel_(Channel::Side::kParticipant, endpoint, "coupler") {}
+      channel_(Channel::Side::kParticipant, coupler.endpoint, "coupler", std::chrono::milliseconds(5000),
+               coupler.curve()) {}
 
 void Participant::handshake(std::chrono::milliseconds timeout) {
   proto::Envelope hello;
@@ -126,19 +143,31 @@ void check_finite_input(const char* field, const ArrayFrame& values, std::int64_
 
 void add_participant_options(CommandLine& cli, const std::string& what) {
   cli.add_option("coupler", "ENDPOINT", "coupler endpoint to connect to (ipc://... or tcp://...)");
+  cli.add_option("curve-keys", "FILE",
+                 "CURVE key file of a tcp run (made by `lbmlsm run`, mode 0600; docs/protocol.md, Security)", "");
   cli.add_option("check", "SCENE", "validate SCENE's " + what + " and print the plan as JSON, then exit");
   cli.add_option("set", "FRAGMENT", "textproto fragment merged over the scene (with --check)",
                  std::nullopt, true);
   cli.add_option("connect-timeout", "SECONDS", "give up if the coupler does not answer", "60");
 }
 
-int run_participant(const std::string& name, proto::Role role, const std::string& endpoint,
+CouplerAddress coupler_address_from(const CommandLine& cli) {
+  return CouplerAddress{cli.get("coupler"), cli.get("curve-keys")};
+}
+
+int run_participant(const std::string& name, proto::Role role, const CouplerAddress& coupler,
                     const std::vector<std::string>& capabilities, double connect_timeout_seconds,
                     const std::function<int(Participant&, const proto::Setup&, std::int64_t&)>& body) {
+  // Keep the multi-MB message buffers of every step on the heap for reuse, as the coupler does
+  // (coupler/app/main.cpp), instead of letting glibc map and unmap them per message: the fresh
+  // pages' faults and clearing dominate a tcp run's encryption (ZeroMQ's CURVE copies each
+  // message twice; bench/curve_overhead.py: 150 -> 27 ms CPU per paper-scale round trip).
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum (64-bit)
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   std::int64_t steps_done = 0;
   std::unique_ptr<Participant> link;
   try {
-    link = std::make_unique<Participant>(role, endpoint, name + " " LBMLSM_VERSION, capabilities);
+    link = std::make_unique<Participant>(role, coupler, name + " " LBMLSM_VERSION, capabilities);
     const auto timeout = std::chrono::milliseconds(static_cast<long>(1000 * connect_timeout_seconds));
     link->handshake(timeout);
     const std::optional<proto::Setup> setup = link->receive_setup(timeout);

@@ -28,6 +28,11 @@ class PrescribedShell {
     LBMLSM_CHECK(shell.model() == proto::PRESCRIBED,
                  "shell.model = " << proto::SolidModel_Name(shell.model())
                                   << ": prescribed_solid only moves PRESCRIBED shells");
+    if (scenario.has_wall())
+      throw SceneFieldError({"wall"},
+                            "wall: prescribed_solid does not implement walls (its nodes move by "
+                            "the prescribed law, no force acts on them); remove the wall or use "
+                            "the lattice spring shell (shell.model = LATTICE_SPRING)");
     const proto::PrescribedMotion& m = shell.prescribed();
     if (m.kind() == proto::PrescribedMotion::RADIAL_OSCILLATION) {
       if (!(std::abs(m.amplitude()) < 0.5))
@@ -159,9 +164,9 @@ class PrescribedShell {
 /// checkpoint: the state is a function of t).
 const std::vector<std::string> kCapabilities{"prescribed_motion"};
 
-int run(const std::string& endpoint, double connect_timeout_seconds) {
+int run(const CouplerAddress& coupler, double connect_timeout_seconds) {
   return run_participant(
-      "prescribed_solid", proto::ROLE_SOLID, endpoint, kCapabilities, connect_timeout_seconds,
+      "prescribed_solid", proto::ROLE_SOLID, coupler, kCapabilities, connect_timeout_seconds,
       [](Participant& link, const proto::Setup& setup, std::int64_t& step) {
         PrescribedShell shell(setup.scenario(), setup.fluid_present());
         proto::Ready ready;
@@ -223,7 +228,7 @@ int main(int argc, char** argv) {
       return kExitSuccess;
     }
     require_usage(cli.has("coupler"), "prescribed_solid: --coupler ENDPOINT or --check SCENE is required");
-    return run(cli.get("coupler"), cli.get_double("connect-timeout"));
+    return run(coupler_address_from(cli), cli.get_double("connect-timeout"));
   } catch (const UsageError& e) {
     std::fprintf(stderr, "%s\n", e.what());
     return kExitUsage;

@@ -23,6 +23,9 @@ foreach(script
     test_bad_input.py
     test_guards.py
     test_surface_correction.py
+    test_security.py
+    test_wall.py
+    test_impact_figure.py
     )
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME integration.${name}
