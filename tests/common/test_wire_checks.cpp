@@ -1,0 +1,169 @@
+// The checks of received messages (proto/src/wire_checks.cpp), which the participants and the
+// coupler share. Each test is a regression of a case the fuzz harnesses of branch i11-fuzz
+// assert or found: the refusal must name the field, the node or the sender, and a well-formed
+// message must pass unchanged. No tolerances: the checks are exact.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "lbmlsm/common/wire_checks.hpp"
+
+using namespace lbmlsm;
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+proto::InterfaceNodes four_nodes() {
+  proto::InterfaceNodes in;
+  for (int k = 0; k < 4; ++k) {
+    in.add_node_ids(10 * k + 7);
+    for (int c = 0; c < 3; ++c) {
+      in.add_reference_positions(k + c);
+      in.add_initial_positions(k + c + 0.1);
+      in.add_initial_velocities(0.0);
+    }
+  }
+  in.set_node_mass(0.5);
+  return in;
+}
+
+/// The message of the lbmlsm::Error that `f` throws ("" when it throws none).
+template <class F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+bool contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+}  // namespace
+
+TEST(WireChecks, InterfaceWithShortInitialVelocitiesIsRefused) {
+  // i11-fuzz finding 1: the fluid read 3n initial velocities after checking only positions.
+  proto::InterfaceNodes in = four_nodes();
+  EXPECT_EQ(error_of([&] { check_interface_nodes(in, "solid_solver"); }), "");
+  in.mutable_initial_velocities()->RemoveLast();
+  const std::string e = error_of([&] { check_interface_nodes(in, "solid_solver"); });
+  EXPECT_TRUE(contains(e, "solid_solver sent 11 interface initial velocity values for 4 interface nodes "
+                          "(expected 12)")) << e;
+}
+
+TEST(WireChecks, InterfaceWithMissingInitialPositionsOrReferenceIsRefused) {
+  proto::InterfaceNodes in = four_nodes();
+  in.clear_initial_positions();
+  EXPECT_TRUE(contains(error_of([&] { check_interface_nodes(in, "p"); }), "0 interface initial position values"));
+  in = four_nodes();
+  in.add_reference_positions(1.0);
+  EXPECT_TRUE(contains(error_of([&] { check_interface_nodes(in, "p"); }), "13 interface reference position values"));
+}
+
+TEST(WireChecks, InterfaceWithNonFiniteValueOrMassIsRefusedNamingNodeAndComponent) {
+  proto::InterfaceNodes in = four_nodes();
+  in.set_initial_positions(7, kNaN);  // node 2, component y
+  const std::string e = error_of([&] { check_interface_nodes(in, "p"); });
+  EXPECT_TRUE(contains(e, "non-finite interface initial position value (nan) for interface node 2, component y")) << e;
+  in = four_nodes();
+  in.set_node_mass(-1.0);
+  EXPECT_TRUE(contains(error_of([&] { check_interface_nodes(in, "p"); }), "node mass -1"));
+  in.set_node_mass(kInf);
+  EXPECT_TRUE(contains(error_of([&] { check_interface_nodes(in, "p"); }), "node mass inf"));
+}
+
+TEST(WireChecks, GarbageFrameIsRefusedNamingPeerAndSize) {
+  const std::string garbage = "\xff\xff\xff\xff\xff";  // a truncated varint tag
+  const std::string e = error_of([&] { decode_envelope(garbage.data(), garbage.size(), "solid_solver"); });
+  EXPECT_TRUE(contains(e, "malformed message from solid_solver (5 bytes)")) << e;
+  proto::Envelope ok;
+  ok.mutable_shutdown()->set_reason("done");
+  const std::string bytes = ok.SerializeAsString();
+  EXPECT_EQ(decode_envelope(bytes.data(), bytes.size(), "coupler").shutdown().reason(), "done");
+}
+
+TEST(WireChecks, RawFramesMustMatchTheDeclaredCounts) {
+  // docs/protocol.md, "Raw array frames": one frame per array, 8 bytes per declared value.
+  proto::Envelope e;
+  e.mutable_fluid_forces()->set_step(1);
+  e.mutable_fluid_forces()->set_forces_values(2);
+  const std::string header = e.SerializeAsString();
+  const double values[2] = {1.5, -2.0};
+  auto decode = [&](std::size_t bytes, int frames) {
+    std::vector<zmq::message_t> extra;
+    for (int k = 0; k < frames; ++k) extra.emplace_back(values, bytes);
+    std::int64_t received = 0;
+    CouplingMessage m = decode_coupling_message(zmq::message_t(header.data(), header.size()),
+                                                std::move(extra), "fluid_solver", received);
+    EXPECT_EQ(received, static_cast<std::int64_t>(header.size() + frames * bytes));
+    return m;
+  };
+  const CouplingMessage m = decode(16, 1);
+  ASSERT_EQ(m.arrays.size(), 1u);
+  EXPECT_EQ(m.arrays[0].to_vector(), std::vector<double>({1.5, -2.0}));
+  std::string err = error_of([&] { decode(8, 1); });
+  EXPECT_TRUE(contains(err, "fluid_forces.forces_values = 2 declares 16 bytes, array frame 1 has 8 bytes")) << err;
+  err = error_of([&] { decode(16, 2); });
+  EXPECT_TRUE(contains(err, "fluid_forces has 1 array frames, the message carries 2 frames")) << err;
+  err = error_of([&] { decode(16, 0); });
+  EXPECT_TRUE(contains(err, "forces_values = 2, but no array frames follow the header")) << err;
+}
+
+TEST(WireChecks, StepRequestOfWrongKindStepOrWithNaNIsRefused) {
+  CouplingMessage request;
+  request.envelope.mutable_fluid_step()->set_step(4);
+  for (int i = 0; i < 12; ++i) request.envelope.mutable_fluid_step()->add_positions(i);
+  for (int i = 0; i < 12; ++i) request.envelope.mutable_fluid_step()->add_velocities(0.0);
+  request.envelope.mutable_fluid_step()->set_velocities(5, kInf);
+  CouplingMessage good(request.envelope);
+  good.envelope.mutable_fluid_step()->set_velocities(5, 0.0);
+  arrays_from_fields(good);
+  arrays_from_fields(request);
+  EXPECT_TRUE(check_step_request(good, proto::Envelope::kFluidStep, 3));
+  EXPECT_TRUE(contains(error_of([&] { check_step_request(good, proto::Envelope::kFluidStep, 4); }),
+                       "expected step 5, coupler sent step 4"));
+  EXPECT_TRUE(contains(error_of([&] { check_step_request(good, proto::Envelope::kSolidStep, 3); }),
+                       "expected solid_step or shutdown, got fluid_step"));
+  const std::string e = error_of([&] { check_step_request(request, proto::Envelope::kFluidStep, 3); });
+  EXPECT_TRUE(contains(e, "fluid_step.velocities[5] = inf (interface node 1, component z) at step 4")) << e;
+  CouplingMessage shutdown;
+  shutdown.envelope.mutable_shutdown();
+  EXPECT_FALSE(check_step_request(shutdown, proto::Envelope::kSolidStep, 0));
+}
+
+TEST(WireChecks, SolidArraysOfWrongSizeOrWithNaNAreRefused) {
+  const proto::InterfaceNodes in = four_nodes();
+  std::vector<double> x(12, 1.0), v(12, 0.0);
+  EXPECT_EQ(error_of([&] { check_solid_arrays(ArrayFrame(x.data(), 12), ArrayFrame(v.data(), 12), 2, in, "s"); }), "");
+  EXPECT_TRUE(contains(error_of([&] { check_solid_arrays(ArrayFrame(x.data(), 12), ArrayFrame(v.data(), 11), 2, in, "s"); }),
+                       "12 positions and 11 velocities for 4 interface nodes at step 2"));
+  x[9] = kNaN;  // node index 3 = id 37, component x
+  const std::string e = error_of([&] { check_solid_arrays(ArrayFrame(x.data(), 12), ArrayFrame(v.data(), 12), 2, in, "solid_solver"); });
+  EXPECT_TRUE(contains(e, "non-finite position value (nan) at step 2 for interface node 37 (index 3), component x")) << e;
+}
+
+TEST(WireChecks, FluidForcesOfWrongStepSizeOrWithNaNAreRefused) {
+  const proto::InterfaceNodes in = four_nodes();
+  proto::FluidForces header;
+  header.set_step(2);
+  std::vector<double> f(13);
+  for (int i = 0; i < 13; ++i) f[i] = 1e-4 * i;
+  EXPECT_EQ(error_of([&] { check_fluid_forces(header, ArrayFrame(f.data(), 12), 2, in, "fluid_solver"); }), "");
+  EXPECT_TRUE(contains(error_of([&] { check_fluid_forces(header, ArrayFrame(f.data(), 12), 1, in, "fluid_solver"); }),
+                       "fluid answered step 2 to a request for step 1"));
+  EXPECT_TRUE(contains(error_of([&] { check_fluid_forces(header, ArrayFrame(f.data(), 13), 2, in, "fluid_solver"); }),
+                       "fluid sent 13 force values, expected 12"));
+  f[4] = -kInf;
+  EXPECT_TRUE(contains(error_of([&] { check_fluid_forces(header, ArrayFrame(f.data(), 12), 2, in, "fluid_solver"); }),
+                       "non-finite force value (-inf) at step 2 for interface node 17 (index 1), component y"));
+  header.mutable_observables()->mutable_force_on_solid()->set_y(-kInf);
+  EXPECT_TRUE(contains(error_of([&] { check_finite_message(header.observables(), "fluid_solver", 2, "observables"); }),
+                       "observables at step 2: force_on_solid.y = -inf"));
+}
