@@ -51,8 +51,11 @@ class BenchCoupled(unittest.TestCase):
             self.assertGreater(fluid[name], 0, name)
         self.assertGreaterEqual(fluid["other"], 0)
         # Waiting = the coupler's blocked time minus what the participants report doing meanwhile:
-        # it can only be negative by the last reply's send time, which no step reports.
-        self.assertGreater(parts["waiting"], -0.01 * parts["whole"])
+        # it can only be negative by the last reply's send time, which no step reports. That one
+        # send, spread over the 20 steps, is what the bound allows: 1 % of the step, or 10 ms / 20
+        # steps when a busy CI machine delays that single send (measured once: -0.28 ms per step,
+        # i.e. a 5.6 ms send, at load 4 with a paper-scale run beside the test).
+        self.assertGreater(parts["waiting"], -max(0.01 * parts["whole"], 0.010 / 20))
         # The parts add up to the whole step. Not covered by any part: the coupler writing an
         # observables row per step and summary.json once a second, measured at 0.3 % of the step
         # on this scene; 10 % allows for the scheduling of a shared CI machine inside those
