@@ -84,8 +84,15 @@ def cases(R, h):
         # name, scene, fragments, what it probes
         ("paper_filled", "breathing_filled", [filled],
          "the paper's filled shell (E = 25/16, c_s/c_f = 0.71): the reference case"),
-        ("stiff_E100", "breathing_filled", [filled, "shell { young_modulus: 100 }"],
-         f"stiff shell, E = 100: c_s/c_f = {((6 * 100 / (5 * 11.25)) ** 0.5) / C_F:.2f}"),
+        # The wall speed of the breathing start scales like initial strain × c_s: at E = 100 a 1 %
+        # strain drives the wall past Mach 0.4 (the fluid cannot follow), 0.1 % does not.
+        ("stiff_E100", "breathing_filled",
+         [filled, "shell { young_modulus: 100 initial_radial_strain: 0.001 }"],
+         f"stiff shell, E = 100: c_s/c_f = {((6 * 100 / (5 * 11.25)) ** 0.5) / C_F:.2f}, "
+         "initial strain 0.1 %"),
+        ("stiff_E100_strain1pc", "breathing_filled",
+         [filled, "shell { young_modulus: 100 }"],
+         "the same stiff shell at the default 1 % initial strain (8x the paper shell's wall speed)"),
         ("stiff_E100_substeps1", "breathing_filled",
          [filled, "shell { young_modulus: 100 substeps: 1 }"],
          "stiff shell with the LSM step forced to one per coupling step"),
