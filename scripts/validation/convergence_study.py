@@ -101,7 +101,12 @@ def run_one(args, scene, R, h, steps, extra_sets, out):
     for fragment in extra_sets:
         command += ["--set", fragment]
     print("$", " ".join(command), file=sys.stderr, flush=True)
-    subprocess.run(command, check=True)
+    result = subprocess.run(command)
+    if result.returncode != 0:
+        # The run printed its own reason (a refused scene names the field); name the run here.
+        sys.exit(f"convergence study: the run at R = {R:g}, h = {h:g} "
+                 f"({' '.join(extra_sets) or 'no variant'}) failed with exit code "
+                 f"{result.returncode}; its outputs are in {out}")
     with open(summary_path) as f:
         return json.load(f)
 
