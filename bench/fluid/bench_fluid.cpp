@@ -9,6 +9,8 @@
 // so rerun when it is quiet.
 #include <omp.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -40,12 +42,16 @@ struct Options {
   int reference_size = 32;
   double stream_gib = 1.0;
   std::int64_t stream19_nodes = 0;  // > 0: only the 19-array stream over this many nodes
+  bool sphere = false;              // the paper's spherical fluid region instead of the boxes
+  int sphere_radius = 45;
+  int sphere_box = 110;
 };
 
 void print_help() {
   std::printf(
       "Usage: bench_fluid [--sizes N,N,...] [--repetitions R] [--reference-size N]\n"
-      "                   [--stream-gib G] [--stream19 NODES] [--help]\n\n"
+      "                   [--stream-gib G] [--stream19 NODES]\n"
+      "                   [--sphere [--sphere-radius R] [--sphere-box N]] [--help]\n\n"
       "Measures the fast D3Q19 kernel (lbmlsm::fluid::FastFluidLattice) on a fully fluid\n"
       "periodic N^3 box (default N = 128 and 256), lambda = lambda_B = -1, after a warm-up, as\n"
       "the median of R timed repetitions (default 7). Each repetition is preceded by one pass of\n"
@@ -59,6 +65,15 @@ void print_help() {
       "passes after one warm-up pass. Prints\n"
       "  stream19: <NODES> nodes x 19 arrays: bandwidth <GB/s> GB/s (min <>, max <>, <R> passes)\n"
       "(scripts/lbmlsm bench coupled uses it for the fluid nodes' roofline).\n"
+      "--sphere: the paper's fluid geometry instead of the boxes: in an N^3 box (default 110)\n"
+      "the nodes X from the centre with |X| < R (default 45; 381 405 fluid nodes) are FLUID,\n"
+      "all others SOLID (145 794 bounce-back links), walls rotating (v_b = 2e-4 e_z x X),\n"
+      "lambda = lambda_B = -1. Alternates R timed runs of an even number of steps with passes\n"
+      "of the 19-array in-place stream over as many nodes as there are fluid nodes, and prints\n"
+      "  sphere R=<R> in <N>^3: <nodes> fluid nodes, <links> links: <ms> ms per step, <MLUPS>\n"
+      "  MLUPS (fluid nodes); 19-array bandwidth <GB/s> GB/s; roofline <ms> ms; fraction <x>\n"
+      "(fraction = roofline time / step time, the roofline being 304 B per fluid node over the\n"
+      "19-array bandwidth; medians of the R repetitions).\n"
       "Threads: OpenMP (OMP_NUM_THREADS; set OMP_PROC_BIND=close OMP_PLACES=cores to pin).\n");
 }
 
@@ -97,6 +112,14 @@ Options parse(int argc, char** argv) {
     } else if (arg == "--stream19") {
       o.stream19_nodes = std::atoll(value().c_str());
       LBMLSM_CHECK(o.stream19_nodes >= 1, "--stream19 needs a positive node count");
+    } else if (arg == "--sphere") {
+      o.sphere = true;
+    } else if (arg == "--sphere-radius") {
+      o.sphere_radius = std::atoi(value().c_str());
+      LBMLSM_CHECK(o.sphere_radius >= 2, "--sphere-radius must be an integer >= 2");
+    } else if (arg == "--sphere-box") {
+      o.sphere_box = std::atoi(value().c_str());
+      LBMLSM_CHECK(o.sphere_box >= 4, "--sphere-box must be an integer >= 4");
     } else if (arg == "--stream-gib") {
       o.stream_gib = std::atof(value().c_str());
       LBMLSM_CHECK(o.stream_gib > 0.0, "--stream-gib must be positive");
@@ -197,6 +220,57 @@ double timed_steps(FluidLattice& lattice, int steps) {
   return static_cast<double>(lattice.fluid_node_count()) * steps / seconds_since(start) / 1e6;
 }
 
+/// The paper's fluid region (R = 45 inside the shell of Sec. III, in the 110³ box): FLUID
+/// inside |X| < R of the box centre, SOLID elsewhere, rotating walls. Prints the step
+/// time against the 19-array roofline of its fluid nodes, measured alternately in the same run.
+void bench_sphere(const Options& options) {
+  const int n = options.sphere_box, radius = options.sphere_radius;
+  LBMLSM_CHECK(2 * radius + 2 < n, "--sphere-radius " << radius << " does not fit into the "
+                                                       << n << "^3 box with a wall around it");
+  const Grid grid(n, n, n);
+  FastFluidLattice lattice(grid, 1.0, RelaxationParameters{-1.0, -1.0});
+  const int c = n / 2;
+  for (int z = 0; z < n; ++z)
+    for (int y = 0; y < n; ++y)
+      for (int x = 0; x < n; ++x) {
+        const int dx = x - c, dy = y - c, dz = z - c;
+        if (dx * dx + dy * dy + dz * dz >= radius * radius)
+          lattice.set_node_type(grid.index(x, y, z), lbmlsm::fluid::NodeType::SOLID);
+      }
+  lattice.update_geometry(FluidLattice::GeometryUpdate::Full);
+  const Eigen::Vector3d centre(c, c, c);
+  // A rigid rotation (tangential walls: no net mass in or out, the fluid stays near rho_0).
+  const Eigen::Vector3d omega(0.0, 0.0, 2e-4);
+  lattice.set_wall_velocities([&](const Eigen::Vector3d& r) { return omega.cross(r - centre); });
+  const std::int64_t fluid = lattice.fluid_node_count();
+  Stream19 stream(fluid);
+  stream.pass();  // warm-up
+  lattice.step();
+  lattice.step();
+  // Steps per repetition: ~0.1 s of work at ~100 MLUPS, and even (one AA pair).
+  const int steps = std::max(2, static_cast<int>(1e7 / static_cast<double>(fluid)) / 2 * 2);
+  std::vector<double> bandwidths, step_ms;
+  for (int r = 0; r < options.repetitions; ++r) {
+    bandwidths.push_back(stream.pass());
+    const auto start = Clock::now();
+    for (int s = 0; s < steps; ++s) lattice.step();
+    step_ms.push_back(1e3 * seconds_since(start) / steps);
+  }
+  const double bandwidth = median(bandwidths), ms = median(step_ms);
+  const double roofline_ms = 1e3 * kBytesPerUpdate * static_cast<double>(fluid) / (bandwidth * 1e9);
+  std::printf(
+      "sphere R=%d in %d^3: %lld fluid nodes, %zu links: %.3f ms per step, %.1f MLUPS (fluid "
+      "nodes); 19-array bandwidth %.2f GB/s; roofline %.3f ms; fraction %.2f  (step ms min/max "
+      "%.3f/%.3f, GB/s min/max %.1f/%.1f; %d x %d steps, %d threads)\n",
+      radius, n, static_cast<long long>(fluid), lattice.boundary_links().size(), ms,
+      static_cast<double>(fluid) / (ms * 1e3), bandwidth, roofline_ms, roofline_ms / ms,
+      *std::min_element(step_ms.begin(), step_ms.end()),
+      *std::max_element(step_ms.begin(), step_ms.end()),
+      *std::min_element(bandwidths.begin(), bandwidths.end()),
+      *std::max_element(bandwidths.begin(), bandwidths.end()), options.repetitions, steps,
+      omp_get_max_threads());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -212,6 +286,10 @@ int main(int argc, char** argv) {
                   *std::min_element(bandwidths.begin(), bandwidths.end()),
                   *std::max_element(bandwidths.begin(), bandwidths.end()), options.repetitions,
                   omp_get_max_threads());
+      return 0;
+    }
+    if (options.sphere) {
+      bench_sphere(options);
       return 0;
     }
     const char* bind = std::getenv("OMP_PROC_BIND");
