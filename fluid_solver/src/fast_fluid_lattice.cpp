@@ -4,6 +4,7 @@
 #include <sys/mman.h>
 
 #include <algorithm>
+#include <cstdint>
 #include <cstdlib>
 #include <new>
 
@@ -19,7 +20,6 @@ constexpr auto opp(int i) {
 }
 
 constexpr Index kParallelThreshold = FastFluidLattice::parallel_threshold;
-constexpr std::size_t kParallelLinkThreshold = 4096;
 
 // Ladd's collision, Eqs. (5)–(6), in moment space on `count` consecutive nodes. rd[k][n] is the
 // incoming f_k of node n, wr[i][n] receives f_i*(n). Exactly the formulas of collide() in
@@ -136,23 +136,50 @@ void collide_block(const double* const* rd, double* const* wr, Index begin, Inde
 // streams per core in flight. Prefetching every cache line of each stream kPrefetchAhead nodes
 // ahead, into L2 (prefetcht2, locality hint 1), raised 256³ from ~110–120 to ~155–170 MLUPS on
 // the development machine (2 Zen 4 cores; t0/t1/nta hints and write prefetches were slower, and
-// 512 or more nodes ahead fell back to ~120–145).
+// 512 or more nodes ahead fell back to ~120–145). "Ahead" counts fluid nodes along the thread's
+// segments (StreamPrefetcher), so short runs do not fetch the non-fluid nodes after them.
 constexpr Index kPrefetchBlock = 64;   // nodes per prefetch burst (8 cache lines per stream)
-constexpr Index kPrefetchAhead = 384;  // nodes (doubles) ahead, = 48 cache lines per stream
+constexpr Index kPrefetchAhead = 384;  // fluid nodes ahead, = 48 cache lines per stream
 
-void collide_nodes(const double* const* rd, double* const* wr, Index begin, Index end, double omega,
-                   double omega_bulk) {
-  for (Index b = begin; b < end; b += kPrefetchBlock) {
-    const Index e = std::min(end, b + kPrefetchBlock);
-    for (int k = 0; k < Q; ++k) {
-      // Prefetches never fault, so running past the end of a row or of the array is harmless.
-      for (Index p = b + kPrefetchAhead; p < e + kPrefetchAhead; p += 8) {
-        __builtin_prefetch(rd[k] + p, 0, 1);
-      }
-    }
-    collide_block(rd, wr, b, e, omega, omega_bulk);
+/// Walks a thread's segments ahead of the collision and prefetches the cache lines of the 19
+/// streams the collision will read (and, in place, write) there. Prefetches never fault, so
+/// the exact line coverage at segment ends does not matter for correctness.
+template <class Segment>
+class StreamPrefetcher {
+ public:
+  StreamPrefetcher(const Segment* segments, std::size_t first, std::size_t last,
+                   const double* data, std::size_t stride, bool odd)
+      : segments_(segments), s_(first), last_(last), data_(data), stride_(stride), odd_(odd) {
+    if (s_ < last_) p_ = segments_[s_].begin;
   }
-}
+  /// Prefetches the next `count` fluid nodes of the sequence.
+  void advance(Index count) {
+    while (count > 0 && s_ < last_) {
+      const auto& seg = segments_[s_];
+      const Index end = std::min(seg.end, p_ + count);
+      for (int k = 0; k < Q; ++k) {
+        // Odd steps read stream k at r + e_k (slot k of the neighbour), even steps at r.
+        const Index shift = odd_ ? seg.offset[static_cast<std::size_t>(k)] : 0;
+        const double* base = data_ + static_cast<std::size_t>(k) * stride_ + shift;
+        const auto first_line = reinterpret_cast<std::uintptr_t>(base + p_) & ~std::uintptr_t{63};
+        const auto last_byte = reinterpret_cast<std::uintptr_t>(base + end) - 1;
+        for (std::uintptr_t line = first_line; line <= last_byte; line += 64)
+          __builtin_prefetch(reinterpret_cast<const void*>(line), 0, 1);
+      }
+      count -= end - p_;
+      p_ = end;
+      if (p_ == seg.end && ++s_ < last_) p_ = segments_[s_].begin;
+    }
+  }
+
+ private:
+  const Segment* segments_;
+  std::size_t s_, last_;
+  Index p_ = 0;
+  const double* data_;
+  std::size_t stride_;
+  bool odd_;
+};
 
 }  // namespace
 
@@ -258,6 +285,7 @@ void FastFluidLattice::on_geometry_changed() {
   for (int z = 0; z < grid_.nz(); ++z) {
     for (int y = 0; y < grid_.ny(); ++y) add_row_segments(y, z, segments_);
   }
+  index_segment_links();
   partition_threads_ = 0;  // re-balance at the next step
 }
 
@@ -281,80 +309,87 @@ void FastFluidLattice::on_geometry_changed_incremental(const std::vector<Index>&
     add_row_segments(static_cast<int>(y), static_cast<int>(z), segments_);
   }
   while (o < old.size()) segments_.push_back(old[o++]);
+  index_segment_links();
   partition_threads_ = 0;  // re-balance at the next step
 }
 
 void FastFluidLattice::partition_threads(int threads) {
-  // Contiguous blocks of segments with (nearly) equal fluid-node counts.
+  // Contiguous blocks of segments with (nearly) equal work, counted as fluid nodes plus links
+  // (a link costs about a third of a node's 304 bytes in struct traffic, plus its two slots).
+  // Any partition gives the same result: each node and each link is computed by one thread.
   thread_begin_.assign(static_cast<std::size_t>(threads) + 1, segments_.size());
   thread_begin_[0] = 0;
-  const Index total = fluid_node_count();
+  const auto total = static_cast<Index>(fluid_node_count() + static_cast<Index>(links_.size()));
   Index done = 0;
   int t = 1;
   for (std::size_t s = 0; s < segments_.size() && t < threads; ++s) {
     while (t < threads && done >= total * t / threads)
       thread_begin_[static_cast<std::size_t>(t++)] = s;
-    done += segments_[s].end - segments_[s].begin;
+    done += segments_[s].end - segments_[s].begin +
+            static_cast<Index>(segment_links_[s + 1] - segment_links_[s]);
   }
   partition_threads_ = threads;
 }
 
-void FastFluidLattice::collide_even() {
-  // Natural layout in, swapped layout out: read slot i of r, write f_i*(r) to slot opposite(i) of
-  // r.
-  std::array<const double*, Q> rd{};
-  std::array<double*, Q> wr{};
-  for (int i = 0; i < Q; ++i) {
-    rd[static_cast<std::size_t>(i)] = &data_[static_cast<std::size_t>(i) * stride_];
-    wr[static_cast<std::size_t>(i)] = &data_[static_cast<std::size_t>(opp(i)) * stride_];
+void FastFluidLattice::index_segment_links() {
+  // Both lists are sorted by node index, and every link's node lies in exactly one segment.
+  segment_links_.resize(segments_.size() + 1);
+  std::size_t l = 0;
+  for (std::size_t s = 0; s < segments_.size(); ++s) {
+    while (l < links_.size() && links_[l].node < segments_[s].begin) ++l;
+    segment_links_[s] = l;
   }
-  const double omega = 1.0 + relaxation_.lambda, omega_bulk = 1.0 + relaxation_.lambda_bulk;
-  const int threads = partition_threads_;
-#pragma omp parallel num_threads(threads) if (fluid_node_count() > kParallelThreshold)
-  {
-    const auto t = static_cast<std::size_t>(omp_get_thread_num());
-    const std::size_t first = omp_in_parallel() ? thread_begin_[t] : 0;
-    const std::size_t last = omp_in_parallel() ? thread_begin_[t + 1] : segments_.size();
-    for (std::size_t s = first; s < last; ++s) {
-      collide_nodes(rd.data(), wr.data(), segments_[s].begin, segments_[s].end, omega, omega_bulk);
-    }
-  }
+  segment_links_[segments_.size()] = links_.size();
 }
 
-void FastFluidLattice::collide_odd() {
-  // Swapped layout in, natural layout out: f_k(r) is gathered from slot opposite(k) of
-  // r − e_k = r + e_opposite(k); f_i*(r) is scattered to slot i of r + e_i (streaming, Eq. 1).
+void FastFluidLattice::step_segments(std::size_t first, std::size_t last, bool odd) {
   const double omega = 1.0 + relaxation_.lambda, omega_bulk = 1.0 + relaxation_.lambda_bulk;
-  const int threads = partition_threads_;
-#pragma omp parallel num_threads(threads) if (fluid_node_count() > kParallelThreshold)
-  {
-    const auto t = static_cast<std::size_t>(omp_get_thread_num());
-    const std::size_t first = omp_in_parallel() ? thread_begin_[t] : 0;
-    const std::size_t last = omp_in_parallel() ? thread_begin_[t + 1] : segments_.size();
-    std::array<const double*, Q> rd{};
-    std::array<double*, Q> wr{};
-    double* data = data_.get();
-    for (std::size_t s = first; s < last; ++s) {
-      const Segment& seg = segments_[s];
+  double* data = data_.get();
+  std::array<const double*, Q> rd{};
+  std::array<double*, Q> wr{};
+  if (!odd) {
+    // Natural layout in, swapped layout out: read slot i of r, write f_i*(r) to slot
+    // opposite(i) of r.
+    for (int i = 0; i < Q; ++i) {
+      rd[static_cast<std::size_t>(i)] = data + static_cast<std::size_t>(i) * stride_;
+      wr[static_cast<std::size_t>(i)] = data + static_cast<std::size_t>(opp(i)) * stride_;
+    }
+  }
+  StreamPrefetcher<Segment> prefetch(segments_.data(), first, last, data, stride_, odd);
+  prefetch.advance(kPrefetchAhead);
+  for (std::size_t s = first; s < last; ++s) {
+    const Segment& seg = segments_[s];
+    if (odd) {
+      // Swapped layout in, natural layout out: f_k(r) is gathered from slot opposite(k) of
+      // r − e_k = r + e_opposite(k); f_i*(r) is scattered to slot i of r + e_i (streaming,
+      // Eq. 1).
       for (int i = 0; i < Q; ++i) {
         const auto ui = static_cast<std::size_t>(i);
         const auto k = static_cast<std::size_t>(opp(i));
         rd[ui] = data + k * stride_ + seg.offset[k];
         wr[ui] = data + ui * stride_ + seg.offset[ui];
       }
-      collide_nodes(rd.data(), wr.data(), seg.begin, seg.end, omega, omega_bulk);
+    }
+    for (Index b = seg.begin; b < seg.end; b += kPrefetchBlock) {
+      const Index e = std::min(seg.end, b + kPrefetchBlock);
+      prefetch.advance(e - b);
+      collide_block(rd.data(), wr.data(), b, e, omega, omega_bulk);
+    }
+    if (odd) {
+      links_after_odd(segment_links_[s], segment_links_[s + 1]);
+    } else {
+      links_after_even(segment_links_[s], segment_links_[s + 1]);
     }
   }
 }
 
-void FastFluidLattice::links_after_even() {
+void FastFluidLattice::links_after_even(std::size_t link_begin, std::size_t link_end) {
   // f_i*(r) sits in slot opposite(i) of r. Bounce it back (Eq. 12) into slot i of the wall node,
-  // where the odd step gathers the incoming f_opposite(i)(r) from.
+  // where the odd step gathers the incoming f_opposite(i)(r) from. The wall node is not fluid,
+  // so no collision of this step touches that slot, and it belongs to this link alone.
   const double rho0 = reference_density_;
-  const auto count = static_cast<std::int64_t>(links_.size());
-#pragma omp parallel for schedule(static) if (links_.size() > kParallelLinkThreshold)
-  for (std::int64_t l = 0; l < count; ++l) {
-    BoundaryLink& link = links_[static_cast<std::size_t>(l)];
+  for (std::size_t l = link_begin; l < link_end; ++l) {
+    BoundaryLink& link = links_[l];
     const auto i = static_cast<std::size_t>(link.direction);
     const auto& e = D3Q19::e[i];
     const double e_dot_v = e[0] * link.wall_velocity.x() + e[1] * link.wall_velocity.y() +
@@ -369,14 +404,14 @@ void FastFluidLattice::links_after_even() {
   }
 }
 
-void FastFluidLattice::links_after_odd() {
-  // The odd step scattered f_i*(r) into slot i of the wall node; bounce it back (Eq. 12) into
-  // slot opposite(i) of r, the natural place of f_opposite(i)(r, t+1).
+void FastFluidLattice::links_after_odd(std::size_t link_begin, std::size_t link_end) {
+  // The odd step scattered f_i*(r) into slot i of the wall node (this segment's collision, just
+  // before); bounce it back (Eq. 12) into slot opposite(i) of r, the natural place of
+  // f_opposite(i)(r, t+1). Only the wall node r + e_i would gather from or scatter to that slot,
+  // and it is not fluid: no collision of this step touches it.
   const double rho0 = reference_density_;
-  const auto count = static_cast<std::int64_t>(links_.size());
-#pragma omp parallel for schedule(static) if (links_.size() > kParallelLinkThreshold)
-  for (std::int64_t l = 0; l < count; ++l) {
-    BoundaryLink& link = links_[static_cast<std::size_t>(l)];
+  for (std::size_t l = link_begin; l < link_end; ++l) {
+    BoundaryLink& link = links_[l];
     const auto i = static_cast<std::size_t>(link.direction);
     const auto& e = D3Q19::e[i];
     const double e_dot_v = e[0] * link.wall_velocity.x() + e[1] * link.wall_velocity.y() +
@@ -392,12 +427,13 @@ void FastFluidLattice::links_after_odd() {
 void FastFluidLattice::do_step() {
   const int threads = omp_get_max_threads();
   if (partition_threads_ != threads) partition_threads(threads);
-  if (!swapped_) {
-    collide_even();
-    links_after_even();
-  } else {
-    collide_odd();
-    links_after_odd();
+  const bool odd = swapped_;
+#pragma omp parallel num_threads(threads) if (fluid_node_count() > kParallelThreshold)
+  {
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    const std::size_t first = omp_in_parallel() ? thread_begin_[t] : 0;
+    const std::size_t last = omp_in_parallel() ? thread_begin_[t + 1] : segments_.size();
+    step_segments(first, last, odd);
   }
   swapped_ = !swapped_;
 }
