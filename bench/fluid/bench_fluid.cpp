@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -136,6 +137,13 @@ double median(std::vector<double> v) {
   return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+/// CPU seconds of this process (all threads).
+double process_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
@@ -249,23 +257,26 @@ void bench_sphere(const Options& options) {
   lattice.step();
   // Steps per repetition: ~0.1 s of work at ~100 MLUPS, and even (one AA pair).
   const int steps = std::max(2, static_cast<int>(1e7 / static_cast<double>(fluid)) / 2 * 2);
-  std::vector<double> bandwidths, step_ms;
+  std::vector<double> bandwidths, step_ms, cpu_ms;
   for (int r = 0; r < options.repetitions; ++r) {
     bandwidths.push_back(stream.pass());
+    const double cpu0 = process_cpu_seconds();
     const auto start = Clock::now();
     for (int s = 0; s < steps; ++s) lattice.step();
     step_ms.push_back(1e3 * seconds_since(start) / steps);
+    cpu_ms.push_back(1e3 * (process_cpu_seconds() - cpu0) / steps);
   }
   const double bandwidth = median(bandwidths), ms = median(step_ms);
   const double roofline_ms = 1e3 * kBytesPerUpdate * static_cast<double>(fluid) / (bandwidth * 1e9);
   std::printf(
       "sphere R=%d in %d^3: %lld fluid nodes, %zu links: %.3f ms per step, %.1f MLUPS (fluid "
       "nodes); 19-array bandwidth %.2f GB/s; roofline %.3f ms; fraction %.2f  (step ms min/max "
-      "%.3f/%.3f, GB/s min/max %.1f/%.1f; %d x %d steps, %d threads)\n",
+      "%.3f/%.3f, CPU %.3f ms per step summed over threads, GB/s min/max %.1f/%.1f; %d x %d "
+      "steps, %d threads)\n",
       radius, n, static_cast<long long>(fluid), lattice.boundary_links().size(), ms,
       static_cast<double>(fluid) / (ms * 1e3), bandwidth, roofline_ms, roofline_ms / ms,
       *std::min_element(step_ms.begin(), step_ms.end()),
-      *std::max_element(step_ms.begin(), step_ms.end()),
+      *std::max_element(step_ms.begin(), step_ms.end()), median(cpu_ms),
       *std::min_element(bandwidths.begin(), bandwidths.end()),
       *std::max_element(bandwidths.begin(), bandwidths.end()), options.repetitions, steps,
       omp_get_max_threads());

@@ -285,7 +285,6 @@ void FastFluidLattice::on_geometry_changed() {
   for (int z = 0; z < grid_.nz(); ++z) {
     for (int y = 0; y < grid_.ny(); ++y) add_row_segments(y, z, segments_);
   }
-  index_segment_links();
   partition_threads_ = 0;  // re-balance at the next step
 }
 
@@ -309,37 +308,27 @@ void FastFluidLattice::on_geometry_changed_incremental(const std::vector<Index>&
     add_row_segments(static_cast<int>(y), static_cast<int>(z), segments_);
   }
   while (o < old.size()) segments_.push_back(old[o++]);
-  index_segment_links();
   partition_threads_ = 0;  // re-balance at the next step
 }
 
 void FastFluidLattice::partition_threads(int threads) {
-  // Contiguous blocks of segments with (nearly) equal work, counted as fluid nodes plus links
-  // (a link costs about a third of a node's 304 bytes in struct traffic, plus its two slots).
+  // Contiguous blocks of segments with (nearly) equal work: fluid nodes, plus for each segment
+  // the mean number of links per segment (a link costs about a third of a node's 304 bytes in
+  // struct traffic, plus its two slots; on a sphere most rows end in a similar number of links).
   // Any partition gives the same result: each node and each link is computed by one thread.
   thread_begin_.assign(static_cast<std::size_t>(threads) + 1, segments_.size());
   thread_begin_[0] = 0;
-  const auto total = static_cast<Index>(fluid_node_count() + static_cast<Index>(links_.size()));
+  const auto segments = static_cast<Index>(segments_.size());
+  const Index per_segment = segments > 0 ? static_cast<Index>(links_.size()) / segments : 0;
+  const Index total = fluid_node_count() + per_segment * segments;
   Index done = 0;
   int t = 1;
   for (std::size_t s = 0; s < segments_.size() && t < threads; ++s) {
     while (t < threads && done >= total * t / threads)
       thread_begin_[static_cast<std::size_t>(t++)] = s;
-    done += segments_[s].end - segments_[s].begin +
-            static_cast<Index>(segment_links_[s + 1] - segment_links_[s]);
+    done += segments_[s].end - segments_[s].begin + per_segment;
   }
   partition_threads_ = threads;
-}
-
-void FastFluidLattice::index_segment_links() {
-  // Both lists are sorted by node index, and every link's node lies in exactly one segment.
-  segment_links_.resize(segments_.size() + 1);
-  std::size_t l = 0;
-  for (std::size_t s = 0; s < segments_.size(); ++s) {
-    while (l < links_.size() && links_[l].node < segments_[s].begin) ++l;
-    segment_links_[s] = l;
-  }
-  segment_links_[segments_.size()] = links_.size();
 }
 
 void FastFluidLattice::step_segments(std::size_t first, std::size_t last, bool odd) {
@@ -357,6 +346,17 @@ void FastFluidLattice::step_segments(std::size_t first, std::size_t last, bool o
   }
   StreamPrefetcher<Segment> prefetch(segments_.data(), first, last, data, stride_, odd);
   prefetch.advance(kPrefetchAhead);
+  // links_ is sorted by node and every link's node lies in one segment: the links of segment s
+  // are the next ones with node < end. The first link of this thread's range by bisection (no
+  // per-segment link index to maintain when the geometry changes).
+  std::size_t link = 0;
+  if (first < last) {
+    const Index begin = segments_[first].begin;
+    link = static_cast<std::size_t>(
+        std::partition_point(links_.begin(), links_.end(),
+                             [begin](const BoundaryLink& l) { return l.node < begin; }) -
+        links_.begin());
+  }
   for (std::size_t s = first; s < last; ++s) {
     const Segment& seg = segments_[s];
     if (odd) {
@@ -375,11 +375,14 @@ void FastFluidLattice::step_segments(std::size_t first, std::size_t last, bool o
       prefetch.advance(e - b);
       collide_block(rd.data(), wr.data(), b, e, omega, omega_bulk);
     }
+    std::size_t link_end = link;
+    while (link_end < links_.size() && links_[link_end].node < seg.end) ++link_end;
     if (odd) {
-      links_after_odd(segment_links_[s], segment_links_[s + 1]);
+      links_after_odd(link, link_end);
     } else {
-      links_after_even(segment_links_[s], segment_links_[s + 1]);
+      links_after_even(link, link_end);
     }
+    link = link_end;
   }
 }
 

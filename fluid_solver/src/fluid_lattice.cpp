@@ -167,14 +167,32 @@ void FluidLattice::rebuild_links_incremental() {
   std::sort(affected_.begin(), affected_.end());
   affected_.erase(std::unique(affected_.begin(), affected_.end()), affected_.end());
 
+  // Kept links are copied with wall velocity and force reset (update_geometry()'s contract) in
+  // the same pass: the list is the largest array touched here (96 B per link), so one pass
+  // instead of a copy and a reset halves the traffic.
   const std::vector<BoundaryLink>& old = scratch_links_;
+  const auto keep = [this, &old](std::size_t from, std::size_t to) {
+    const std::size_t base = links_.size();
+    links_.resize(base + (to - from));
+    link_origins_.resize(base + (to - from));
+    for (std::size_t k = from; k < to; ++k) {
+      BoundaryLink& link = links_[base + (k - from)];
+      link.node = old[k].node;
+      link.direction = old[k].direction;
+      link.wall_node = old[k].wall_node;
+      link.midpoint = old[k].midpoint;
+      link.wall_velocity.setZero();
+      link.force.setZero();
+      link_origins_[base + (k - from)] = static_cast<Index>(k);
+    }
+  };
+  links_.reserve(old.size() + 18 * affected_.size());
+  link_origins_.reserve(links_.capacity());
   std::size_t o = 0;
   for (const Index node : affected_) {
-    while (o < old.size() && old[o].node < node) {
-      links_.push_back(old[o]);
-      link_origins_.push_back(static_cast<Index>(o));
-      ++o;
-    }
+    const std::size_t kept_begin = o;
+    while (o < old.size() && old[o].node < node) ++o;
+    keep(kept_begin, o);
     const std::size_t old_begin = o;
     while (o < old.size() && old[o].node == node) ++o;
     if (node_type(node) != NodeType::FLUID) continue;
@@ -196,10 +214,7 @@ void FluidLattice::rebuild_links_incremental() {
                                                                      : Index{-1});
     }
   }
-  for (; o < old.size(); ++o) {
-    links_.push_back(old[o]);
-    link_origins_.push_back(static_cast<Index>(o));
-  }
+  keep(o, old.size());
 }
 
 void FluidLattice::update_geometry(GeometryUpdate mode) {
@@ -208,11 +223,7 @@ void FluidLattice::update_geometry(GeometryUpdate mode) {
   link_origins_.clear();
   const bool incremental = mode == GeometryUpdate::Automatic && !pending_overflow_;
   if (incremental) {
-    rebuild_links_incremental();
-    for (BoundaryLink& link : links_) {
-      link.wall_velocity.setZero();
-      link.force.setZero();
-    }
+    rebuild_links_incremental();  // resets wall velocities and forces
     std::sort(pending_changes_.begin(), pending_changes_.end());
     pending_changes_.erase(std::unique(pending_changes_.begin(), pending_changes_.end()),
                            pending_changes_.end());

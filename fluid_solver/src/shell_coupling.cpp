@@ -107,8 +107,6 @@ ShellCoupling::ShellCoupling(FluidLattice& lattice, std::vector<double> referenc
   force4_.assign(3 * padded, 0.0);
   cover_base_.assign(3 * n, kNoBase);
   cover_mask_.assign(n, 0);
-  new_base_.assign(3 * n, kNoBase);
-  new_mask_.assign(n, 0);
   cover_count_.assign(static_cast<std::size_t>(grid_.size()), 0);
   thread_blocks_.resize(static_cast<std::size_t>(std::max(1, omp_get_max_threads())));
 }
@@ -152,64 +150,82 @@ void ShellCoupling::update_coverage() {
   const std::int64_t n = n_;
   const Eigen::Vector3d o = grid_.origin();
   const int nx = grid_.nx(), ny = grid_.ny(), nz = grid_.nz();
-  // The lattice nodes within √3/2 of a point p are among the 8 corners of the unit cell that
-  // contains p: per axis, |x − p| ≤ √3/2 < 1 allows only floor(p) and floor(p) + 1.
-#pragma omp parallel for schedule(static) if (n > kParallelNodes)
-  for (std::int64_t j = 0; j < n; ++j) {
-    const auto u = static_cast<std::size_t>(j);
-    const double p[3] = {px_[u] - o.x(), py_[u] - o.y(), pz_[u] - o.z()};
-    const int dims[3] = {nx, ny, nz};
-    int base[3];
-    bool outside = false;
-    for (int a = 0; a < 3; ++a) {
-      const double f = std::floor(p[a]);
-      if (!(f >= -1.0 && f <= dims[a])) outside = true;  // no corner in the box
-      base[a] = outside ? 0 : static_cast<int>(f);
-    }
-    std::uint8_t mask = 0;
-    if (!outside) {
-      for (int c = 0; c < 8; ++c) {
-        const int x = base[0] + (c & 1), y = base[1] + ((c >> 1) & 1), z = base[2] + (c >> 2);
-        if (x < 0 || x >= nx || y < 0 || y >= ny || z < 0 || z >= nz) continue;
-        const double dx = p[0] - x, dy = p[1] - y, dz = p[2] - z;
-        if (dx * dx + dy * dy + dz * dz <= kCover2) mask = static_cast<std::uint8_t>(mask | (1u << c));
+  const int threads = n > kParallelNodes ? std::max(1, omp_get_max_threads()) : 1;
+  if (static_cast<int>(cover_changes_.size()) < threads)
+    cover_changes_.resize(static_cast<std::size_t>(threads));
+  // Each thread computes the covered corners of its contiguous range of LSM nodes and keeps only
+  // the nodes whose covered set changed (a few hundred per step out of 2e5): no second pass over
+  // all nodes. The lists, taken in thread order, are in ascending node order for any thread
+  // count.
+#pragma omp parallel num_threads(threads)
+  {
+    const int t = omp_get_thread_num(), nt = omp_get_num_threads();
+    std::vector<CoverChange>& changes = cover_changes_[static_cast<std::size_t>(t)];
+    changes.clear();
+    const std::int64_t j0 = n * t / nt, j1 = n * (t + 1) / nt;
+    for (std::int64_t j = j0; j < j1; ++j) {
+      const auto u = static_cast<std::size_t>(j);
+      // The lattice nodes within √3/2 of a point p are among the 8 corners of the unit cell
+      // that contains p: per axis, |x − p| ≤ √3/2 < 1 allows only floor(p) and floor(p) + 1.
+      const double p[3] = {px_[u] - o.x(), py_[u] - o.y(), pz_[u] - o.z()};
+      const int dims[3] = {nx, ny, nz};
+      int base[3];
+      bool outside = false;
+      for (int a = 0; a < 3; ++a) {
+        const double f = std::floor(p[a]);
+        if (!(f >= -1.0 && f <= dims[a])) outside = true;  // no corner in the box
+        base[a] = outside ? 0 : static_cast<int>(f);
       }
+      std::uint8_t mask = 0;
+      if (!outside) {
+        for (int c = 0; c < 8; ++c) {
+          const int x = base[0] + (c & 1), y = base[1] + ((c >> 1) & 1), z = base[2] + (c >> 2);
+          if (x < 0 || x >= nx || y < 0 || y >= ny || z < 0 || z >= nz) continue;
+          const double dx = p[0] - x, dy = p[1] - y, dz = p[2] - z;
+          if (dx * dx + dy * dy + dz * dz <= kCover2)
+            mask = static_cast<std::uint8_t>(mask | (1u << c));
+        }
+      }
+      const int* ob = &cover_base_[3 * u];
+      if (mask == cover_mask_[u] &&
+          (mask == 0 || (ob[0] == base[0] && ob[1] == base[1] && ob[2] == base[2])))
+        continue;
+      CoverChange change{static_cast<I32>(j), mask, {kNoBase, kNoBase, kNoBase}};
+      if (mask != 0)
+        for (int a = 0; a < 3; ++a) change.base[a] = base[a];
+      changes.push_back(change);
     }
-    new_mask_[u] = mask;
-    for (int a = 0; a < 3; ++a) new_base_[3 * u + a] = mask != 0 ? base[a] : kNoBase;
   }
-  // Serial: apply the (few) changed masks to the counts; counts commute, so the result does not
-  // depend on the order.
+  // Serial: apply the changed masks to the counts; counts commute, so the result does not depend
+  // on the order.
   const auto corner = [&](const int* base, int c) {
     return grid_.index(base[0] + (c & 1), base[1] + ((c >> 1) & 1), base[2] + (c >> 2));
   };
-  for (std::int64_t j = 0; j < n; ++j) {
-    const auto u = static_cast<std::size_t>(j);
-    const int* ob = &cover_base_[3 * u];
-    const int* nb = &new_base_[3 * u];
-    if (new_mask_[u] == cover_mask_[u] && (new_mask_[u] == 0 || (ob[0] == nb[0] &&
-                                                                 ob[1] == nb[1] && ob[2] == nb[2])))
-      continue;
-    for (int c = 0; c < 8; ++c) {
-      if (cover_mask_[u] & (1u << c)) {
-        const Index node = corner(ob, c);
-        auto& count = cover_count_[static_cast<std::size_t>(node)];
-        LBMLSM_ASSERT(count > 0);
-        if (--count == 0) touched_.push_back(node);
+  for (int t = 0; t < threads; ++t) {
+    for (const CoverChange& change : cover_changes_[static_cast<std::size_t>(t)]) {
+      const auto u = static_cast<std::size_t>(change.node);
+      const int* ob = &cover_base_[3 * u];
+      for (int c = 0; c < 8; ++c) {
+        if (cover_mask_[u] & (1u << c)) {
+          const Index node = corner(ob, c);
+          auto& count = cover_count_[static_cast<std::size_t>(node)];
+          LBMLSM_ASSERT(count > 0);
+          if (--count == 0) touched_.push_back(node);
+        }
       }
-    }
-    for (int c = 0; c < 8; ++c) {
-      if (new_mask_[u] & (1u << c)) {
-        const Index node = corner(nb, c);
-        auto& count = cover_count_[static_cast<std::size_t>(node)];
-        LBMLSM_CHECK(count < std::numeric_limits<std::uint16_t>::max(),
-                     "ShellCoupling: more than 65534 LSM nodes within sqrt(3)/2 of LBM node "
-                         << node);
-        if (count++ == 0) touched_.push_back(node);
+      for (int c = 0; c < 8; ++c) {
+        if (change.mask & (1u << c)) {
+          const Index node = corner(change.base, c);
+          auto& count = cover_count_[static_cast<std::size_t>(node)];
+          LBMLSM_CHECK(count < std::numeric_limits<std::uint16_t>::max(),
+                       "ShellCoupling: more than 65534 LSM nodes within sqrt(3)/2 of LBM node "
+                           << node);
+          if (count++ == 0) touched_.push_back(node);
+        }
       }
+      cover_mask_[u] = change.mask;
+      for (int a = 0; a < 3; ++a) cover_base_[3 * u + a] = change.base[a];
     }
-    cover_mask_[u] = new_mask_[u];
-    for (int a = 0; a < 3; ++a) cover_base_[3 * u + a] = nb[a];
   }
 }
 

@@ -757,7 +757,12 @@ TEST(ShellCouplingPerformance, DISABLED_PaperGeometry) {
   CouplingStepReport busiest;
   double busiest_seconds = 0;
   Index created = 0, destroyed = 0, rebuilds = 0, changed_steps = 0;
-  const double amplitude = 0.2 / 45.0, w = 2 * M_PI / 100.0;
+  // LBMLSM_BENCH_AMPLITUDE (Δx at r = 45, default 0.2): 0.45 is the filled scene's initial
+  // strain 0.01, which creates and destroys fluid nodes every step.
+  const double amplitude =
+      (std::getenv("LBMLSM_BENCH_AMPLITUDE") ? std::atof(std::getenv("LBMLSM_BENCH_AMPLITUDE")) : 0.2) /
+      45.0;
+  const double w = 2 * M_PI / 100.0;
   for (int s = 0; s < steps; ++s) {
     const double t = s + 1.0;
     m.strain = amplitude * std::sin(w * t);

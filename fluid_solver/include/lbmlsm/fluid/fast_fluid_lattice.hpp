@@ -35,7 +35,7 @@ namespace lbmlsm::fluid {
 ///
 /// Only fluid nodes cost work: update_geometry() builds maximal x-runs of FLUID nodes, split at
 /// the periodic x faces into segments of constant neighbour offsets, and balances them over the
-/// OpenMP threads (static partition by node count plus link count). An incremental update
+/// OpenMP threads (static partition by node count plus mean links per segment). An incremental update
 /// rebuilds only the x-rows that contain a changed node. The inner loop is branch-free,
 /// vectorised (`omp simd`), and software-prefetches the 19 streams ahead into L2 along the
 /// thread's sequence of fluid nodes (not the box index, which would fetch the non-fluid nodes
@@ -90,8 +90,6 @@ class FastFluidLattice final : public FluidLattice {
   /// The link pass of one segment's links after an even / odd collision (Eqs. 12, 14, 15).
   void links_after_even(std::size_t link_begin, std::size_t link_end);
   void links_after_odd(std::size_t link_begin, std::size_t link_end);
-  /// segment_links_[s] = the first link (of links_, sorted by node) of segment s.
-  void index_segment_links();
   void partition_threads(int threads);
   /// Appends the segments of x-row (y, z) to out.
   void add_row_segments(int y, int z, std::vector<Segment>& out) const;
@@ -103,7 +101,6 @@ class FastFluidLattice final : public FluidLattice {
   std::unique_ptr<double[], FreeDeleter> data_;
   bool swapped_ = false;
   std::vector<Segment> segments_;
-  std::vector<std::size_t> segment_links_;  ///< links of segment s: [segment_links_[s], [s+1])
   std::vector<Segment> scratch_segments_;  ///< the previous list during an incremental update
   std::vector<Index> changed_rows_;        ///< scratch of the incremental update
   std::vector<std::size_t>

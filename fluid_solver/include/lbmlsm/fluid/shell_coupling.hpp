@@ -216,8 +216,12 @@ class ShellCoupling {
   // covered corners; per lattice node, the number of LSM nodes covering it.
   std::vector<int> cover_base_;  // 3 per LSM node
   std::vector<std::uint8_t> cover_mask_;
-  std::vector<int> new_base_;
-  std::vector<std::uint8_t> new_mask_;
+  struct CoverChange {  // an LSM node whose covered set changed in update_coverage()
+    I32 node;
+    std::uint8_t mask;
+    int base[3];
+  };
+  std::vector<std::vector<CoverChange>> cover_changes_;  // per thread, ascending nodes
   std::vector<std::uint16_t> cover_count_;
   std::vector<Index> touched_;
   std::vector<Index> freed_, layer_;
