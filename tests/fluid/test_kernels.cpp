@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <array>
 #include <random>
 
 #include "fluid_test_support.hpp"
@@ -172,6 +173,62 @@ TEST(FastKernel, AgreesWithReferenceOnSmallLattice) {
 
 TEST(FastKernel, AgreesWithReferenceOnThreadedLattice) {
   expect_kernels_agree(Grid(48, 32, 30), 3, 2);
+}
+
+TEST(FastKernel, AgreesWithReferenceOnSphereThroughGeometryChanges) {
+  // The coupled run's geometry at small scale: a fluid sphere (R = 21, above the OpenMP
+  // threshold, so 2 threads split its x-runs) in a solid box, with rotating and randomised walls,
+  // and a cap of the surface layer destroyed after an even step and re-created after an odd one
+  // (incremental geometry updates in both AA layouts). The fast kernel bounces each run's links
+  // back right after its collision: it must follow the reference to round-off and agree bit for
+  // bit with itself on 1 thread.
+  const Grid grid(46, 46, 46);
+  const RelaxationParameters r{-1.6, -0.2};
+  ReferenceFluidLattice ref(grid, 1.0, r);
+  FastFluidLattice fast(grid, 1.0, r);
+  FastFluidLattice serial(grid, 1.0, r);
+  const std::array<FluidLattice*, 3> all{&ref, &fast, &serial};
+  const auto radius2 = [&](Index n) { return (grid.position(n) - Eigen::Vector3d(23, 23, 23)).squaredNorm(); };
+  for (FluidLattice* l : all) {
+    for (Index n = 0; n < grid.size(); ++n)
+      if (radius2(n) >= 21.0 * 21.0) l->set_node_type(n, NodeType::SOLID);
+    l->update_geometry();
+    test::randomise(*l, 23);
+  }
+  ASSERT_GT(fast.fluid_node_count(), FastFluidLattice::parallel_threshold);
+  for (int s = 0; s < 6; ++s) {
+    for (FluidLattice* l : all) {
+      if (s == 2 || s == 5) {  // after an even (s = 2) / odd (s = 5) number of steps
+        for (Index n = 0; n < grid.size(); ++n) {
+          const double r2 = radius2(n);
+          // A cap of the outer shell: few enough nodes (≈ 1000) for an incremental update.
+          if (r2 < 19.5 * 19.5 || r2 >= 21.0 * 21.0 || grid.coordinates(n)[0] < 38) continue;
+          if (s == 2 && l->node_type(n) == NodeType::FLUID) l->convert_to_solid(n);
+          if (s == 5 && l->node_type(n) != NodeType::FLUID)
+            l->convert_to_fluid(n, l->mean_neighbour_density(n), Eigen::Vector3d(0.01, 0, 0));
+        }
+        l->update_geometry();
+        ASSERT_TRUE(l->last_geometry_update_incremental() || l == &ref);
+      }
+      random_wall_velocities(*l, 60 + static_cast<std::uint64_t>(s));
+      const ScopedThreads scoped(l == &fast ? 2 : 1);
+      l->step();
+    }
+    const double diff = test::relative_difference(fast, ref);
+    EXPECT_LT(diff, 1e-13) << "step " << s;  // round-off, as in expect_kernels_agree
+    EXPECT_GT(diff, 0.0) << "identical to the last bit: the test may not compare two kernels";
+    EXPECT_EQ(test::relative_difference(fast, serial), 0.0) << "step " << s;
+    ASSERT_EQ(fast.boundary_links().size(), ref.boundary_links().size());
+    double force_diff = 0.0, force_scale = 0.0;
+    for (std::size_t l = 0; l < ref.boundary_links().size(); ++l) {
+      force_diff = std::max(
+          force_diff,
+          (fast.boundary_links()[l].force - ref.boundary_links()[l].force).cwiseAbs().maxCoeff());
+      force_scale = std::max(force_scale, ref.boundary_links()[l].force.cwiseAbs().maxCoeff());
+      ASSERT_EQ(fast.boundary_links()[l].force, serial.boundary_links()[l].force) << "step " << s;
+    }
+    EXPECT_LT(force_diff, 1e-13 * force_scale) << "step " << s;
+  }
 }
 
 TEST(FastKernel, AgreesWithReferenceOnDegenerateDimensions) {
