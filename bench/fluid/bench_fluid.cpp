@@ -31,6 +31,7 @@ namespace {
 using lbmlsm::fluid::FastFluidLattice;
 using lbmlsm::fluid::FluidLattice;
 using lbmlsm::fluid::Grid;
+using lbmlsm::fluid::Index;
 using lbmlsm::fluid::ReferenceFluidLattice;
 using lbmlsm::fluid::RelaxationParameters;
 using Clock = std::chrono::steady_clock;
@@ -74,7 +75,8 @@ void print_help() {
       "  sphere R=<R> in <N>^3: <nodes> fluid nodes, <links> links: <ms> ms per step, <MLUPS>\n"
       "  MLUPS (fluid nodes); 19-array bandwidth <GB/s> GB/s; roofline <ms> ms; fraction <x>\n"
       "(fraction = roofline time / step time, the roofline being 304 B per fluid node over the\n"
-      "19-array bandwidth; medians of the R repetitions).\n"
+      "19-array bandwidth; medians of the R repetitions), then the CPU time of an incremental\n"
+      "update_geometry() after 256 surface nodes were destroyed or re-created (median of 2R).\n"
       "Threads: OpenMP (OMP_NUM_THREADS; set OMP_PROC_BIND=close OMP_PLACES=cores to pin).\n");
 }
 
@@ -135,6 +137,13 @@ double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const std::size_t n = v.size();
   return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+/// CPU seconds of the calling thread.
+double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
 /// CPU seconds of this process (all threads).
@@ -266,6 +275,25 @@ void bench_sphere(const Options& options) {
     step_ms.push_back(1e3 * seconds_since(start) / steps);
     cpu_ms.push_back(1e3 * (process_cpu_seconds() - cpu0) / steps);
   }
+  // Node creation and destruction of a breathing shell: 2 × 256 surface nodes change type, then
+  // the incremental update_geometry() (serial); CPU time of the update alone, median.
+  std::vector<Index> surface;
+  for (const auto& link : lattice.boundary_links())
+    if (surface.empty() || surface.back() != link.node) surface.push_back(link.node);
+  std::vector<double> update_ms;
+  for (int r = 0; r < 2 * options.repetitions; ++r) {
+    for (std::size_t k = 0; k < 256; ++k) {
+      const Index node = surface[(k * 997 + static_cast<std::size_t>(r / 2) * 131) % surface.size()];
+      if (r % 2 == 0) {
+        lattice.convert_to_solid(node);
+      } else {
+        lattice.convert_to_fluid(node, 1.0, Eigen::Vector3d::Zero());
+      }
+    }
+    const double cpu0 = thread_cpu_seconds();
+    lattice.update_geometry();
+    update_ms.push_back(1e3 * (thread_cpu_seconds() - cpu0));
+  }
   const double bandwidth = median(bandwidths), ms = median(step_ms);
   const double roofline_ms = 1e3 * kBytesPerUpdate * static_cast<double>(fluid) / (bandwidth * 1e9);
   std::printf(
@@ -280,6 +308,8 @@ void bench_sphere(const Options& options) {
       *std::min_element(bandwidths.begin(), bandwidths.end()),
       *std::max_element(bandwidths.begin(), bandwidths.end()), options.repetitions, steps,
       omp_get_max_threads());
+  std::printf("sphere update_geometry (incremental, 256 nodes changed): %.3f ms CPU (median of %zu)\n",
+              median(update_ms), update_ms.size());
 }
 
 }  // namespace

@@ -172,18 +172,12 @@ void FluidLattice::rebuild_links_incremental() {
   // instead of a copy and a reset halves the traffic.
   const std::vector<BoundaryLink>& old = scratch_links_;
   const auto keep = [this, &old](std::size_t from, std::size_t to) {
-    const std::size_t base = links_.size();
-    links_.resize(base + (to - from));
-    link_origins_.resize(base + (to - from));
     for (std::size_t k = from; k < to; ++k) {
-      BoundaryLink& link = links_[base + (k - from)];
-      link.node = old[k].node;
-      link.direction = old[k].direction;
-      link.wall_node = old[k].wall_node;
-      link.midpoint = old[k].midpoint;
+      BoundaryLink link = old[k];
       link.wall_velocity.setZero();
       link.force.setZero();
-      link_origins_[base + (k - from)] = static_cast<Index>(k);
+      links_.push_back(link);
+      link_origins_.push_back(static_cast<Index>(k));
     }
   };
   links_.reserve(old.size() + 18 * affected_.size());
