@@ -10,12 +10,14 @@ add_library(lbmlsm_fluid
   src/reference_fluid_lattice.cpp
   src/relaxation.cpp
   src/shell_coupling.cpp
+  src/shell_coupling_mapping.cpp
 )
 add_library(lbmlsm::fluid ALIAS lbmlsm_fluid)
 target_include_directories(lbmlsm_fluid PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(lbmlsm_fluid PUBLIC lbmlsm::coupling Eigen3::Eigen OpenMP::OpenMP_CXX)
 # Eqs. (13)/(16) must compute bit-identical squared distances in both passes (no FMA contraction).
-set_source_files_properties(src/shell_coupling.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+set_source_files_properties(src/shell_coupling.cpp src/shell_coupling_mapping.cpp
+                            PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 # ---- fluid_solver executable ---------------------------------------------------------------
 # The process (app/): the only code where lbmlsm::fluid meets the protocol library.

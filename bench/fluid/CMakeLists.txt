@@ -2,3 +2,8 @@
 # same run (see bench_fluid.cpp --help).
 add_executable(bench_fluid bench_fluid.cpp)
 target_link_libraries(bench_fluid PRIVATE lbmlsm::fluid)
+
+# bench_mapping: Eqs. (13) and (16) of ShellCoupling, each MappingPath timed alternately in one
+# process on the paper-scale shell (see bench_mapping.cpp --help).
+add_executable(bench_mapping bench_mapping.cpp)
+target_link_libraries(bench_mapping PRIVATE lbmlsm::fluid)

@@ -29,30 +29,8 @@ constexpr double kHalfDiagonal = 0.70710678118654757;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kNoBase = std::numeric_limits<int>::min();
 
-// Four-lane double vectors (GCC vector extensions; AVX2/AVX-512 with -march=native).
-constexpr std::size_t kLanes = 4;
-constexpr int kAhead = 8;  // blocks prefetched ahead in the Eq. (13) and (16) loops
-typedef double V4 __attribute__((vector_size(32)));
-typedef long long M4 __attribute__((vector_size(32)));
-inline V4 splat(double v) {
-  return V4{v, v, v, v};
-}
-/// value where mask is set, +0 elsewhere.
-inline V4 select(M4 mask, V4 value) {
-  return reinterpret_cast<V4>(reinterpret_cast<M4>(value) & mask);
-}
-/// Fixed-order combination of the lanes.
-inline double reduce(V4 v) {
-  return (v[0] + v[1]) + (v[2] + v[3]);
-}
-inline V4 load4(const double* p) {
-  V4 v;
-  __builtin_memcpy(&v, p, sizeof v);
-  return v;
-}
-inline void store4(double* p, V4 v) {
-  __builtin_memcpy(p, &v, sizeof v);
-}
+// Blocks of kMaxLanes LSM nodes pad the node arrays (the widest block of any mapping path).
+constexpr std::size_t kMaxLanes = 8;
 
 }  // namespace
 
@@ -96,12 +74,12 @@ ShellCoupling::ShellCoupling(FluidLattice& lattice, std::vector<double> referenc
     if (ay != by) return ay < by;
     return ref[3 * a] < ref[3 * b];
   });
-  // Padded to a multiple of 4 (vector blocks) with nodes at +inf, at rest.
-  const std::size_t padded = (n + kLanes - 1) / kLanes * kLanes;
+  // Padded to a multiple of 8 (vector blocks of either path) with nodes at +inf, at rest.
+  const std::size_t padded = (n + kMaxLanes - 1) / kMaxLanes * kMaxLanes;
   for (auto* v : {&px_, &py_, &pz_, &bx_, &by_, &bz_}) v->assign(padded, kInf);
   for (auto* v : {&vx_, &vy_, &vz_, &fx_, &fy_, &fz_}) v->assign(padded, 0.0);
-  // Blocked copies for the link passes: per block of 4, x[4] y[4] z[4] (+inf padding) and
-  // vx[4] vy[4] vz[4]; forces likewise.
+  // Blocked copies for the link passes: per block of lanes_, x[lanes_] y[lanes_] z[lanes_]
+  // (+inf padding) and vx vy vz likewise; forces likewise.
   pos4_.assign(3 * padded, kInf);
   vel4_.assign(3 * padded, 0.0);
   force4_.assign(3 * padded, 0.0);
@@ -116,6 +94,7 @@ ShellCoupling::ShellCoupling(FluidLattice& lattice, std::vector<double> referenc
 void ShellCoupling::load(const double* positions, const double* velocities) {
   LBMLSM_CHECK(positions != nullptr, "ShellCoupling: null positions");
   const std::int64_t n = n_;
+  const std::size_t lanes = lanes_;
   std::int64_t bad = 0;
 #pragma omp parallel for schedule(static) reduction(+ : bad) if (n > kParallelNodes)
   for (std::int64_t j = 0; j < n; ++j) {
@@ -133,13 +112,13 @@ void ShellCoupling::load(const double* positions, const double* velocities) {
     } else {
       vx_[u] = vy_[u] = vz_[u] = 0.0;
     }
-    const std::size_t q = 3 * kLanes * (u / kLanes) + u % kLanes;
+    const std::size_t q = 3 * lanes * (u / lanes) + u % lanes;
     pos4_[q] = px_[u];
-    pos4_[q + kLanes] = py_[u];
-    pos4_[q + 2 * kLanes] = pz_[u];
+    pos4_[q + lanes] = py_[u];
+    pos4_[q + 2 * lanes] = pz_[u];
     vel4_[q] = vx_[u];
-    vel4_[q + kLanes] = vy_[u];
-    vel4_[q + 2 * kLanes] = vz_[u];
+    vel4_[q + lanes] = vy_[u];
+    vel4_[q + 2 * lanes] = vz_[u];
   }
   LBMLSM_CHECK(bad == 0, "ShellCoupling: " << bad
                                            << " interface nodes have non-finite positions or "
@@ -391,12 +370,12 @@ void ShellCoupling::initialize(const double* positions) {
 
 ShellCoupling::I32 ShellCoupling::append_blocks(const std::vector<I32>& candidates,
                                                 std::vector<I32>& blocks) const {
-  // The aligned blocks of 4 internal indices that hold a candidate, ascending. The other nodes
+  // The aligned blocks of lanes_ internal indices that hold a candidate, ascending. The other nodes
   // of a block are more than D + skin/2 from the midpoint at the build, hence more than D now:
   // they contribute +0, exactly like the candidates beyond D.
   I32 count = 0;
   for (const I32 j : candidates) {
-    const I32 block = j / static_cast<I32>(kLanes);
+    const I32 block = j / static_cast<I32>(lanes_);
     if (count > 0 && blocks.back() == block) continue;
     blocks.push_back(block);
     ++count;
@@ -529,7 +508,7 @@ void ShellCoupling::partition_nodes() const {
   // Contiguous ranges of blocks (so that no vector block straddles two threads) with equal
   // numbers of (link, block) evaluations.
   const int threads = std::max(1, omp_get_max_threads());
-  const auto nblocks = (static_cast<std::size_t>(n_) + kLanes - 1) / kLanes;
+  const auto nblocks = (static_cast<std::size_t>(n_) + lanes_ - 1) / lanes_;
   std::vector<std::int64_t> count(nblocks, 0);
   for (std::size_t b = 0; b < block_offset_.size(); ++b) {
     const I32* list = blocks_.data() + block_offset_[b];
@@ -559,70 +538,6 @@ double ShellCoupling::link_weight_sum(Index link) const {
   LBMLSM_CHECK(link >= 0 && link < static_cast<Index>(weight_sum_.size()),
                "ShellCoupling::link_weight_sum: link " << link << " out of range");
   return weight_sum_[static_cast<std::size_t>(link)];
-}
-
-// ---- Eq. (13) -----------------------------------------------------------------------------------
-
-void ShellCoupling::link_pass(CouplingStepReport& report) {
-  // Link-parallel. Lane l of the vector sums takes the LSM nodes with internal index ≡ l (mod 4)
-  // in ascending order (aligned blocks of 4, masked to d ≤ D).
-  std::vector<BoundaryLink>& links = lattice_.boundary_links();
-  const auto L = static_cast<std::int64_t>(links.size());
-  weight_sum_.resize(static_cast<std::size_t>(L));
-  const double* pos = pos4_.data();
-  const double* vel = vel4_.data();
-  const V4 d2max = splat(cutoff2_);
-#pragma omp parallel for schedule(static) if (L > kParallelLinks)
-  for (std::int64_t b = 0; b < L; ++b) {
-    const auto u = static_cast<std::size_t>(b);
-    const Eigen::Vector3d& m = links[u].midpoint;
-    const V4 mx = splat(m.x()), my = splat(m.y()), mz = splat(m.z());
-    const I32* list = blocks_.data() + block_offset_[u];
-    const I32 count = block_count_[u];
-    V4 sum = splat(0.0), sx = splat(0.0), sy = splat(0.0), sz = splat(0.0);
-    for (I32 k = 0; k < count; ++k) {
-      const std::size_t j = 3 * kLanes * static_cast<std::size_t>(list[k]);
-      if (k + kAhead < count) {
-        const std::size_t a = 3 * kLanes * static_cast<std::size_t>(list[k + kAhead]);
-        __builtin_prefetch(pos + a, 0, 3);
-        __builtin_prefetch(pos + a + 11, 0, 3);
-        __builtin_prefetch(vel + a, 0, 3);
-        __builtin_prefetch(vel + a + 11, 0, 3);
-      }
-      const V4 dx = load4(pos + j) - mx;
-      const V4 dy = load4(pos + j + kLanes) - my;
-      const V4 dz = load4(pos + j + 2 * kLanes) - mz;
-      const V4 d2 = dx * dx + dy * dy + dz * dz;
-      const V4 w = select(d2 <= d2max, 1.0 / d2);  // Eq. (13): 1/d² within D, else +0
-      sum += w;
-      sx += w * load4(vel + j);
-      sy += w * load4(vel + j + kLanes);
-      sz += w * load4(vel + j + 2 * kLanes);
-    }
-    const double total = reduce(sum);
-    weight_sum_[u] = total;
-    links[u].wall_velocity = total > 0.0 ? Eigen::Vector3d(reduce(sx) / total, reduce(sy) / total,
-                                                           reduce(sz) / total)
-                                         : Eigen::Vector3d::Zero();
-  }
-  // Serial, fixed order: the balance terms of the coming step and the unmapped links.
-  unmapped_.clear();
-  const double rho0 = lattice_.reference_density();
-  double mass = 0.0;
-  Eigen::Vector3d rest = Eigen::Vector3d::Zero();
-  for (std::int64_t b = 0; b < L; ++b) {
-    const auto u = static_cast<std::size_t>(b);
-    if (!(weight_sum_[u] > 0.0)) unmapped_.push_back(b);
-    const auto i = static_cast<std::size_t>(links[u].direction);
-    const Eigen::Vector3d e(D3Q19::e[i][0], D3Q19::e[i][1], D3Q19::e[i][2]);
-    const double a = D3Q19::a[i];
-    mass -= 2.0 * rho0 * a * e.dot(links[u].wall_velocity) / D3Q19::cs2;  // Eq. (12)
-    rest += 2.0 * rho0 * a * e;                                           // Eq. (15)
-  }
-  report.bounce_back_mass = mass;
-  report.rest_momentum = rest;
-  report.boundary_links = L;
-  prepared_links_ = L;
 }
 
 // ---- one coupling step -----------------------------------------------------------------------
@@ -760,95 +675,6 @@ CouplingStepReport ShellCoupling::prepare_step(const double* positions, const do
   }
   prepared_ = true;
   return report;
-}
-
-// ---- Eq. (16) -----------------------------------------------------------------------------------
-
-void ShellCoupling::spread_forces(double* forces) const {
-  LBMLSM_CHECK(prepared_, "ShellCoupling::spread_forces(): call prepare_step() first");
-  LBMLSM_CHECK(lattice_.geometry_up_to_date() &&
-                   static_cast<Index>(lattice_.boundary_links().size()) == prepared_links_,
-               "ShellCoupling::spread_forces(): the lattice geometry changed since prepare_step()");
-  LBMLSM_CHECK(forces != nullptr, "ShellCoupling::spread_forces(): null output");
-  const std::vector<BoundaryLink>& links = lattice_.boundary_links();
-  const auto L = static_cast<std::int64_t>(links.size());
-  gx_.resize(static_cast<std::size_t>(L));
-  gy_.resize(static_cast<std::size_t>(L));
-  gz_.resize(static_cast<std::size_t>(L));
-  // Each link's force divided by its normalisation Σ 1/d² (Eq. 16).
-#pragma omp parallel for schedule(static) if (L > kParallelLinks)
-  for (std::int64_t b = 0; b < L; ++b) {
-    const auto u = static_cast<std::size_t>(b);
-    const double inv = 1.0 / weight_sum_[u];
-    gx_[u] = links[u].force.x() * inv;
-    gy_[u] = links[u].force.y() * inv;
-    gz_[u] = links[u].force.z() * inv;
-  }
-  // Scatter in ascending link order; thread t adds only to its range of blocks
-  // [split_t, split_t+1), so every node receives its terms in ascending link order whatever the
-  // thread count. Terms beyond D are +0 (no change).
-  const double* pos = pos4_.data();
-  double* f4 = force4_.data();
-  const V4 d2max = splat(cutoff2_);
-  // The ranges follow the current OpenMP thread count (recomputed if it changed since the
-  // build; the result does not depend on it).
-  if (static_cast<int>(node_split_.size()) - 1 != std::max(1, omp_get_max_threads()))
-    partition_nodes();
-  const int threads = static_cast<int>(node_split_.size()) - 1;
-  const bool parallel = threads > 1 && n_ > kParallelNodes && L > kParallelLinks;
-#pragma omp parallel num_threads(parallel ? threads : 1)
-  {
-    const int t = omp_get_thread_num();
-    const auto nblocks = static_cast<I32>((n_ + static_cast<Index>(kLanes) - 1) /
-                                          static_cast<Index>(kLanes));
-    const auto lo = static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t)] : 0);
-    const auto hi =
-        static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t) + 1] : nblocks);
-    std::fill(f4 + 3 * kLanes * lo, f4 + 3 * kLanes * hi, 0.0);
-    for (std::int64_t b = 0; b < L; ++b) {
-      const auto u = static_cast<std::size_t>(b);
-      const I32 count = block_count_[u];
-      if (count == 0) continue;
-      const I32* list = blocks_.data() + block_offset_[u];
-      if (list[0] >= hi || list[count - 1] < lo) continue;  // blocks are ascending
-      const I32* k = list[0] >= lo ? list : std::lower_bound(list, list + count, lo);
-      const I32* k_end = list[count - 1] < hi ? list + count : std::lower_bound(k, list + count, hi);
-      const Eigen::Vector3d& m = links[u].midpoint;
-      const V4 mx = splat(m.x()), my = splat(m.y()), mz = splat(m.z());
-      const V4 g0 = splat(gx_[u]), g1 = splat(gy_[u]), g2 = splat(gz_[u]);
-      for (; k < k_end; ++k) {
-        const std::size_t j = 3 * kLanes * static_cast<std::size_t>(*k);
-        if (k + kAhead < k_end) {
-          const std::size_t a = 3 * kLanes * static_cast<std::size_t>(k[kAhead]);
-          __builtin_prefetch(pos + a, 0, 3);
-          __builtin_prefetch(pos + a + 11, 0, 3);
-          __builtin_prefetch(f4 + a, 1, 3);
-          __builtin_prefetch(f4 + a + 11, 1, 3);
-        }
-        // Same expression as in link_pass() (x_j − r_b): the same d² bit for bit.
-        const V4 dx = load4(pos + j) - mx;
-        const V4 dy = load4(pos + j + kLanes) - my;
-        const V4 dz = load4(pos + j + 2 * kLanes) - mz;
-        const V4 d2 = dx * dx + dy * dy + dz * dz;
-        const V4 w = select(d2 <= d2max, 1.0 / d2);  // Eq. (16)
-        double* f = f4 + j;
-        store4(f, load4(f) + w * g0);
-        store4(f + kLanes, load4(f + kLanes) + w * g1);
-        store4(f + 2 * kLanes, load4(f + 2 * kLanes) + w * g2);
-      }
-    }
-  }
-  // Back to the caller's order.
-  const std::int64_t n = n_;
-#pragma omp parallel for schedule(static) if (n > kParallelNodes)
-  for (std::int64_t j = 0; j < n; ++j) {
-    const auto u = static_cast<std::size_t>(j);
-    const std::int64_t c = order_[u];
-    const std::size_t q = 3 * kLanes * (u / kLanes) + u % kLanes;
-    forces[3 * c] = f4[q];
-    forces[3 * c + 1] = f4[q + kLanes];
-    forces[3 * c + 2] = f4[q + 2 * kLanes];
-  }
 }
 
 }  // namespace lbmlsm::fluid

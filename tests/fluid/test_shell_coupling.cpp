@@ -315,7 +315,7 @@ struct ShellRun {
 
 /// A breathing, drifting, rotating shell with fluid inside, `steps` coupling steps.
 ShellRun run_shell(int threads, bool rebuild_every_step, int steps, double skin = 1.0,
-              bool check_sums = false) {
+                   bool check_sums = false, MappingPath path = MappingPath::Fast) {
   const int saved = omp_get_max_threads();
   omp_set_num_threads(threads);
   const Grid grid(40, 40, 40);
@@ -326,6 +326,7 @@ ShellRun run_shell(int threads, bool rebuild_every_step, int steps, double skin 
   std::vector<double> x, v, f(3 * offsets.size());
   apply(m, offsets, x, v);
   ShellCoupling coupling(*lattice, x, D, m.centre, skin);
+  coupling.set_mapping(path);
   coupling.set_rebuild_every_step(rebuild_every_step);
   coupling.initialize(x.data());
   test::randomise(*lattice, 17);
@@ -406,6 +407,39 @@ TEST(ShellCoupling, SpreadForcesConserveTotalAndAreThreadIndependent) {
   }
   EXPECT_GT(created, 0);
   EXPECT_GT(destroyed, 0);
+}
+
+TEST(ShellCoupling, FastMappingEqualsReferenceToRoundOff) {
+  // The two MappingPaths sum the same terms of Eqs. (13) and (16) in other groupings (lanes by
+  // internal index mod 8 instead of mod 4, fused multiply-adds), so they differ by round-off
+  // only; the differences feed back through the fluid over the steps. Measured over 4 steps of
+  // the breathing, drifting, rotating shell: max |dv_b| / max |v_b| = 9.0e-16, max |dF_j| /
+  // max |F_j| = 5.1e-16; bounds 1e-14 (sums of ~300 terms of one sign, ~300 ulp of the largest
+  // term at most; a wrong weight, node set or normalisation moves them by > 1e-6).
+  const int steps = 4;
+  const ShellRun fast = run_shell(2, false, steps, 1.0, false, MappingPath::Fast);
+  const ShellRun reference = run_shell(2, false, steps, 1.0, false, MappingPath::Reference);
+  double dv = 0, vmax = 0, df = 0, fmax = 0;
+  for (int s = 0; s < steps; ++s) {
+    const auto u = static_cast<std::size_t>(s);
+    ASSERT_EQ(fast.wall_velocities[u].size(), reference.wall_velocities[u].size());
+    for (std::size_t l = 0; l < fast.wall_velocities[u].size(); ++l) {
+      dv = std::max(dv, (fast.wall_velocities[u][l] - reference.wall_velocities[u][l])
+                            .cwiseAbs()
+                            .maxCoeff());
+      vmax = std::max(vmax, reference.wall_velocities[u][l].cwiseAbs().maxCoeff());
+    }
+    for (std::size_t j = 0; j < fast.forces[u].size(); ++j) {
+      df = std::max(df, std::abs(fast.forces[u][j] - reference.forces[u][j]));
+      fmax = std::max(fmax, std::abs(reference.forces[u][j]));
+    }
+  }
+  std::printf("[ fast vs reference ] max |dv_b| / max |v_b| = %.2e, max |dF_j| / max |F_j| = %.2e\n",
+              dv / vmax, df / fmax);
+  EXPECT_GT(vmax, 0.0);
+  EXPECT_GT(fmax, 0.0);
+  EXPECT_LT(dv, 1e-14 * vmax);
+  EXPECT_LT(df, 1e-14 * fmax);
 }
 
 // ---- 4. creation and destruction ----------------------------------------------------------------

@@ -6,7 +6,9 @@
 /// forces onto the LSM nodes (Eq. 16).
 #include <Eigen/Core>
 #include <array>
+#include <cstddef>
 #include <cstdint>
+#include <new>
 #include <vector>
 
 #include "lbmlsm/fluid/fluid_lattice.hpp"
@@ -54,6 +56,36 @@ struct CouplingStepReport {
          seconds_lists = 0.0, seconds_wall_velocity = 0.0;
 };
 
+/// Which implementation of the Eq. (13)/(16) passes a ShellCoupling uses (both give the same
+/// results up to round-off: another grouping of the same sums).
+enum class MappingPath {
+  /// Blocks of 4 LSM nodes, 4-lane double vectors (the original path, kept as the plain
+  /// reference the fast one is tested against).
+  Reference,
+  /// Blocks of 8 LSM nodes, 8-lane double vectors (one AVX-512 register, whose division costs
+  /// what a 4-lane one does on this CPU), cache-line-aligned node blocks.
+  Fast,
+};
+
+namespace detail {
+/// Allocator of 64-byte-aligned storage (one 8-double vector block per cache line).
+template <class T>
+struct CacheLineAllocator {
+  using value_type = T;
+  CacheLineAllocator() = default;
+  template <class U>
+  CacheLineAllocator(const CacheLineAllocator<U>&) {}
+  T* allocate(std::size_t n) {
+    return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t{64}));
+  }
+  void deallocate(T* p, std::size_t) { ::operator delete(p, std::align_val_t{64}); }
+  template <class U>
+  bool operator==(const CacheLineAllocator<U>&) const { return true; }
+  template <class U>
+  bool operator!=(const CacheLineAllocator<U>&) const { return false; }
+};
+}  // namespace detail
+
 /// Couples a FluidLattice to a set of interface LSM nodes (paper Sec. II C).
 ///
 /// Classification (Fig. 1): an LBM node within √3/2 Δx (half the [111] lattice length) of any
@@ -77,8 +109,8 @@ struct CouplingStepReport {
 /// cell list of the LSM nodes (cell edge ≥ D + skin): the LSM nodes within D + skin/2 of the
 /// link's midpoint at the build (r_b is fixed, so an LSM node within D of r_b now has moved less
 /// than skin/2 since the build and was within D + skin/2). The LSM nodes are kept in a spatial
-/// order internally, so a list is stored as the aligned blocks of 4 consecutive indices that
-/// hold a candidate and evaluated with contiguous vector loads (the other nodes of a block are
+/// order internally, so a list is stored as the aligned blocks of B consecutive indices that
+/// hold a candidate (B = 4 or 8, see MappingPath) and evaluated with contiguous vector loads (the other nodes of a block are
 /// beyond D and contribute +0). The lists are reused until some LSM node moved more than skin/2
 /// since the build; when the link set changes, surviving links keep their lists and only new
 /// links are searched. The weights 1/d² are computed from the current positions every step.
@@ -88,8 +120,8 @@ struct CouplingStepReport {
 /// own nodes only), so no transposed list is needed and each node's force is summed in
 /// ascending link (node, direction) order.
 ///
-/// Determinism: every sum runs over its terms in a canonical order: Eq. (13) in four lanes by
-/// (internal LSM index mod 4), each ascending, combined in a fixed order; Eq. (16) per node in
+/// Determinism: every sum runs over its terms in a canonical order: Eq. (13) in B lanes by
+/// (internal LSM index mod B), each ascending, combined in a fixed order; Eq. (16) per node in
 /// ascending link order. Terms beyond D contribute exactly +0. Results are
 /// therefore bit-identical for any number of OpenMP threads and with or without list reuse.
 ///
@@ -150,15 +182,22 @@ class ShellCoupling {
   /// as of the last prepare_step().
   double link_weight_sum(Index link) const;
 
+  /// The implementation of Eqs. (13) and (16) (default MappingPath::Fast). Call before
+  /// initialize(). @throws lbmlsm::Error if initialize() was already called.
+  void set_mapping(MappingPath path);
+  MappingPath mapping() const { return path_; }
+
   /// Rebuild the Verlet lists from scratch at every prepare_step() (for tests and checks).
   void set_rebuild_every_step(bool on) { rebuild_every_step_ = on; }
   /// Number of Verlet-list rebuilds so far (initialize() counts one).
   std::int64_t list_rebuilds() const { return list_rebuilds_; }
   /// Total number of candidate (link, LSM node) pairs in the link lists (memory, cost).
   std::int64_t candidate_pairs() const;
-  /// Number of (link, block of 4 LSM nodes) entries the candidate lists are stored as: the
+  /// Number of (link, block of LSM nodes) entries the candidate lists are stored as: the
   /// vector evaluations per pass of Eq. (13) or (16).
   std::int64_t candidate_blocks() const;
+  /// LSM nodes per block (vector lanes): 4 for MappingPath::Reference, 8 for Fast.
+  int block_lanes() const { return static_cast<int>(lanes_); }
 
  private:
   using I32 = std::int32_t;
@@ -188,6 +227,12 @@ class ShellCoupling {
   /// Block ranges of the Eq. (16) threads, balanced by (link, block) evaluations.
   void partition_nodes() const;
   void link_pass(CouplingStepReport& report);
+  // The per-link sums of Eq. (13) (weight_sum_, wall velocities) and the node forces of
+  // Eq. (16) into force4_, for each path (shell_coupling_mapping.cpp).
+  void wall_velocities_reference();
+  void wall_velocities_fast();
+  void scatter_reference() const;
+  void scatter_fast() const;
 
   FluidLattice& lattice_;
   Grid grid_;
@@ -199,6 +244,8 @@ class ShellCoupling {
   bool prepared_ = false;
   bool rebuild_every_step_ = false;
   std::int64_t list_rebuilds_ = 0;
+  MappingPath path_ = MappingPath::Fast;
+  std::size_t lanes_ = 8;  // LSM nodes per block of the link lists: 4 (Reference) or 8 (Fast)
 
   // LSM nodes are kept internally in a spatial order (sorted by the rounded z, y, then x of the
   // reference positions), so that the nodes near a point form runs of consecutive indices.
@@ -207,10 +254,12 @@ class ShellCoupling {
   // Structure of arrays in internal order, padded to a multiple of 4 with nodes at +inf, at rest:
   // current positions / velocities, build positions.
   std::vector<double> px_, py_, pz_, vx_, vy_, vz_, bx_, by_, bz_;
-  // The same current positions and velocities blocked by 4 for the link passes (Eqs. 13, 16):
-  // block k holds x, y, z (then vx, vy, vz) of nodes 4k..4k+3, so one candidate block is 96
-  // contiguous bytes instead of six scattered 32-byte pieces.
-  std::vector<double> pos4_, vel4_;
+  // The same current positions and velocities blocked by lanes_ (B) for the link passes
+  // (Eqs. 13, 16): block k holds x, y, z (then vx, vy, vz) of nodes Bk..Bk+B-1, so one
+  // candidate block is 3B contiguous doubles (for B = 8 three aligned cache lines) instead of
+  // six scattered pieces.
+  using AlignedDoubles = std::vector<double, detail::CacheLineAllocator<double>>;
+  AlignedDoubles pos4_, vel4_;
 
   // Coverage (√3/2 test): per LSM node, the lattice cell corner (x, y, z) and the 8-bit mask of
   // covered corners; per lattice node, the number of LSM nodes covering it.
@@ -230,7 +279,7 @@ class ShellCoupling {
   std::array<int, 3> cell_dims_{1, 1, 1};
   std::vector<I32> cell_start_, cell_nodes_;
 
-  // Link candidate lists: per current link, the aligned blocks of 4 internal LSM indices that
+  // Link candidate lists: per current link, the aligned blocks of B internal LSM indices that
   // hold a node within D + skin/2 of its midpoint at the build, ascending, in blocks_.
   std::vector<std::int64_t> block_offset_;  // per current link, into blocks_
   std::vector<I32> block_count_;            // per current link
@@ -245,7 +294,7 @@ class ShellCoupling {
 
   // Eq. (16): per link F̄_b / Σ 1/d², node accumulators, thread ranges of blocks.
   mutable std::vector<double> gx_, gy_, gz_, fx_, fy_, fz_;
-  mutable std::vector<double> force4_;  // node accumulators, blocked like pos4_
+  mutable AlignedDoubles force4_;  // node accumulators, blocked like pos4_
   mutable std::vector<std::int64_t> node_split_;
 
   // Scratch.

@@ -1,0 +1,364 @@
+// The Eq. (13) and Eq. (16) passes of ShellCoupling over the Verlet lists (paper Sec. II C):
+// the wall velocity of every link from the LSM nodes within D of its midpoint, and the spreading
+// of the link forces back onto those nodes, for each MappingPath.
+//
+// Compiled with -ffp-contract=off (fluid_solver/CMakeLists.txt): the squared distances of
+// Eqs. (13) and (16) must be bit-identical wherever they are computed, so that the two passes
+// agree on which LSM nodes lie within D (an FMA in one place and not in the other could flip a
+// borderline node and break Σ weights = 1).
+#include <omp.h>
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
+#include <algorithm>
+#include <cmath>
+
+#include "lbmlsm/common/check.hpp"
+#include "lbmlsm/fluid/d3q19.hpp"
+#include "lbmlsm/fluid/shell_coupling.hpp"
+
+namespace lbmlsm::fluid {
+
+namespace {
+
+// Below these sizes the loops run on one thread (OpenMP start-up would dominate).
+constexpr std::int64_t kParallelLinks = 1024;
+constexpr std::int64_t kParallelNodes = 4096;
+constexpr int kAhead = 8;  // blocks prefetched ahead in the Eq. (13) and (16) loops
+
+// Four- and eight-lane double vectors (GCC vector extensions; AVX2 / AVX-512 with
+// -march=native; without AVX-512 an 8-lane vector is two 4-lane halves, same results).
+typedef double V4 __attribute__((vector_size(32)));
+typedef long long M4 __attribute__((vector_size(32)));
+typedef double V8 __attribute__((vector_size(64)));
+typedef long long M8 __attribute__((vector_size(64)));
+
+inline V4 splat(double v) {
+  return V4{v, v, v, v};
+}
+inline V8 splat8(double v) {
+  return V8{v, v, v, v, v, v, v, v};
+}
+/// value where mask is set, +0 elsewhere.
+inline V4 select(M4 mask, V4 value) {
+  return reinterpret_cast<V4>(reinterpret_cast<M4>(value) & mask);
+}
+inline V8 select(M8 mask, V8 value) {
+  return reinterpret_cast<V8>(reinterpret_cast<M8>(value) & mask);
+}
+/// Fixed-order combination of the lanes.
+inline double reduce(V4 v) {
+  return (v[0] + v[1]) + (v[2] + v[3]);
+}
+inline double reduce(V8 v) {
+  return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]));
+}
+inline V4 load4(const double* p) {
+  V4 v;
+  __builtin_memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void store4(double* p, V4 v) {
+  __builtin_memcpy(p, &v, sizeof v);
+}
+/// Aligned 8-lane load / store (pos4_, vel4_, force4_ are cache-line aligned, blocks of 24).
+inline V8 load8(const double* p) {
+  return *static_cast<const V8*>(__builtin_assume_aligned(p, 64));
+}
+inline void store8(double* p, V8 v) {
+  *static_cast<V8*>(__builtin_assume_aligned(p, 64)) = v;
+}
+
+/// a·b + c with one rounding (IEEE fused multiply-add: the same bits on every CPU; written out,
+/// not left to -ffp-contract, so that both passes contract the same way).
+inline V8 fma8(V8 a, V8 b, V8 c) {
+#if defined(__AVX512F__)
+  return _mm512_fmadd_pd(a, b, c);
+#else
+  V8 r;
+  for (int l = 0; l < 8; ++l) r[l] = __builtin_fma(a[l], b[l], c[l]);
+  return r;
+#endif
+}
+
+/// Eq. (13)/(16) weights of one block of 8 LSM nodes (x at p, y at p + 8, z at p + 16) seen
+/// from the point (mx, my, mz): 1/d² within D, +0 beyond (and for the +inf padding). The one
+/// expression both passes use, so that they agree bit for bit.
+inline V8 weights8(const double* p, V8 mx, V8 my, V8 mz, V8 d2max) {
+  const V8 dx = load8(p) - mx;
+  const V8 dy = load8(p + 8) - my;
+  const V8 dz = load8(p + 16) - mz;
+  const V8 d2 = fma8(dz, dz, fma8(dy, dy, dx * dx));
+  return select(d2 <= d2max, 1.0 / d2);
+}
+
+}  // namespace
+
+void ShellCoupling::set_mapping(MappingPath path) {
+  LBMLSM_CHECK(!initialized_, "ShellCoupling::set_mapping(): call before initialize()");
+  path_ = path;
+  lanes_ = path == MappingPath::Reference ? 4 : 8;
+}
+
+// ---- Eq. (13) -----------------------------------------------------------------------------------
+
+void ShellCoupling::link_pass(CouplingStepReport& report) {
+  std::vector<BoundaryLink>& links = lattice_.boundary_links();
+  const auto L = static_cast<std::int64_t>(links.size());
+  weight_sum_.resize(static_cast<std::size_t>(L));
+  if (path_ == MappingPath::Reference) {
+    wall_velocities_reference();
+  } else {
+    wall_velocities_fast();
+  }
+  // Serial, fixed order: the balance terms of the coming step and the unmapped links.
+  unmapped_.clear();
+  const double rho0 = lattice_.reference_density();
+  double mass = 0.0;
+  Eigen::Vector3d rest = Eigen::Vector3d::Zero();
+  for (std::int64_t b = 0; b < L; ++b) {
+    const auto u = static_cast<std::size_t>(b);
+    if (!(weight_sum_[u] > 0.0)) unmapped_.push_back(b);
+    const auto i = static_cast<std::size_t>(links[u].direction);
+    const Eigen::Vector3d e(D3Q19::e[i][0], D3Q19::e[i][1], D3Q19::e[i][2]);
+    const double a = D3Q19::a[i];
+    mass -= 2.0 * rho0 * a * e.dot(links[u].wall_velocity) / D3Q19::cs2;  // Eq. (12)
+    rest += 2.0 * rho0 * a * e;                                           // Eq. (15)
+  }
+  report.bounce_back_mass = mass;
+  report.rest_momentum = rest;
+  report.boundary_links = L;
+  prepared_links_ = L;
+}
+
+void ShellCoupling::wall_velocities_reference() {
+  // Link-parallel. Lane l of the vector sums takes the LSM nodes with internal index ≡ l (mod 4)
+  // in ascending order (aligned blocks of 4, masked to d ≤ D).
+  std::vector<BoundaryLink>& links = lattice_.boundary_links();
+  const auto L = static_cast<std::int64_t>(links.size());
+  const double* pos = pos4_.data();
+  const double* vel = vel4_.data();
+  const V4 d2max = splat(cutoff2_);
+#pragma omp parallel for schedule(static) if (L > kParallelLinks)
+  for (std::int64_t b = 0; b < L; ++b) {
+    const auto u = static_cast<std::size_t>(b);
+    const Eigen::Vector3d& m = links[u].midpoint;
+    const V4 mx = splat(m.x()), my = splat(m.y()), mz = splat(m.z());
+    const I32* list = blocks_.data() + block_offset_[u];
+    const I32 count = block_count_[u];
+    V4 sum = splat(0.0), sx = splat(0.0), sy = splat(0.0), sz = splat(0.0);
+    for (I32 k = 0; k < count; ++k) {
+      const std::size_t j = 12 * static_cast<std::size_t>(list[k]);
+      if (k + kAhead < count) {
+        const std::size_t a = 12 * static_cast<std::size_t>(list[k + kAhead]);
+        __builtin_prefetch(pos + a, 0, 3);
+        __builtin_prefetch(pos + a + 11, 0, 3);
+        __builtin_prefetch(vel + a, 0, 3);
+        __builtin_prefetch(vel + a + 11, 0, 3);
+      }
+      const V4 dx = load4(pos + j) - mx;
+      const V4 dy = load4(pos + j + 4) - my;
+      const V4 dz = load4(pos + j + 8) - mz;
+      const V4 d2 = dx * dx + dy * dy + dz * dz;
+      const V4 w = select(d2 <= d2max, 1.0 / d2);  // Eq. (13): 1/d² within D, else +0
+      sum += w;
+      sx += w * load4(vel + j);
+      sy += w * load4(vel + j + 4);
+      sz += w * load4(vel + j + 8);
+    }
+    const double total = reduce(sum);
+    weight_sum_[u] = total;
+    links[u].wall_velocity = total > 0.0 ? Eigen::Vector3d(reduce(sx) / total, reduce(sy) / total,
+                                                           reduce(sz) / total)
+                                         : Eigen::Vector3d::Zero();
+  }
+}
+
+void ShellCoupling::wall_velocities_fast() {
+  // As the reference with blocks of 8: lane l takes the LSM nodes with internal index ≡ l
+  // (mod 8) in ascending order, the lanes combined in a fixed order.
+  std::vector<BoundaryLink>& links = lattice_.boundary_links();
+  const auto L = static_cast<std::int64_t>(links.size());
+  const double* pos = pos4_.data();
+  const double* vel = vel4_.data();
+  const V8 d2max = splat8(cutoff2_);
+#pragma omp parallel for schedule(static) if (L > kParallelLinks)
+  for (std::int64_t b = 0; b < L; ++b) {
+    const auto u = static_cast<std::size_t>(b);
+    const Eigen::Vector3d& m = links[u].midpoint;
+    const V8 mx = splat8(m.x()), my = splat8(m.y()), mz = splat8(m.z());
+    const I32* list = blocks_.data() + block_offset_[u];
+    const I32 count = block_count_[u];
+    V8 sum = splat8(0.0), sx = splat8(0.0), sy = splat8(0.0), sz = splat8(0.0);
+    for (I32 k = 0; k < count; ++k) {
+      const std::size_t j = 24 * static_cast<std::size_t>(list[k]);
+      if (k + kAhead < count) {
+        const std::size_t a = 24 * static_cast<std::size_t>(list[k + kAhead]);
+        for (int c = 0; c < 24; c += 8) {
+          __builtin_prefetch(pos + a + c, 0, 3);
+          __builtin_prefetch(vel + a + c, 0, 3);
+        }
+      }
+      const V8 w = weights8(pos + j, mx, my, mz, d2max);  // Eq. (13)
+      sum += w;
+      sx = fma8(w, load8(vel + j), sx);
+      sy = fma8(w, load8(vel + j + 8), sy);
+      sz = fma8(w, load8(vel + j + 16), sz);
+    }
+    const double total = reduce(sum);
+    weight_sum_[u] = total;
+    links[u].wall_velocity = total > 0.0 ? Eigen::Vector3d(reduce(sx) / total, reduce(sy) / total,
+                                                           reduce(sz) / total)
+                                         : Eigen::Vector3d::Zero();
+  }
+}
+
+// ---- Eq. (16) -----------------------------------------------------------------------------------
+
+void ShellCoupling::spread_forces(double* forces) const {
+  LBMLSM_CHECK(prepared_, "ShellCoupling::spread_forces(): call prepare_step() first");
+  LBMLSM_CHECK(lattice_.geometry_up_to_date() &&
+                   static_cast<Index>(lattice_.boundary_links().size()) == prepared_links_,
+               "ShellCoupling::spread_forces(): the lattice geometry changed since prepare_step()");
+  LBMLSM_CHECK(forces != nullptr, "ShellCoupling::spread_forces(): null output");
+  const std::vector<BoundaryLink>& links = lattice_.boundary_links();
+  const auto L = static_cast<std::int64_t>(links.size());
+  gx_.resize(static_cast<std::size_t>(L));
+  gy_.resize(static_cast<std::size_t>(L));
+  gz_.resize(static_cast<std::size_t>(L));
+  // Each link's force divided by its normalisation Σ 1/d² (Eq. 16).
+#pragma omp parallel for schedule(static) if (L > kParallelLinks)
+  for (std::int64_t b = 0; b < L; ++b) {
+    const auto u = static_cast<std::size_t>(b);
+    const double inv = 1.0 / weight_sum_[u];
+    gx_[u] = links[u].force.x() * inv;
+    gy_[u] = links[u].force.y() * inv;
+    gz_[u] = links[u].force.z() * inv;
+  }
+  // The ranges follow the current OpenMP thread count (recomputed if it changed since the
+  // build; the result does not depend on it).
+  if (static_cast<int>(node_split_.size()) - 1 != std::max(1, omp_get_max_threads()))
+    partition_nodes();
+  if (path_ == MappingPath::Reference) {
+    scatter_reference();
+  } else {
+    scatter_fast();
+  }
+  // Back to the caller's order.
+  const double* f4 = force4_.data();
+  const std::size_t lanes = lanes_;
+  const std::int64_t n = n_;
+#pragma omp parallel for schedule(static) if (n > kParallelNodes)
+  for (std::int64_t j = 0; j < n; ++j) {
+    const auto u = static_cast<std::size_t>(j);
+    const std::int64_t c = order_[u];
+    const std::size_t q = 3 * lanes * (u / lanes) + u % lanes;
+    forces[3 * c] = f4[q];
+    forces[3 * c + 1] = f4[q + lanes];
+    forces[3 * c + 2] = f4[q + 2 * lanes];
+  }
+}
+
+void ShellCoupling::scatter_reference() const {
+  // Scatter in ascending link order; thread t adds only to its range of blocks
+  // [split_t, split_t+1), so every node receives its terms in ascending link order whatever the
+  // thread count. Terms beyond D are +0 (no change).
+  const std::vector<BoundaryLink>& links = lattice_.boundary_links();
+  const auto L = static_cast<std::int64_t>(links.size());
+  const double* pos = pos4_.data();
+  double* f4 = force4_.data();
+  const V4 d2max = splat(cutoff2_);
+  const int threads = static_cast<int>(node_split_.size()) - 1;
+  const bool parallel = threads > 1 && n_ > kParallelNodes && L > kParallelLinks;
+#pragma omp parallel num_threads(parallel ? threads : 1)
+  {
+    const int t = omp_get_thread_num();
+    const auto nblocks = static_cast<I32>((n_ + 3) / 4);
+    const auto lo = static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t)] : 0);
+    const auto hi =
+        static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t) + 1] : nblocks);
+    std::fill(f4 + 12 * lo, f4 + 12 * hi, 0.0);
+    for (std::int64_t b = 0; b < L; ++b) {
+      const auto u = static_cast<std::size_t>(b);
+      const I32 count = block_count_[u];
+      if (count == 0) continue;
+      const I32* list = blocks_.data() + block_offset_[u];
+      if (list[0] >= hi || list[count - 1] < lo) continue;  // blocks are ascending
+      const I32* k = list[0] >= lo ? list : std::lower_bound(list, list + count, lo);
+      const I32* k_end = list[count - 1] < hi ? list + count : std::lower_bound(k, list + count, hi);
+      const Eigen::Vector3d& m = links[u].midpoint;
+      const V4 mx = splat(m.x()), my = splat(m.y()), mz = splat(m.z());
+      const V4 g0 = splat(gx_[u]), g1 = splat(gy_[u]), g2 = splat(gz_[u]);
+      for (; k < k_end; ++k) {
+        const std::size_t j = 12 * static_cast<std::size_t>(*k);
+        if (k + kAhead < k_end) {
+          const std::size_t a = 12 * static_cast<std::size_t>(k[kAhead]);
+          __builtin_prefetch(pos + a, 0, 3);
+          __builtin_prefetch(pos + a + 11, 0, 3);
+          __builtin_prefetch(f4 + a, 1, 3);
+          __builtin_prefetch(f4 + a + 11, 1, 3);
+        }
+        // Same expression as in wall_velocities_reference() (x_j − r_b): the same d² bit for bit.
+        const V4 dx = load4(pos + j) - mx;
+        const V4 dy = load4(pos + j + 4) - my;
+        const V4 dz = load4(pos + j + 8) - mz;
+        const V4 d2 = dx * dx + dy * dy + dz * dz;
+        const V4 w = select(d2 <= d2max, 1.0 / d2);  // Eq. (16)
+        double* f = f4 + j;
+        store4(f, load4(f) + w * g0);
+        store4(f + 4, load4(f + 4) + w * g1);
+        store4(f + 8, load4(f + 8) + w * g2);
+      }
+    }
+  }
+}
+
+void ShellCoupling::scatter_fast() const {
+  // As the reference with blocks of 8 and the weights of weights8() (those of Eq. 13).
+  const std::vector<BoundaryLink>& links = lattice_.boundary_links();
+  const auto L = static_cast<std::int64_t>(links.size());
+  const double* pos = pos4_.data();
+  double* f4 = force4_.data();
+  const V8 d2max = splat8(cutoff2_);
+  const int threads = static_cast<int>(node_split_.size()) - 1;
+  const bool parallel = threads > 1 && n_ > kParallelNodes && L > kParallelLinks;
+#pragma omp parallel num_threads(parallel ? threads : 1)
+  {
+    const int t = omp_get_thread_num();
+    const auto nblocks = static_cast<I32>((n_ + 7) / 8);
+    const auto lo = static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t)] : 0);
+    const auto hi =
+        static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t) + 1] : nblocks);
+    std::fill(f4 + 24 * lo, f4 + 24 * hi, 0.0);
+    for (std::int64_t b = 0; b < L; ++b) {
+      const auto u = static_cast<std::size_t>(b);
+      const I32 count = block_count_[u];
+      if (count == 0) continue;
+      const I32* list = blocks_.data() + block_offset_[u];
+      if (list[0] >= hi || list[count - 1] < lo) continue;  // blocks are ascending
+      const I32* k = list[0] >= lo ? list : std::lower_bound(list, list + count, lo);
+      const I32* k_end = list[count - 1] < hi ? list + count : std::lower_bound(k, list + count, hi);
+      const Eigen::Vector3d& m = links[u].midpoint;
+      const V8 mx = splat8(m.x()), my = splat8(m.y()), mz = splat8(m.z());
+      const V8 g0 = splat8(gx_[u]), g1 = splat8(gy_[u]), g2 = splat8(gz_[u]);
+      for (; k < k_end; ++k) {
+        const std::size_t j = 24 * static_cast<std::size_t>(*k);
+        if (k + kAhead < k_end) {
+          const std::size_t a = 24 * static_cast<std::size_t>(k[kAhead]);
+          for (int c = 0; c < 24; c += 8) {
+            __builtin_prefetch(pos + a + c, 0, 3);
+            __builtin_prefetch(f4 + a + c, 1, 3);
+          }
+        }
+        const V8 w = weights8(pos + j, mx, my, mz, d2max);  // Eq. (16)
+        double* f = f4 + j;
+        store8(f, fma8(w, g0, load8(f)));
+        store8(f + 8, fma8(w, g1, load8(f + 8)));
+        store8(f + 16, fma8(w, g2, load8(f + 16)));
+      }
+    }
+  }
+}
+
+}  // namespace lbmlsm::fluid
