@@ -62,27 +62,10 @@ ShellCoupling::ShellCoupling(FluidLattice& lattice, std::vector<double> referenc
   LBMLSM_CHECK(interior_point.allFinite(), "ShellCoupling: the interior point is not finite");
   n_ = static_cast<Index>(reference_.size() / 3);
   const auto n = static_cast<std::size_t>(n_);
-  // Spatial internal order: by rounded z, then rounded y, then x of the reference positions
-  // (ties by the caller's index), so that nearby nodes form runs of consecutive indices.
-  order_.resize(n);
-  std::iota(order_.begin(), order_.end(), I32{0});
-  const double* ref = reference_.data();
-  std::stable_sort(order_.begin(), order_.end(), [ref](I32 a, I32 b) {
-    const double az = std::round(ref[3 * a + 2]), bz = std::round(ref[3 * b + 2]);
-    if (az != bz) return az < bz;
-    const double ay = std::round(ref[3 * a + 1]), by = std::round(ref[3 * b + 1]);
-    if (ay != by) return ay < by;
-    return ref[3 * a] < ref[3 * b];
-  });
-  // Padded to a multiple of 8 (vector blocks of either path) with nodes at +inf, at rest.
   const std::size_t padded = (n + kMaxLanes - 1) / kMaxLanes * kMaxLanes;
   for (auto* v : {&px_, &py_, &pz_, &bx_, &by_, &bz_}) v->assign(padded, kInf);
   for (auto* v : {&vx_, &vy_, &vz_, &fx_, &fy_, &fz_}) v->assign(padded, 0.0);
-  // Blocked copies for the link passes: per block of lanes_, x[lanes_] y[lanes_] z[lanes_]
-  // (+inf padding) and vx vy vz likewise; forces likewise.
-  pos4_.assign(3 * padded, kInf);
-  vel4_.assign(3 * padded, 0.0);
-  force4_.assign(3 * padded, 0.0);
+  arrange_nodes();  // internal order and vector slots of the default MappingPath
   cover_base_.assign(3 * n, kNoBase);
   cover_mask_.assign(n, 0);
   new_base_.assign(3 * n, kNoBase);
@@ -112,7 +95,8 @@ void ShellCoupling::load(const double* positions, const double* velocities) {
     } else {
       vx_[u] = vy_[u] = vz_[u] = 0.0;
     }
-    const std::size_t q = 3 * lanes * (u / lanes) + u % lanes;
+    const std::size_t slot = static_cast<std::size_t>(slot_[u]);
+    const std::size_t q = 3 * lanes * (slot / lanes) + slot % lanes;
     pos4_[q] = px_[u];
     pos4_[q + lanes] = py_[u];
     pos4_[q + 2 * lanes] = pz_[u];
@@ -375,7 +359,7 @@ ShellCoupling::I32 ShellCoupling::append_blocks(const std::vector<I32>& candidat
   // they contribute +0, exactly like the candidates beyond D.
   I32 count = 0;
   for (const I32 j : candidates) {
-    const I32 block = j / static_cast<I32>(lanes_);
+    const I32 block = slot_[static_cast<std::size_t>(j)] / static_cast<I32>(lanes_);
     if (count > 0 && blocks.back() == block) continue;
     blocks.push_back(block);
     ++count;
@@ -508,7 +492,7 @@ void ShellCoupling::partition_nodes() const {
   // Contiguous ranges of blocks (so that no vector block straddles two threads) with equal
   // numbers of (link, block) evaluations.
   const int threads = std::max(1, omp_get_max_threads());
-  const auto nblocks = (static_cast<std::size_t>(n_) + lanes_ - 1) / lanes_;
+  const auto nblocks = static_cast<std::size_t>(slots_) / lanes_;
   std::vector<std::int64_t> count(nblocks, 0);
   for (std::size_t b = 0; b < block_offset_.size(); ++b) {
     const I32* list = blocks_.data() + block_offset_[b];

@@ -13,6 +13,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <numeric>
 
 #include "lbmlsm/common/check.hpp"
 #include "lbmlsm/fluid/d3q19.hpp"
@@ -99,6 +101,77 @@ void ShellCoupling::set_mapping(MappingPath path) {
   LBMLSM_CHECK(!initialized_, "ShellCoupling::set_mapping(): call before initialize()");
   path_ = path;
   lanes_ = path == MappingPath::Reference ? 4 : 8;
+  arrange_nodes();
+}
+
+void ShellCoupling::arrange_nodes() {
+  const auto n = static_cast<std::size_t>(n_);
+  const double* ref = reference_.data();
+  order_.resize(n);
+  slot_.resize(n);
+  std::iota(order_.begin(), order_.end(), I32{0});
+  if (path_ == MappingPath::Reference) {
+    // By rounded z, then rounded y, then x (ties by the caller's index): nearby nodes form runs
+    // of consecutive indices along x; slot = internal index.
+    std::stable_sort(order_.begin(), order_.end(), [ref](I32 a, I32 b) {
+      const double az = std::round(ref[3 * a + 2]), bz = std::round(ref[3 * b + 2]);
+      if (az != bz) return az < bz;
+      const double ay = std::round(ref[3 * a + 1]), by = std::round(ref[3 * b + 1]);
+      if (ay != by) return ay < by;
+      return ref[3 * a] < ref[3 * b];
+    });
+    std::iota(slot_.begin(), slot_.end(), I32{0});
+    slots_ = static_cast<Index>((n + 7) / 8 * 8);
+  } else {
+    // 2×2×2 bricks of the rounded reference positions (the LSM network is a cubic lattice of
+    // spacing Δx in every scene), sorted by brick (z, y, x), then by corner: a ball of radius
+    // D + skin/2 meets ≈ 26 % fewer such bricks than aligned runs of 8 along x (counted over
+    // random centres on a full lattice, D = 5, skin = 1: 127 against 172), hence fewer vector
+    // blocks per link. Two nodes on the same corner of one brick (another lattice spacing)
+    // open a new block for that brick: slower, still correct.
+    struct Key {
+      double bz, by, bx;
+      int corner;
+    };
+    std::vector<Key> key(n);
+    for (std::size_t j = 0; j < n; ++j) {
+      const double r[3] = {std::round(ref[3 * j]), std::round(ref[3 * j + 1]),
+                           std::round(ref[3 * j + 2])};
+      const double b[3] = {std::floor(0.5 * r[0]), std::floor(0.5 * r[1]), std::floor(0.5 * r[2])};
+      const int corner = static_cast<int>(r[0] - 2.0 * b[0]) +
+                         2 * static_cast<int>(r[1] - 2.0 * b[1]) +
+                         4 * static_cast<int>(r[2] - 2.0 * b[2]);
+      key[j] = Key{b[2], b[1], b[0], corner};
+    }
+    std::stable_sort(order_.begin(), order_.end(), [&key](I32 a, I32 b) {
+      const Key& p = key[static_cast<std::size_t>(a)];
+      const Key& q = key[static_cast<std::size_t>(b)];
+      if (p.bz != q.bz) return p.bz < q.bz;
+      if (p.by != q.by) return p.by < q.by;
+      if (p.bx != q.bx) return p.bx < q.bx;
+      return p.corner < q.corner;
+    });
+    I32 base = -8;
+    int used = 0xff;  // corners taken in the current block
+    for (std::size_t u = 0; u < n; ++u) {
+      const Key& k = key[static_cast<std::size_t>(order_[u])];
+      const bool same_brick = u > 0 && [&] {
+        const Key& p = key[static_cast<std::size_t>(order_[u - 1])];
+        return p.bz == k.bz && p.by == k.by && p.bx == k.bx;
+      }();
+      if (!same_brick || (used & (1 << k.corner)) != 0) {
+        base += 8;
+        used = 0;
+      }
+      used |= 1 << k.corner;
+      slot_[u] = base + k.corner;
+    }
+    slots_ = static_cast<Index>(base) + 8;
+  }
+  // Blocked arrays by slot (padding slots at +inf, at rest).
+  pos4_.assign(3 * static_cast<std::size_t>(slots_), std::numeric_limits<double>::infinity());
+  vel4_.assign(3 * static_cast<std::size_t>(slots_), 0.0);
+  force4_.assign(3 * static_cast<std::size_t>(slots_), 0.0);
 }
 
 // ---- Eq. (13) -----------------------------------------------------------------------------------
@@ -253,7 +326,8 @@ void ShellCoupling::spread_forces(double* forces) const {
   for (std::int64_t j = 0; j < n; ++j) {
     const auto u = static_cast<std::size_t>(j);
     const std::int64_t c = order_[u];
-    const std::size_t q = 3 * lanes * (u / lanes) + u % lanes;
+    const std::size_t slot = static_cast<std::size_t>(slot_[u]);
+    const std::size_t q = 3 * lanes * (slot / lanes) + slot % lanes;
     forces[3 * c] = f4[q];
     forces[3 * c + 1] = f4[q + lanes];
     forces[3 * c + 2] = f4[q + 2 * lanes];
@@ -274,7 +348,7 @@ void ShellCoupling::scatter_reference() const {
 #pragma omp parallel num_threads(parallel ? threads : 1)
   {
     const int t = omp_get_thread_num();
-    const auto nblocks = static_cast<I32>((n_ + 3) / 4);
+    const auto nblocks = static_cast<I32>(slots_ / 4);
     const auto lo = static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t)] : 0);
     const auto hi =
         static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t) + 1] : nblocks);
@@ -326,7 +400,7 @@ void ShellCoupling::scatter_fast() const {
 #pragma omp parallel num_threads(parallel ? threads : 1)
   {
     const int t = omp_get_thread_num();
-    const auto nblocks = static_cast<I32>((n_ + 7) / 8);
+    const auto nblocks = static_cast<I32>(slots_ / 8);
     const auto lo = static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t)] : 0);
     const auto hi =
         static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t) + 1] : nblocks);

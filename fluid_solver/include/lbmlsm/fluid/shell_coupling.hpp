@@ -247,10 +247,17 @@ class ShellCoupling {
   MappingPath path_ = MappingPath::Fast;
   std::size_t lanes_ = 8;  // LSM nodes per block of the link lists: 4 (Reference) or 8 (Fast)
 
-  // LSM nodes are kept internally in a spatial order (sorted by the rounded z, y, then x of the
-  // reference positions), so that the nodes near a point form runs of consecutive indices.
-  // order_[internal] = the caller's index.
-  std::vector<I32> order_;
+  // LSM nodes are kept internally in a spatial order of the reference positions, so that the
+  // nodes near a point share few vector blocks: MappingPath::Reference sorts by the rounded z,
+  // y, then x (runs of consecutive indices along x, blocks of 4 consecutive nodes);
+  // MappingPath::Fast by 2×2×2 bricks of the rounded positions, each brick one block of 8 slots
+  // (lane = the node's corner of its brick; empty corners are +inf padding slots). order_[
+  // internal] = the caller's index; slot_[internal] = the node's slot in pos4_ / vel4_ /
+  // force4_ (ascending with the internal index); slots_ = number of slots, a multiple of 8.
+  std::vector<I32> order_, slot_;
+  Index slots_ = 0;
+  /// Computes order_, slot_, slots_ for path_ and sizes pos4_, vel4_, force4_.
+  void arrange_nodes();
   // Structure of arrays in internal order, padded to a multiple of 4 with nodes at +inf, at rest:
   // current positions / velocities, build positions.
   std::vector<double> px_, py_, pz_, vx_, vy_, vz_, bx_, by_, bz_;
