@@ -249,8 +249,10 @@ void ShellCoupling::wall_velocities_reference() {
 }
 
 void ShellCoupling::wall_velocities_fast() {
-  // As the reference with blocks of 8: lane l takes the LSM nodes with internal index ≡ l
-  // (mod 8) in ascending order, the lanes combined in a fixed order.
+  // As the reference with blocks of 8 (bricks, see arrange_nodes()): lane l takes the LSM nodes
+  // in slot ≡ l (mod 8) in ascending order, the lanes combined in a fixed order. No software
+  // prefetch: a link's blocks are mostly consecutive bricks, and dropping the reference's
+  // prefetches made this loop 7-9 % faster (alternating runs, bench_mapping --radius 30).
   std::vector<BoundaryLink>& links = lattice_.boundary_links();
   const auto L = static_cast<std::int64_t>(links.size());
   const double* pos = pos4_.data();
@@ -266,13 +268,6 @@ void ShellCoupling::wall_velocities_fast() {
     V8 sum = splat8(0.0), sx = splat8(0.0), sy = splat8(0.0), sz = splat8(0.0);
     for (I32 k = 0; k < count; ++k) {
       const std::size_t j = 24 * static_cast<std::size_t>(list[k]);
-      if (k + kAhead < count) {
-        const std::size_t a = 24 * static_cast<std::size_t>(list[k + kAhead]);
-        for (int c = 0; c < 24; c += 8) {
-          __builtin_prefetch(pos + a + c, 0, 3);
-          __builtin_prefetch(vel + a + c, 0, 3);
-        }
-      }
       const V8 w = weights8(pos + j, mx, my, mz, d2max);  // Eq. (13)
       sum += w;
       sx = fma8(w, load8(vel + j), sx);
@@ -389,7 +384,8 @@ void ShellCoupling::scatter_reference() const {
 }
 
 void ShellCoupling::scatter_fast() const {
-  // As the reference with blocks of 8 and the weights of weights8() (those of Eq. 13).
+  // As the reference with blocks of 8 and the weights of weights8() (those of Eq. 13); no
+  // software prefetch (see wall_velocities_fast()).
   const std::vector<BoundaryLink>& links = lattice_.boundary_links();
   const auto L = static_cast<std::int64_t>(links.size());
   const double* pos = pos4_.data();
@@ -418,13 +414,6 @@ void ShellCoupling::scatter_fast() const {
       const V8 g0 = splat8(gx_[u]), g1 = splat8(gy_[u]), g2 = splat8(gz_[u]);
       for (; k < k_end; ++k) {
         const std::size_t j = 24 * static_cast<std::size_t>(*k);
-        if (k + kAhead < k_end) {
-          const std::size_t a = 24 * static_cast<std::size_t>(k[kAhead]);
-          for (int c = 0; c < 24; c += 8) {
-            __builtin_prefetch(pos + a + c, 0, 3);
-            __builtin_prefetch(f4 + a + c, 1, 3);
-          }
-        }
         const V8 w = weights8(pos + j, mx, my, mz, d2max);  // Eq. (16)
         double* f = f4 + j;
         store8(f, fma8(w, g0, load8(f)));
