@@ -109,10 +109,11 @@ struct CacheLineAllocator {
 /// cell list of the LSM nodes (cell edge ≥ D + skin): the LSM nodes within D + skin/2 of the
 /// link's midpoint at the build (r_b is fixed, so an LSM node within D of r_b now has moved less
 /// than skin/2 since the build and was within D + skin/2). The LSM nodes are kept in a spatial
-/// order internally, so a list is stored as the aligned blocks of B consecutive indices that
-/// hold a candidate (B = 4 or 8, see MappingPath) and evaluated with contiguous vector loads (the other nodes of a block are
-/// beyond D and contribute +0). The lists are reused until some LSM node moved more than skin/2
-/// since the build; when the link set changes, surviving links keep their lists and only new
+/// order internally, so a list is stored as the aligned vector blocks that hold a candidate
+/// (MappingPath::Reference: 4 consecutive nodes along x; Fast: one 2×2×2 brick of the reference
+/// lattice in 8 slots) and evaluated with contiguous vector loads (the other nodes of a block
+/// are beyond D and contribute +0). The lists are reused until some LSM node moved more than
+/// skin/2 since the build; when the link set changes, surviving links keep their lists and only new
 /// links are searched. The weights 1/d² are computed from the current positions every step.
 ///
 /// Eq. (13) is a link-parallel pass. Eq. (16) is a scatter in ascending link order, parallel
@@ -120,10 +121,12 @@ struct CacheLineAllocator {
 /// own nodes only), so no transposed list is needed and each node's force is summed in
 /// ascending link (node, direction) order.
 ///
-/// Determinism: every sum runs over its terms in a canonical order: Eq. (13) in B lanes by
-/// (internal LSM index mod B), each ascending, combined in a fixed order; Eq. (16) per node in
-/// ascending link order. Terms beyond D contribute exactly +0. Results are
-/// therefore bit-identical for any number of OpenMP threads and with or without list reuse.
+/// Determinism: every sum runs over its terms in a canonical order: Eq. (13) in B = 4 or 8 lanes
+/// by (slot mod B), each ascending, combined in a fixed order (slots depend only on the reference
+/// positions); Eq. (16) per node in ascending link order. Terms beyond D contribute exactly +0.
+/// Results are therefore bit-identical for any number of OpenMP threads and with or without
+/// list reuse (hence after a restart). Both paths use IEEE division and, in the Fast path,
+/// explicit fused multiply-adds only: the same bits on any x86-64 CPU.
 ///
 /// Not thread-safe (one object is used by one thread; OpenMP is used inside).
 class ShellCoupling {
