@@ -133,10 +133,14 @@ void ShellCoupling::arrange_nodes() {
       double bz, by, bx;
       int corner;
     };
+    // Rounded relative to the first node's offset from the integers, so that a lattice at
+    // half-integer positions does not round its nodes on both sides of .5.
+    const double shift[3] = {ref[0] - std::round(ref[0]), ref[1] - std::round(ref[1]),
+                             ref[2] - std::round(ref[2])};
     std::vector<Key> key(n);
     for (std::size_t j = 0; j < n; ++j) {
-      const double r[3] = {std::round(ref[3 * j]), std::round(ref[3 * j + 1]),
-                           std::round(ref[3 * j + 2])};
+      const double r[3] = {std::round(ref[3 * j] - shift[0]), std::round(ref[3 * j + 1] - shift[1]),
+                           std::round(ref[3 * j + 2] - shift[2])};
       const double b[3] = {std::floor(0.5 * r[0]), std::floor(0.5 * r[1]), std::floor(0.5 * r[2])};
       const int corner = static_cast<int>(r[0] - 2.0 * b[0]) +
                          2 * static_cast<int>(r[1] - 2.0 * b[1]) +
