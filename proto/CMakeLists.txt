@@ -16,6 +16,7 @@ add_library(lbmlsm_coupling
   src/participant.cpp
   src/scene.cpp
   src/scene_capabilities.cpp
+  src/shared_segment.cpp
   src/time_series_file.cpp
   src/wire_checks.cpp
 )

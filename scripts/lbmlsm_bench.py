@@ -44,6 +44,8 @@ def parser():
                    help="textproto fragment merged over the scene (repeatable), e.g. "
                         "'shell { middle_radius: 10 thickness: 3 }'")
     p.add_argument("--threads", type=int, help="OpenMP threads per solver process (as lbmlsm run)")
+    p.add_argument("--no-shared-arrays", action="store_true",
+                   help="the step arrays as raw frames through the sockets (as lbmlsm run)")
     p.add_argument("--out", help="keep the run's outputs here (default: a temporary directory, "
                                  "removed afterwards)")
     p.add_argument("--stream-passes", type=int, default=5,
@@ -134,6 +136,8 @@ def main(argv, executable, repo):
             command += ["--set", fragment]
         if args.threads:
             command += ["--threads", str(args.threads)]
+        if args.no_shared_arrays:
+            command.append("--no-shared-arrays")
         # The run first: its observables give the fluid node count the stream is sized by.
         result = subprocess.run(command, capture_output=True, text=True, env=env)
         if result.returncode != 0:

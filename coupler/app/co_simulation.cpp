@@ -198,8 +198,12 @@ void CoSimulation::handshake(Peer& peer, double timeout_seconds) {
   // the others keep the repeated fields, and Channel converts at the edge.
   const bool raw = peer.has_capability("raw_arrays");
   welcome.mutable_welcome()->set_raw_arrays(raw);
+  // Shared-memory arrays on top, on one host (docs/protocol.md, "Shared-memory arrays").
+  const bool shared = !options_.no_shared_arrays && offer_shared_arrays(h, peer.channel->endpoint());
+  welcome.mutable_welcome()->set_shared_arrays(shared);
   peer.channel->send(welcome);
   peer.channel->set_raw_arrays(raw);
+  peer.channel->set_shared_arrays(shared);
 }
 
 void CoSimulation::setup_participants() {

@@ -23,6 +23,7 @@ struct CouplerOptions {
   std::string fluid_endpoint;
   std::string curve_key_file;            // --curve-keys: admit only this run's participants
   bool insecure = false;                 // --insecure: plain tcp allowed (warned)
+  bool no_shared_arrays = false;         // --no-shared-arrays: raw frames even over ipc
   double connect_timeout_seconds = 60;   // participants must say Hello within this
   double step_timeout_seconds = -1;      // < 0: auto (20 x the slowest reply so far, at least
                                          // 30 s); 0 = wait as long as the peer lives

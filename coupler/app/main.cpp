@@ -54,6 +54,8 @@ int main(int argc, char** argv) {
                  "CURVE keys of a tcp run (server key pair, the participants' public keys; mode 0600): "
                  "only those participants get in, encrypted (docs/protocol.md, Security)", "");
   cli.add_flag("insecure", "allow tcp endpoints without --curve-keys (anyone reaching the port can join)");
+  cli.add_flag("no-shared-arrays",
+               "pass the step arrays as raw frames even over ipc, not through shared memory (docs/protocol.md)");
   cli.add_option("step-timeout", "SECONDS|auto",
                  "fail if a step reply takes longer: auto = 20 x the slowest reply so far, at least 30 s; "
                  "0 = no limit", "auto");
@@ -87,6 +89,7 @@ int main(int argc, char** argv) {
     options.connect_timeout_seconds = cli.get_double("connect-timeout");
     options.curve_key_file = cli.get("curve-keys");
     options.insecure = cli.flag("insecure");
+    options.no_shared_arrays = cli.flag("no-shared-arrays");
     options.step_timeout_seconds =
         cli.get("step-timeout") == "auto" ? -1.0 : cli.get_double("step-timeout");
     require_usage(cli.get("step-timeout") == "auto" || options.step_timeout_seconds >= 0,

@@ -129,8 +129,11 @@ int Replay::run() {
     const auto& capabilities = hello.hello().capabilities();
     const bool raw = std::find(capabilities.begin(), capabilities.end(), "raw_arrays") != capabilities.end();
     welcome.mutable_welcome()->set_raw_arrays(raw);  // as the coupler does
+    const bool shared = offer_shared_arrays(hello.hello(), options_.endpoint);
+    welcome.mutable_welcome()->set_shared_arrays(shared);
     channel->send(welcome);
     channel->set_raw_arrays(raw);
+    channel->set_shared_arrays(shared);
     welcomed = true;
     const std::string implementation = hello.hello().implementation();
     if (!options_.quiet) {

@@ -408,7 +408,9 @@ int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_
           CouplingMessage reply;
           proto::FluidForces* out = reply.envelope.mutable_fluid_forces();
           out->set_step(step);
-          reply.arrays.emplace_back(forces.data(), forces.size());
+          // Into the channel's frame (its shared segment over ipc: no copy to send).
+          reply.arrays.push_back(link.channel().new_array(forces.size()));
+          std::copy(forces.begin(), forces.end(), reply.arrays.back().data());
           if (s.want_observables()) *out->mutable_observables() = model.observables();
           if (!s.checkpoint_file().empty())
             model.write_checkpoint(step, s.checkpoint_file(), positions.data(), velocities.data(),

@@ -190,21 +190,52 @@ void Channel::poll_monitor() {
   }
 }
 
+void Channel::set_shared_arrays(bool shared) {
+  if (!shared) {
+    writer_.reset();
+    reader_.reset();
+    return;
+  }
+  raw_arrays_ = true;
+  const std::string directory = ipc_directory(endpoint_);
+  LBMLSM_CHECK(!directory.empty(), "shared arrays need an ipc endpoint, not " << endpoint_);
+  // One writer per end: NAME.sock.coupler-PID / NAME.sock.participant-PID, .gGENERATION.shm.
+  const std::string socket_file = endpoint_.substr(endpoint_.rfind('/') == std::string::npos
+                                                       ? 6 : endpoint_.rfind('/') + 1);
+  writer_ = std::make_unique<SharedArrayWriter>(
+      directory, socket_file + (side_ == Side::kCoupler ? ".coupler-" : ".participant-") + std::to_string(::getpid()));
+  reader_ = std::make_unique<SharedArrayReader>(directory);
+}
+
+ArrayFrame Channel::new_array(std::size_t values) {
+  return writer_ ? writer_->allocate(values) : ArrayFrame(values);
+}
+
 void Channel::send(CouplingMessage message) {
   Stopwatch clock;
   poll_monitor();
   const std::string what = body_name(message.envelope.body_case());
   if (peer_gone_) throw PeerGone("cannot send " + what + " to " + peer_name_ + ": it has disconnected");
+  std::int64_t shared_bytes = 0;
   if (raw_arrays_) {
     arrays_from_fields(message);  // a message built with repeated fields: into frames
     LBMLSM_ASSERT(message.arrays.size() == array_field_names(message.envelope.body_case()).size());
     declare_array_values(message.envelope, message.arrays);
+    if (writer_ && !message.arrays.empty()) {
+      // Only the descriptors travel; the data is in place (written before this point, the
+      // sequence word stamped with release order, docs/protocol.md, "Shared-memory arrays").
+      for (const proto::SharedArray& d : writer_->place_message(message.arrays)) {
+        *message.envelope.add_shared_arrays() = d;
+        shared_bytes += static_cast<std::int64_t>(d.length());
+      }
+      message.arrays.clear();
+    }
   } else {
     arrays_to_fields(message);
   }
   std::string bytes;
   LBMLSM_CHECK(message.envelope.SerializeToString(&bytes), "cannot serialise " << what);
-  std::int64_t sent = static_cast<std::int64_t>(bytes.size());
+  std::int64_t sent = static_cast<std::int64_t>(bytes.size()) + shared_bytes;
   try {
     if (side_ == Side::kCoupler) {
       LBMLSM_ASSERT(!peer_identity_.empty());
@@ -277,7 +308,11 @@ CouplingMessage Channel::receive_message(std::chrono::milliseconds timeout) {
     (void)socket_.recv(extra.back());
   }
   std::int64_t received = 0;
-  CouplingMessage message = decode_coupling_message(frame, std::move(extra), peer_name_, received);
+  // Shared arrays: the writer's stores are ordered before its send (release); ours after this
+  // receipt (acquire), so the bytes the descriptors name are complete when read.
+  std::atomic_thread_fence(std::memory_order_acquire);
+  CouplingMessage message = decode_coupling_message(frame, std::move(extra), peer_name_, received, reader_.get());
+  if (writer_) writer_->peer_answered();
   statistics_.bytes_received += received;
   statistics_.messages_received += 1;
   statistics_.exchange_seconds += clock.seconds();

@@ -42,11 +42,15 @@ void Participant::handshake(std::chrono::milliseconds timeout) {
   h->set_implementation(implementation_);
   for (const auto& c : capabilities_) h->add_capabilities(c);
   h->add_capabilities("raw_arrays");
+  // Shared memory only on one host: an ipc endpoint (docs/protocol.md, "Shared-memory arrays").
+  if (channel_.endpoint().rfind("ipc://", 0) == 0) h->add_capabilities("shared_arrays");
   h->set_pid(static_cast<std::int64_t>(::getpid()));
   channel_.send(hello);
   try {
     // A coupler that does not know raw arrays leaves Welcome.raw_arrays false: repeated fields.
-    channel_.set_raw_arrays(channel_.expect(proto::Envelope::kWelcome, timeout).envelope.welcome().raw_arrays());
+    const proto::Welcome welcome = channel_.expect(proto::Envelope::kWelcome, timeout).envelope.welcome();
+    channel_.set_raw_arrays(welcome.raw_arrays());
+    channel_.set_shared_arrays(welcome.shared_arrays());
   } catch (const PeerTimeout&) {
     throw PeerTimeout("no answer from the coupler at " + channel_.endpoint() + " within " +
                       std::to_string(timeout.count() / 1000) + " s (is it running?)");

@@ -23,13 +23,40 @@ proto::Envelope decode_envelope(const void* data, std::size_t size, const std::s
 }
 
 CouplingMessage decode_coupling_message(const zmq::message_t& header, std::vector<zmq::message_t>&& extra,
-                                        const std::string& peer_name, std::int64_t& received) {
+                                        const std::string& peer_name, std::int64_t& received,
+                                        SharedArrayReader* shared) {
   CouplingMessage message(decode_envelope(header.data(), header.size(), peer_name));
   received = static_cast<std::int64_t>(header.size());
   const auto body = message.envelope.body_case();
   const auto& names = array_field_names(body);
   const std::vector<std::int64_t> declared = declared_array_values(message.envelope);
-  if (!extra.empty()) {
+  if (message.envelope.shared_arrays_size() > 0) {
+    // Shared-memory arrays (docs/protocol.md): one descriptor per array, no frames.
+    LBMLSM_CHECK(shared != nullptr, "malformed message from " << peer_name << ": " << body_name(body)
+                                                              << " names shared arrays, which were not "
+                                                                 "negotiated (Welcome.shared_arrays)");
+    LBMLSM_CHECK(extra.empty(), "malformed message from " << peer_name << ": " << body_name(body)
+                                                          << " carries both shared arrays and " << extra.size()
+                                                          << " array frames");
+    LBMLSM_CHECK(static_cast<std::size_t>(message.envelope.shared_arrays_size()) == names.size(),
+                 "malformed message from " << peer_name << ": " << body_name(body) << " has " << names.size()
+                                           << " arrays, the header names "
+                                           << message.envelope.shared_arrays_size() << " shared arrays");
+    for (std::size_t k = 0; k < names.size(); ++k) {
+      const std::string context = "malformed message from " + peer_name + ": shared array " + body_name(body) +
+                                  "." + names[k];
+      message.arrays.push_back(shared->resolve(message.envelope.shared_arrays(static_cast<int>(k)), declared[k],
+                                               context));
+      received += static_cast<std::int64_t>(message.arrays.back().size() * sizeof(double));
+    }
+    message.envelope.clear_shared_arrays();
+    CouplingMessage fields_only(message.envelope);
+    arrays_from_fields(fields_only);
+    for (std::size_t k = 0; k < names.size(); ++k)
+      LBMLSM_CHECK(fields_only.arrays[k].empty(),
+                   "malformed message from " << peer_name << ": " << body_name(body) << "." << names[k]
+                                             << " is both a shared array and a repeated field");
+  } else if (!extra.empty()) {
     // Raw arrays (docs/protocol.md, "Raw array frames"): exactly one frame per array of the
     // body, each of 8 × the declared count bytes; the repeated fields stay empty.
     LBMLSM_CHECK(extra.size() == names.size(),

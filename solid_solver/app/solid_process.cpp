@@ -147,11 +147,13 @@ proto::SolidObservables solid_observables(const SolidModelSetup& model) {
 namespace {
 
 /// The interface nodes' positions and velocities, the reply's two array frames.
-void fill_interface_state(const SolidModelSetup& model, std::vector<ArrayFrame>& arrays) {
+/// Gathered straight into the channel's frames (its shared segment over ipc: no copy to send).
+void fill_interface_state(const SolidModelSetup& model, std::vector<ArrayFrame>& arrays, Channel& channel) {
   const NodeArrays& x = model.solver->positions();
   const NodeArrays& v = model.solver->velocities();
-  arrays.push_back(gather_xyz(x.x, x.y, x.z, model.interface_nodes));
-  arrays.push_back(gather_xyz(v.x, v.y, v.z, model.interface_nodes));
+  const std::size_t values = 3 * model.interface_nodes.size();
+  arrays.push_back(gather_xyz(x.x, x.y, x.z, model.interface_nodes, channel.new_array(values)));
+  arrays.push_back(gather_xyz(v.x, v.y, v.z, model.interface_nodes, channel.new_array(values)));
 }
 
 /// One snapshot of the shell for ParaView: node positions, velocities, displacements and the
@@ -304,7 +306,7 @@ int run_solid_participant(const CouplerAddress& coupler, double connect_timeout_
           CouplingMessage reply;
           proto::SolidState* state = reply.envelope.mutable_solid_state();
           state->set_step(step);
-          fill_interface_state(model, reply.arrays);  // empty frames without interface nodes
+          fill_interface_state(model, reply.arrays, link.channel());  // empty frames without interface nodes
           if (request_step.want_observables()) *state->mutable_observables() = solid_observables(model);
           // The state is written before the reply: when the coupler has the reply, the file is
           // complete.

@@ -24,6 +24,7 @@
 #include "lbmlsm/common/curve_auth.hpp"  // before check.hpp: keeps merges apart
 #include "lbmlsm/common/check.hpp"
 #include "lbmlsm/common/coupling_message.hpp"
+#include "lbmlsm/common/shared_segment.hpp"
 #include "lbmlsm/proto/coupling.pb.h"
 
 namespace lbmlsm {
@@ -75,6 +76,17 @@ class Channel {
   void set_raw_arrays(bool raw) { raw_arrays_ = raw; }
   bool raw_arrays() const { return raw_arrays_; }
 
+  /// true: the per-step arrays pass through shared memory segments in the ipc endpoint's
+  /// directory (negotiated in Hello/Welcome, docs/protocol.md, "Shared-memory arrays"; implies
+  /// raw arrays). Receiving accepts raw frames and repeated fields as well.
+  void set_shared_arrays(bool shared);
+  bool shared_arrays() const { return writer_ != nullptr; }
+
+  /// A frame of `values` doubles for the next message sent: in this channel's shared segment
+  /// when shared arrays are on (filled in place, sent without a copy), a frame of its own
+  /// otherwise.
+  ArrayFrame new_array(std::size_t values);
+
   /// Sends one message; its array frames are moved into ZeroMQ (no copy) when raw arrays are
   /// on, copied into the repeated fields otherwise. A message whose `arrays` is empty sends the
   /// repeated fields' values (converted to frames when raw). On the coupler side a peer must
@@ -125,6 +137,8 @@ class Channel {
   bool peer_connected_ = false;
   bool peer_gone_ = false;
   bool raw_arrays_ = false;
+  std::unique_ptr<SharedArrayWriter> writer_;  // shared arrays on: this end's segments
+  std::unique_ptr<SharedArrayReader> reader_;  // and the peer's (and those it forwards)
   ChannelStatistics statistics_;
 };
 

@@ -16,6 +16,8 @@
 /// code above it always sees `arrays`.
 #include <bit>
 #include <cstddef>
+#include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -27,6 +29,8 @@ namespace lbmlsm {
 
 static_assert(std::endian::native == std::endian::little,
               "raw array frames are little-endian float64: this build would need a byte swap");
+
+class SharedSegment;
 
 /// One raw array frame: `size()` float64 values in a ZeroMQ message. The data pointer is
 /// 8-byte aligned and stable when the frame is moved (small or misaligned frames received
@@ -53,8 +57,21 @@ class ArrayFrame {
   /// The ZeroMQ message, for sending (sending empties it).
   zmq::message_t& message() { return message_; }
 
+  /// Shared-memory arrays (shared_segment.hpp): the segment the values lie in (null for a frame
+  /// of its own), their byte offset there, and the writer's message number they came with (0:
+  /// written here, not sent yet). A received frame stays valid until its writer's second next
+  /// message; code that keeps the values longer copies them (ArrayFrame(data(), size())).
+  const std::shared_ptr<SharedSegment>& segment() const { return segment_; }
+  std::size_t segment_offset() const { return segment_offset_; }
+  std::uint64_t sequence() const { return sequence_; }
+
  private:
+  friend ArrayFrame shared_array_frame(const std::shared_ptr<SharedSegment>& segment, std::size_t offset,
+                                       std::size_t values, std::uint64_t sequence);
   zmq::message_t message_;
+  std::shared_ptr<SharedSegment> segment_;
+  std::size_t segment_offset_ = 0;
+  std::uint64_t sequence_ = 0;
 };
 
 /// A header and its array frames, in the order of the table above.

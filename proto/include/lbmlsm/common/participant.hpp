@@ -108,7 +108,14 @@ void check_finite_input(const char* field, const ArrayFrame& values, std::int64_
 /// frame [x0,y0,z0,...] (3 ids.size() values).
 template <class Field, class Ids>
 ArrayFrame gather_xyz(const Field& x, const Field& y, const Field& z, const Ids& ids) {
-  ArrayFrame out(3 * ids.size());
+  return gather_xyz(x, y, z, ids, ArrayFrame(3 * ids.size()));
+}
+
+/// gather_xyz into `out` (3 ids.size() values), e.g. a frame of Channel::new_array, which with
+/// shared arrays lies in the segment the reply is sent from (no copy at sending).
+template <class Field, class Ids>
+ArrayFrame gather_xyz(const Field& x, const Field& y, const Field& z, const Ids& ids, ArrayFrame out) {
+  LBMLSM_ASSERT(out.size() == 3 * ids.size());
   double* d = out.data();
   for (std::size_t k = 0; k < ids.size(); ++k) {
     const auto i = static_cast<std::size_t>(ids[k]);

@@ -13,6 +13,7 @@
 
 #include "lbmlsm/common/check.hpp"
 #include "lbmlsm/common/coupling_message.hpp"
+#include "lbmlsm/common/shared_segment.hpp"
 #include "lbmlsm/proto/coupling.pb.h"
 
 namespace lbmlsm {
@@ -25,9 +26,12 @@ proto::Envelope decode_envelope(const void* data, std::size_t size, const std::s
 /// frames"). With frames, exactly one per array of the body, each of 8 x the header's declared
 /// count bytes, and the repeated fields empty; without, the declared counts 0 and the repeated
 /// fields moved into `arrays`. Adds the bytes received to `received`. Throws lbmlsm::Error
-/// naming `peer_name`, the field and the sizes.
+/// naming `peer_name`, the field and the sizes. With shared arrays (`shared`: the channel's
+/// reader, null when they were not negotiated) the header's `shared_arrays` name the arrays
+/// instead: one per array, no frames, each resolved and checked by SharedArrayReader::resolve.
 CouplingMessage decode_coupling_message(const zmq::message_t& header, std::vector<zmq::message_t>&& extra,
-                                        const std::string& peer_name, std::int64_t& received);
+                                        const std::string& peer_name, std::int64_t& received,
+                                        SharedArrayReader* shared = nullptr);
 
 /// Participant side: checks the request of step `steps_done + 1` of kind `body` (solid_step or
 /// fluid_step). Returns false for Shutdown. Another message kind, another step or a NaN/Inf in
