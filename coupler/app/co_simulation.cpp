@@ -512,7 +512,11 @@ JsonObject CoSimulation::summary(const std::string& status, const std::string& e
     if (peer->channel) {
       const auto& st = peer->channel->statistics();
       t.set("bytes_to_peer", static_cast<long long>(st.bytes_sent))
-          .set("bytes_from_peer", static_cast<long long>(st.bytes_received));
+          .set("bytes_from_peer", static_cast<long long>(st.bytes_received))
+          // How the step arrays travelled (docs/protocol.md): shared memory, raw frames, fields.
+          .set("arrays", peer->channel->shared_arrays() ? "shared"
+                         : peer->channel->raw_arrays()  ? "raw_frames"
+                                                        : "repeated_fields");
     }
     t.set("implementation", peer->implementation);
     t.set_bool("said_goodbye", peer->said_goodbye);
