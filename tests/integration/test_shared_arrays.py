@@ -77,13 +77,19 @@ class Segment:
         return descriptors
 
 
+MAPPED = {}
+
+
 def read(directory, d):
-    """The bytes a descriptor names (a reader's view of the writer's file)."""
+    """The bytes a descriptor names, as a reader sees them: the segment is mapped when it is first
+    named (its writer unlinks the file once we have answered) and kept."""
     if d.length == 0:
         return b""
-    with open(os.path.join(directory, d.segment), "rb") as f:
-        f.seek(d.offset)
-        return f.read(d.length)
+    path = os.path.join(directory, d.segment)
+    if path not in MAPPED:
+        with open(path, "rb") as f:
+            MAPPED[path] = mmap.mmap(f.fileno(), 0, prot=mmap.PROT_READ)
+    return MAPPED[path][d.offset:d.offset + d.length]
 
 
 def send(socket, frames=(), shared=(), **body):
@@ -148,7 +154,7 @@ class ScriptedParticipants(unittest.TestCase):
         _, stderr = self.coupler.communicate(timeout=30)
         self.assertEqual(self.coupler.returncode, expected_code, stderr)
         # The coupler's own segments are gone (and its sockets): only the scripted files remain.
-        self.assertEqual(sorted(os.listdir(self.dir)), ["scripted-fluid.g1.shm", "scripted-solid.g1.shm"])
+        self.assertEqual([f for f in os.listdir(self.dir) if not f.startswith("scripted-")], [])
         return stderr
 
     def test_descriptors_are_forwarded_and_the_bytes_arrive_exactly(self):
@@ -181,7 +187,8 @@ class ScriptedParticipants(unittest.TestCase):
 
     def test_a_fluid_without_shared_arrays_gets_raw_frames(self):
         self.start("shm-mixed", steps=2, fluid_capabilities=["raw_arrays"])
-        receive(self.solid)
+        request, _ = receive(self.solid)
+        self.assertEqual(read(self.dir, request.shared_arrays[0]), pack([0.0] * 6))  # mapped now
         send(self.solid, shared=self.solid_segment.write(1, [pack(XYZ), pack(ODD)]),
              solid_state=pb.SolidState(step=1, positions_values=6, velocities_values=6))
         request, frames = receive(self.fluid)
@@ -207,10 +214,9 @@ class ScriptedParticipants(unittest.TestCase):
         edit(descriptors[0])
         send(self.solid, shared=descriptors,
              solid_state=pb.SolidState(step=1, positions_values=6, velocities_values=6))
-        _, stderr = self.coupler.communicate(timeout=30)
-        self.assertEqual(self.coupler.returncode, 1, stderr)
-        self.assertIn("coupler: malformed message from scripted_solid: shared array solid_state.positions "
-                      + expected.replace("SEG", segment.name), stderr)
+        stderr = self.finish(1)
+        self.assertIn("coupler: run failed at step 1: malformed message from scripted_solid: shared array "
+                      "solid_state.positions " + expected.replace("SEG", segment.name), stderr)
 
     def test_an_offset_outside_the_banks_is_refused(self):
         def edit(d):
@@ -236,9 +242,9 @@ class ScriptedParticipants(unittest.TestCase):
 
     def test_a_stale_sequence_is_refused(self):
         def edit(d):
-            d.sequence = 3  # bank 1 holds 0: never written
+            d.sequence = 3  # bank 1 holds message 1: as if the coupler read it after message 3 was due
         self.refused("shm-sequence", edit,
-                     "has sequence 3, but bank 1 of segment SEG holds sequence 0 (overwritten, or not written yet)")
+                     "has sequence 3, but bank 1 of segment SEG holds sequence 1 (overwritten, or not written yet)")
 
     def test_a_path_is_refused(self):
         def edit(d):
@@ -251,9 +257,8 @@ class ScriptedParticipants(unittest.TestCase):
         segment = Segment(self.dir, "scripted-open.g1.shm", mode=0o644)
         send(self.solid, shared=segment.write(1, [pack(XYZ), pack(ODD)]),
              solid_state=pb.SolidState(step=1, positions_values=6, velocities_values=6))
-        _, stderr = self.coupler.communicate(timeout=30)
-        self.assertEqual(self.coupler.returncode, 1, stderr)
-        self.assertIn(f"coupler: malformed message from scripted_solid: shared array solid_state.positions names "
+        stderr = self.finish(1)
+        self.assertIn(f"coupler: run failed at step 1: malformed message from scripted_solid: shared array solid_state.positions names "
                       f"{self.dir}/scripted-open.g1.shm, which is not a regular file of this user with mode 0600 "
                       f"(mode 644)", stderr)
 
@@ -262,9 +267,8 @@ class ScriptedParticipants(unittest.TestCase):
         receive(self.solid)
         send(self.solid, shared=self.solid_segment.write(1, [pack(XYZ), pack(ODD)]),
              solid_state=pb.SolidState(step=1, positions_values=6, velocities_values=6))
-        _, stderr = self.coupler.communicate(timeout=30)
-        self.assertEqual(self.coupler.returncode, 1, stderr)
-        self.assertIn("coupler: malformed message from scripted_solid: solid_state names shared arrays, which were "
+        stderr = self.finish(1)
+        self.assertIn("coupler: run failed at step 1: malformed message from scripted_solid: solid_state names shared arrays, which were "
                       "not negotiated (Welcome.shared_arrays)", stderr)
 
 
@@ -287,7 +291,7 @@ class RealSolvers(unittest.TestCase):
              "--out", out, "--solid-endpoint", endpoints["solid"], "--fluid-endpoint", endpoints["fluid"],
              "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         solvers = {side: subprocess.Popen([os.path.join(BUILD, "bin", f"{side}_solver"), "--coupler", endpoints[side]],
-                                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
                    for side in ("solid", "fluid")}
         return out, directory, coupler, solvers
 
@@ -306,21 +310,24 @@ class RealSolvers(unittest.TestCase):
     def test_nothing_is_left_after_a_killed_fluid(self):
         out, directory, coupler, solvers = self.launch("shm-killed", steps=100000)
         fluid = solvers["fluid"]
-        # The fluid maps the solid's segment, the coupler's (step 1) and its own; once all of them
-        # show as deleted, every writer has unlinked its file: that is during the run, not at its end.
+        # The solid maps its own segment, the coupler's (the zero forces of step 1) and the
+        # fluid's; once all three show as deleted, every writer has unlinked its file: during the
+        # run, not at its end.
         deadline, maps = time.monotonic() + 60, []
         while time.monotonic() < deadline:
-            maps = segment_maps(fluid.pid)
-            if len(maps) >= 3 and all(m.endswith("(deleted)") for m in maps):
+            maps = segment_maps(solvers["solid"].pid)
+            if len(maps) == 3 and all(m.endswith("(deleted)") for m in maps):
                 break
             time.sleep(0.1)
-        self.assertTrue(len(maps) >= 3 and all(m.endswith("(deleted)") for m in maps), maps)
+        self.assertEqual([".coupler-" in m for m in maps], [False, True, False], maps)  # fluid, coupler, solid
+        self.assertTrue(all(m.endswith("(deleted)") for m in maps), maps)
         self.assertEqual(sorted(os.listdir(directory)), ["fluid.sock", "solid.sock"])  # sockets only
         fluid.send_signal(signal.SIGKILL)
+        fluid.wait()
         _, stderr = coupler.communicate(timeout=30)
         self.assertEqual(coupler.returncode, 3, stderr)  # the peer went away (docs/protocol.md)
         self.assertIn("fluid_solver disconnected", stderr)
-        self.assertEqual(solvers["solid"].wait(timeout=30), 3)
+        self.assertEqual(solvers["solid"].wait(timeout=30), 0)  # shut down by the coupler: exit 0
         self.assertEqual(os.listdir(directory), [])
         with h5py.File(os.path.join(out, "observables.h5"), "r") as f:  # readable outputs
             self.assertGreater(len(f["observables/step"]), 0)

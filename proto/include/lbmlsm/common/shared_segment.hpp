@@ -124,7 +124,7 @@ class SharedArrayWriter {
   std::vector<std::shared_ptr<SharedSegment>> linked_;  // files not unlinked yet
   std::uint64_t generation_ = 0;
   std::uint64_t sequence_ = 0;   // of the last message sent
-  std::size_t bank_ = 0;         // bank of the next message
+  std::size_t bank_ = 1;         // bank of the next message: message m uses bank m mod 2
   std::size_t fill_ = 0;         // bytes used in that bank (from its start)
   bool sent_since_answer_ = false;
 };
