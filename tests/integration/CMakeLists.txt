@@ -27,6 +27,8 @@ foreach(script
     test_wall.py
     test_impact_figure.py
     test_shared_arrays.py
+    test_stability_study.py
+    test_bench_sphere.py
     )
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME integration.${name}
