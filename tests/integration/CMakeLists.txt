@@ -26,6 +26,7 @@ foreach(script
     test_security.py
     test_wall.py
     test_impact_figure.py
+    test_shared_arrays.py
     test_stability_study.py
     test_bench_sphere.py
     )
