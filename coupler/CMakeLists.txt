@@ -22,14 +22,27 @@ target_link_libraries(lbmlsm_trace PUBLIC lbmlsm::coupling PRIVATE ZLIB::ZLIB Th
 add_executable(replay app/replay_main.cpp)
 target_link_libraries(replay PRIVATE lbmlsm_trace)
 
+# lbmlsm::acceleration: Aitken and IQN-ILS for the sub-iterations of implicit coupling
+# (coupling.implicit; docs/protocol.md, "Sub-iterations").
+add_library(lbmlsm_acceleration STATIC
+  src/acceleration/interface_acceleration.cpp
+  src/acceleration/aitken_acceleration.cpp
+  src/acceleration/iqn_ils_acceleration.cpp
+)
+add_library(lbmlsm::acceleration ALIAS lbmlsm_acceleration)
+target_include_directories(lbmlsm_acceleration PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(lbmlsm_acceleration PUBLIC lbmlsm::coupling)
+
 # The coupler process links only the shared protocol library and the analysis library:
 # it never includes a solver.
 if(TARGET lbmlsm_analysis)
   add_executable(coupler
     app/main.cpp
     app/co_simulation.cpp
+    app/co_simulation_implicit.cpp
+    app/implicit_coupling_statistics.cpp
     app/observables_recorder.cpp
     app/breathing_report.cpp
   )
-  target_link_libraries(coupler PRIVATE lbmlsm::coupling lbmlsm::analysis lbmlsm_trace)
+  target_link_libraries(coupler PRIVATE lbmlsm::coupling lbmlsm::analysis lbmlsm::acceleration lbmlsm_trace)
 endif()

@@ -20,6 +20,6 @@ set_source_files_properties(src/shell_coupling.cpp PROPERTIES COMPILE_OPTIONS -f
 # ---- fluid_solver executable ---------------------------------------------------------------
 # The process (app/): the only code where lbmlsm::fluid meets the protocol library.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/shell_coupling.cpp)
-  add_executable(fluid_solver app/main.cpp app/fluid_process.cpp app/scene_box.cpp)
+  add_executable(fluid_solver app/main.cpp app/fluid_process.cpp app/fluid_step_snapshot.cpp app/scene_box.cpp)
   target_link_libraries(fluid_solver PRIVATE lbmlsm::fluid lbmlsm::coupling OpenMP::OpenMP_CXX)
 endif()

@@ -25,7 +25,7 @@ endif()
 
 # ---- solid_solver executable (process code: src/main.cpp) ----
 # The process (app/): the only code where lbmlsm::solid meets the protocol library.
-add_executable(solid_solver app/main.cpp app/solid_process.cpp)
+add_executable(solid_solver app/main.cpp app/solid_process.cpp app/solid_step_snapshot.cpp)
 target_link_libraries(solid_solver PRIVATE lbmlsm::solid lbmlsm::coupling OpenMP::OpenMP_CXX)
 
 # The first alternative solid participant: prescribed rigid motion, no springs (app/).

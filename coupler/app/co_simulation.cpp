@@ -144,7 +144,10 @@ std::vector<std::string> required_processes(const proto::Scenario& scenario) {
 }
 
 CoSimulation::CoSimulation(LoadedScene scene, CouplerOptions options)
-    : scene_(std::move(scene)), options_(std::move(options)) {}
+    : scene_(std::move(scene)), options_(std::move(options)) {
+  if (scene_.scenario().coupling().has_implicit())
+    acceleration_ = acceleration::make_acceleration(scene_.scenario().coupling().implicit());
+}
 
 CoSimulation::~CoSimulation() = default;
 
@@ -256,7 +259,7 @@ void CoSimulation::setup_participants() {
   }
 }
 
-void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkpoint) {
+std::chrono::milliseconds CoSimulation::reply_timeout() const {
   // A hung participant whose I/O thread still answers heartbeats (a deadlock, an endless
   // loop) is caught by the step timeout; "auto" (< 0) allows 20 times the slowest reply so far,
   // at least kMinimumAutoStepTimeout seconds.
@@ -264,77 +267,109 @@ void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkp
       options_.step_timeout_seconds >= 0
           ? options_.step_timeout_seconds
           : std::max(kMinimumAutoStepTimeout, 20.0 * slowest_reply_seconds_);
-  const auto reply_timeout = seconds_to_ms(timeout_seconds);
-  // 1. LSM iteration (Fig. 2): elastic + fluid forces, velocity Verlet. The forces of step
-  // n − 1 go to the solid as the frame the fluid sent (moved, not copied).
+  return seconds_to_ms(timeout_seconds);
+}
+
+CouplingMessage CoSimulation::exchange_solid(std::int64_t step, int iteration, ArrayFrame forces,
+                                             bool want_observables, bool checkpoint) {
+  // 1. LSM iteration (Fig. 2): elastic + fluid forces, velocity Verlet.
   CouplingMessage request;
   proto::SolidStep* solid_step = request.envelope.mutable_solid_step();
   solid_step->set_step(step);
+  solid_step->set_iteration(iteration);
   solid_step->set_want_observables(want_observables);
-  request.arrays.push_back(fluid_ ? std::move(forces_) : ArrayFrame());
+  request.arrays.push_back(std::move(forces));
   if (checkpoint) solid_step->set_checkpoint_file(participant_checkpoint(step, "solid"));
   const proto::SolidStep sent_solid_step = *solid_step;  // header only, for the trace
   solid_->send(std::move(request));
   Stopwatch waited;
-  double blocked_before = solid_->channel->statistics().wait_seconds;
-  CouplingMessage state_message = solid_->receive(proto::Envelope::kSolidState, reply_timeout);
+  const double blocked_before = solid_->channel->statistics().wait_seconds;
+  CouplingMessage state_message = solid_->receive(proto::Envelope::kSolidState, reply_timeout());
   // Blocked time only: the parsing of the reply is the channel's exchange time.
   solid_->coupler_wait_seconds += solid_->channel->statistics().wait_seconds - blocked_before;
   slowest_reply_seconds_ = std::max(slowest_reply_seconds_, waited.seconds());
   const proto::SolidState& state = state_message.envelope.solid_state();
-  LBMLSM_CHECK(state.step() == step, "protocol error: solid answered step " << state.step()
-                                                                           << " to a request for step " << step);
+  LBMLSM_CHECK(state.step() == step && state.iteration() == iteration,
+               "protocol error: solid answered step " << state.step() << " (iteration " << state.iteration()
+                                                      << ") to a request for step " << step << " (iteration "
+                                                      << iteration << ")");
   solid_->add_timing(state.timing());
-  ArrayFrame& positions = state_message.arrays[0];
-  ArrayFrame& velocities = state_message.arrays[1];
   if (trace_) {
     Stopwatch recording;
-    trace_->record_solid(step, sent_solid_step, state, positions, velocities, solid_->coupler_wait_seconds);
+    trace_->record_solid(step, sent_solid_step, state, state_message.arrays[0], state_message.arrays[1],
+                         solid_->coupler_wait_seconds);
     record_seconds_ += recording.seconds();
   }
+  if (fluid_) {
+    Stopwatch checking;
+    check_solid_arrays(state_message.arrays[0], state_message.arrays[1], step, solid_->ready.interface(),
+                       solid_->process);
+    check_seconds_ += checking.seconds();
+  }
+  return state_message;
+}
 
-  const proto::FluidObservables* fluid_observables = nullptr;
+CouplingMessage CoSimulation::exchange_fluid(std::int64_t step, int iteration, ArrayFrame positions,
+                                             ArrayFrame velocities, bool want_observables, bool checkpoint) {
+  // 2. LBM iteration with the new boundary: reclassify, bounce-back, stream, collide.
+  CouplingMessage fluid_request;
+  proto::FluidStep* fluid_step = fluid_request.envelope.mutable_fluid_step();
+  fluid_step->set_step(step);
+  fluid_step->set_iteration(iteration);
+  fluid_step->set_want_observables(want_observables);
+  if (checkpoint) fluid_step->set_checkpoint_file(participant_checkpoint(step, "fluid"));
+  const proto::FluidStep sent_fluid_step = *fluid_step;
+  fluid_request.arrays.push_back(std::move(positions));
+  fluid_request.arrays.push_back(std::move(velocities));
+  fluid_->send(std::move(fluid_request));
+  Stopwatch waited;
+  const double blocked_before = fluid_->channel->statistics().wait_seconds;
+  CouplingMessage forces_message = fluid_->receive(proto::Envelope::kFluidForces, reply_timeout());
+  fluid_->coupler_wait_seconds += fluid_->channel->statistics().wait_seconds - blocked_before;
+  slowest_reply_seconds_ = std::max(slowest_reply_seconds_, waited.seconds());
+  const proto::FluidForces& forces = forces_message.envelope.fluid_forces();
+  LBMLSM_CHECK(forces.iteration() == iteration,
+               "protocol error: fluid answered iteration " << forces.iteration() << " of step " << forces.step()
+                                                           << " to a request for iteration " << iteration);
+  Stopwatch checking;
+  check_fluid_forces(forces, forces_message.arrays[0], step, solid_->ready.interface(), fluid_->process);
+  check_seconds_ += checking.seconds();
+  fluid_->add_timing(forces.timing());
+  if (trace_) {
+    Stopwatch recording;
+    trace_->record_fluid(step, sent_fluid_step, forces, forces_message.arrays[0], fluid_->coupler_wait_seconds);
+    record_seconds_ += recording.seconds();
+  }
+  return forces_message;
+}
+
+void CoSimulation::record_step_observables(std::int64_t step, const proto::SolidState& state,
+                                           const proto::FluidForces* forces) {
+  check_finite_message(state.observables(), solid_->process, step, "observables");
+  if (forces) check_finite_message(forces->observables(), fluid_->process, step, "observables");
+  record_observables(step, state.observables(), forces ? &forces->observables() : nullptr);
+}
+
+void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkpoint) {
+  if (acceleration_) {
+    advance_implicit(step, want_observables, checkpoint);
+    return;
+  }
+  // The paper's explicit scheme (Fig. 2). The forces of step n − 1 go to the solid as the
+  // frame the fluid sent (moved, not copied).
+  CouplingMessage state_message =
+      exchange_solid(step, 0, fluid_ ? std::move(forces_) : ArrayFrame(), want_observables, checkpoint);
   CouplingMessage forces_message;
   if (fluid_) {
-    // 2. LBM iteration with the new boundary: reclassify, bounce-back, stream, collide.
-    Stopwatch checking;
-    check_solid_arrays(positions, velocities, step, solid_->ready.interface(), solid_->process);
-    check_seconds_ += checking.seconds();
     // The solid's frames, forwarded as they came (no parsing, no re-serialising).
-    CouplingMessage fluid_request;
-    proto::FluidStep* fluid_step = fluid_request.envelope.mutable_fluid_step();
-    fluid_step->set_step(step);
-    fluid_step->set_want_observables(want_observables);
-    if (checkpoint) fluid_step->set_checkpoint_file(participant_checkpoint(step, "fluid"));
-    const proto::FluidStep sent_fluid_step = *fluid_step;
-    fluid_request.arrays.push_back(std::move(positions));
-    fluid_request.arrays.push_back(std::move(velocities));
-    fluid_->send(std::move(fluid_request));
-    waited.restart();
-    blocked_before = fluid_->channel->statistics().wait_seconds;
-    forces_message = fluid_->receive(proto::Envelope::kFluidForces, reply_timeout);
-    fluid_->coupler_wait_seconds += fluid_->channel->statistics().wait_seconds - blocked_before;
-    slowest_reply_seconds_ = std::max(slowest_reply_seconds_, waited.seconds());
-    const proto::FluidForces& forces = forces_message.envelope.fluid_forces();
-    ArrayFrame& force_values = forces_message.arrays[0];
-    checking.restart();
-    check_fluid_forces(forces, force_values, step, solid_->ready.interface(), fluid_->process);
-    check_seconds_ += checking.seconds();
-    fluid_->add_timing(forces.timing());
-    if (trace_) {
-      Stopwatch recording;
-      trace_->record_fluid(step, sent_fluid_step, forces, force_values, fluid_->coupler_wait_seconds);
-      record_seconds_ += recording.seconds();
-    }
+    forces_message = exchange_fluid(step, 0, std::move(state_message.arrays[0]), std::move(state_message.arrays[1]),
+                                    want_observables, checkpoint);
     // 3. Forces on the interface nodes go to the next LSM iteration.
-    forces_ = std::move(force_values);
-    fluid_observables = &forces.observables();
+    forces_ = std::move(forces_message.arrays[0]);
   }
-  if (want_observables) {
-    check_finite_message(state.observables(), solid_->process, step, "observables");
-    if (fluid_observables) check_finite_message(*fluid_observables, fluid_->process, step, "observables");
-    record_observables(step, state.observables(), fluid_observables);
-  }
+  if (want_observables)
+    record_step_observables(step, state_message.envelope.solid_state(),
+                            fluid_ ? &forces_message.envelope.fluid_forces() : nullptr);
 }
 
 void CoSimulation::record_observables(std::int64_t step, const proto::SolidObservables& solid,
@@ -365,6 +400,9 @@ void CoSimulation::write_checkpoint(std::int64_t step) {
   file.write_bytes("coupler/scenario", scene_.scenario().SerializeAsString());
   file.write("coupler/forces", forces_.to_vector(), 3);
   file.write_bytes("coupler/observables_history", history_.SerializeAsString());
+  // Implicit coupling: what later steps' accelerations depend on (Aitken's factor, IQN-ILS's
+  // reused columns), so that the restarted run continues bit for bit.
+  if (acceleration_) file.write("coupler/acceleration", acceleration_->saved_state(), 1);
   // The participants wrote their files before replying to this step; link them by relative
   // name, so that the checkpoint directory can be moved as a whole.
   const std::string solid_file = std::filesystem::path(participant_checkpoint(step, "solid")).filename();
@@ -403,6 +441,7 @@ void CoSimulation::read_restart() {
                                             << path << "' is at step " << restart_step_
                                             << "; set steps beyond it to continue the run");
   const std::vector<double> forces = file.read_doubles("coupler/forces");
+  if (acceleration_) acceleration_->restore_state(file.read_doubles("coupler/acceleration"));
   forces_ = ArrayFrame(forces.data(), forces.size());
   LBMLSM_CHECK(history_.ParseFromString(file.read_bytes("coupler/observables_history")),
                "the checkpoint '" << path << "' holds an unreadable observables history");
@@ -544,6 +583,7 @@ JsonObject CoSimulation::summary(const std::string& status, const std::string& e
     plans.set(peer->process, plan);
   }
   s.set("plan", plans);
+  if (acceleration_) s.set("implicit_coupling", implicit_statistics_.to_json(scenario.coupling().implicit()));
   if (!with_analysis) return s;
   if (is_breathing_scene(scenario) && recorder_) {
     add_breathing_report(scenario, recorder_->times(), recorder_->mean_radial_displacement(), s);
@@ -619,6 +659,14 @@ int CoSimulation::run() {
                                                              "the \"checkpoint\" capability)");
     }
     if (!options_.trace.path.empty()) {
+      // The trace holds one exchange per step, and replay rebuilds each SolidStep's forces from
+      // the recorded FluidForces of the step before; implicit coupling sends several per step,
+      // with relaxed forces. Refused, not recorded wrongly.
+      LBMLSM_CHECK(!acceleration_, "--record: a coupling trace of an implicit run (coupling.implicit) is not "
+                                   "supported: the trace format holds one exchange per step and its replay "
+                                   "takes the solid's forces from the fluid's previous reply, while the "
+                                   "sub-iterations exchange several times per step with relaxed forces; "
+                                   "record the run without coupling.implicit, or run it without --record");
       trace_ = std::make_unique<TraceRecorder>(options_.trace, scene_to_text(scenario), scenario.steps(),
                                                fluid_ != nullptr);
     }
@@ -700,6 +748,15 @@ int CoSimulation::run() {
                    static_cast<long long>(steps_done_), wall_seconds_,
                    steps_done_ / std::max(wall_seconds_, 1e-9), out("observables.h5").c_str(),
                    out("summary.json").c_str());
+      if (acceleration_)
+        std::fprintf(stderr, "coupler: implicit coupling (%s): %lld iterations in %lld steps (%.2f per step), "
+                             "%lld steps not converged\n",
+                     acceleration_->name().c_str(), static_cast<long long>(implicit_statistics_.iterations()),
+                     static_cast<long long>(implicit_statistics_.steps()),
+                     implicit_statistics_.steps() > 0 ? static_cast<double>(implicit_statistics_.iterations()) /
+                                                            static_cast<double>(implicit_statistics_.steps())
+                                                      : 0.0,
+                     static_cast<long long>(implicit_statistics_.unconverged_steps()));
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "coupler: cannot write the outputs: %s\n", e.what());

@@ -5,6 +5,7 @@
 ///   SolidStep(forces of step n−1) → SolidState(n) → FluidStep(state n) → FluidForces(n).
 /// No participant can run ahead: each request carries the step number it answers.
 /// It is the single writer of DIR/observables.h5 and DIR/summary.json.
+#include <chrono>
 #include <memory>
 #include <string>
 #include <vector>
@@ -12,6 +13,8 @@
 #include "lbmlsm/common/channel.hpp"
 #include "lbmlsm/common/json_object.hpp"
 #include "lbmlsm/common/scene.hpp"
+#include "implicit_coupling_statistics.hpp"
+#include "lbmlsm/acceleration/interface_acceleration.hpp"
 #include "trace_recorder.hpp"
 
 namespace lbmlsm::coupler {
@@ -49,6 +52,20 @@ class CoSimulation {
   void handshake(Peer& peer, double timeout_seconds);
   void setup_participants();
   void advance(std::int64_t step, bool want_observables, bool checkpoint);
+  /// Implicit coupling (coupling.implicit; docs/protocol.md, "Sub-iterations"; in
+  /// co_simulation_implicit.cpp): step `step` iterated until the interface forces converge.
+  void advance_implicit(std::int64_t step, bool want_observables, bool checkpoint);
+  /// SolidStep(step, iteration) with `forces` → the checked SolidState reply with its arrays.
+  CouplingMessage exchange_solid(std::int64_t step, int iteration, ArrayFrame forces, bool want_observables,
+                                 bool checkpoint);
+  /// FluidStep(step, iteration) with the solid's arrays → the checked FluidForces reply.
+  CouplingMessage exchange_fluid(std::int64_t step, int iteration, ArrayFrame positions, ArrayFrame velocities,
+                                 bool want_observables, bool checkpoint);
+  /// Checks and records the observables of a step's (last) replies.
+  void record_step_observables(std::int64_t step, const proto::SolidState& state,
+                               const proto::FluidForces* forces);
+  /// The step reply timeout (--step-timeout; auto: 20 x the slowest reply so far).
+  std::chrono::milliseconds reply_timeout() const;
   void shutdown_participants(bool success, const std::string& reason);
   /// Records the observables of `step` in observables.h5 (and in the history a checkpoint
   /// keeps).
@@ -89,6 +106,9 @@ class CoSimulation {
   double loop_seconds_ = 0;    // the step loop so far
   double exchange_before_loop_ = 0;  // the channels' exchange seconds of the handshake and set-up
   static constexpr double kMinimumAutoStepTimeout = 30.0;
+  /// Implicit coupling: null for the explicit scheme (no coupling.implicit).
+  std::unique_ptr<acceleration::InterfaceAcceleration> acceleration_;
+  ImplicitCouplingStatistics implicit_statistics_;
 };
 
 }  // namespace lbmlsm::coupler

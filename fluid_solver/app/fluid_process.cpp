@@ -20,6 +20,7 @@
 #include "lbmlsm/fluid/fast_fluid_lattice.hpp"
 #include "lbmlsm/fluid/fluid_guards.hpp"
 #include "lbmlsm/fluid/reference_fluid_lattice.hpp"
+#include "fluid_step_snapshot.hpp"
 #include "scene_box.hpp"
 
 namespace lbmlsm::fluid {
@@ -102,6 +103,8 @@ FluidModel::FluidModel(const proto::Scenario& scenario, const proto::InterfaceNo
   }
   initial_centroid_ = centroid(interface.initial_positions().data());
   initial_positions_.assign(interface.initial_positions().begin(), interface.initial_positions().end());
+  setup_positions_ = initial_positions_;
+  setup_velocities_.assign(interface.initial_velocities().begin(), interface.initial_velocities().end());
 
   // Initial fluid: f_eq(ρ_0 (1 + δ j0(k r)), v_0) on every fluid node; k puts the lowest
   // rigid-cavity mode's node of j0' at the inner radius b (Eq. B30).
@@ -332,6 +335,8 @@ std::vector<double> FluidModel::restore_checkpoint(const std::string& path, std:
     coupling_->prepare_step(between.data(), velocities.data());
   }
   last_report_ = coupling_->prepare_step(positions.data(), velocities.data());
+  setup_positions_ = positions;
+  setup_velocities_ = velocities;
   steps_done_ = step;
   track_center(positions.data());
   last_report_.created = last_report_.destroyed = 0;
@@ -361,7 +366,8 @@ std::vector<double> FluidModel::restore_checkpoint(const std::string& path, std:
 
 const std::vector<std::string>& fluid_capabilities() {
   static const std::vector<std::string> capabilities{
-      "d3q19", "ladd_mrt", "initial_velocity", "fluid.initial_density_perturbation", "checkpoint"};
+      "d3q19", "ladd_mrt", "initial_velocity", "fluid.initial_density_perturbation", "checkpoint",
+      "implicit_coupling"};
   return capabilities;
 }
 
@@ -389,7 +395,16 @@ int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_
           fields = std::make_unique<FieldSeriesFile>(setup.output_directory(), "fields_fluid");
           model.write_fields(step, *fields);  // step 0, or the restart step
         }
-        while (auto request = link.next_step(proto::Envelope::kFluidStep, step)) {
+        // Implicit coupling (docs/protocol.md, Sub-iterations): the state at each step's start
+        // is kept, and a repeated step (iteration > 0) starts from it again. The interface state
+        // a step starts from is the previous request's (moved, not copied); a step's field
+        // snapshot waits until the step is accepted (the next step's first request, or Shutdown).
+        const bool implicit = setup.scenario().coupling().has_implicit();
+        FluidStepSnapshot snapshot;
+        StepPosition position{step, 0, implicit};
+        ArrayFrame start_positions, start_velocities;
+        bool started = false, fields_pending = false;
+        while (auto request = link.next_step(proto::Envelope::kFluidStep, position)) {
           const proto::FluidStep& s = request->envelope.fluid_step();
           const ArrayFrame &positions = request->arrays[0], &velocities = request->arrays[1];
           LBMLSM_CHECK(positions.size() == static_cast<std::size_t>(n3) &&
@@ -397,6 +412,17 @@ int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_
                        "protocol error: " << positions.size() << " positions and " << velocities.size()
                                           << " velocities for " << n3 / 3 << " interface nodes");
           Stopwatch compute;
+          if (implicit) {
+            if (s.iteration() == 0) {
+              if (fields_pending) model.write_fields(step, *fields);
+              fields_pending = false;
+              snapshot.save(model, guards, step, started ? start_positions.data() : model.setup_positions().data(),
+                            started ? start_velocities.data() : model.setup_velocities().data());
+            } else {
+              snapshot.restore(model, guards);
+              step = snapshot.steps_done();
+            }
+          }
           try {
             model.step(positions.data(), velocities.data(), forces.data());
           } catch (const Error& e) {
@@ -414,9 +440,20 @@ int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_
             model.write_checkpoint(step, s.checkpoint_file(), positions.data(), velocities.data(),
                                    forces.data());
           model.add_compute_parts(out->mutable_timing());
+          out->set_iteration(s.iteration());
+          position = StepPosition{step, s.iteration(), implicit};
           link.send_reply(reply, out->mutable_timing(), compute.seconds());
-          if (fields && step % fields_every == 0) model.write_fields(step, *fields);
+          if (fields && step % fields_every == 0) {
+            if (implicit) fields_pending = true;
+            else model.write_fields(step, *fields);
+          }
+          if (implicit) {  // the start of the next step, if this iteration is accepted
+            start_positions = std::move(request->arrays[0]);
+            start_velocities = std::move(request->arrays[1]);
+            started = true;
+          }
         }
+        if (fields_pending) model.write_fields(step, *fields);
         return static_cast<int>(kExitSuccess);
       });
 }

@@ -62,7 +62,14 @@ class FluidModel {
   /// @throws lbmlsm::Error naming the file for another scene, step, or a geometry mismatch.
   std::vector<double> restore_checkpoint(const std::string& path, std::int64_t step);
 
+  /// The interface positions and velocities the current state was built from at set-up: the
+  /// solid's initial state, or the checkpoint's after restore_checkpoint() (3n each). The
+  /// start of the first step of an implicit run (FluidStepSnapshot).
+  const std::vector<double>& setup_positions() const { return setup_positions_; }
+  const std::vector<double>& setup_velocities() const { return setup_velocities_; }
+
  private:
+  friend class FluidStepSnapshot;  // saves and restores the state a step changes
   proto::Scenario scenario_;
   Eigen::Vector3d center_;
   std::unique_ptr<FluidLattice> lattice_;
@@ -78,6 +85,7 @@ class FluidModel {
   std::vector<std::int64_t> node_ids_;  ///< LSM node ids of the interface nodes (messages)
   Eigen::Vector3d initial_centroid_ = Eigen::Vector3d::Zero();
   std::vector<double> initial_positions_;  ///< 3n, t = 0 (restart: the path to the checkpoint)
+  std::vector<double> setup_positions_, setup_velocities_;  ///< see setup_positions()
   std::int64_t steps_done_ = 0;  ///< coupling steps done (the step number of the last step())
   Index start_center_node_ = 0;  ///< the lattice node nearest the shell centre at t = 0
   Index center_node_ = 0;        ///< the node whose density is center_density

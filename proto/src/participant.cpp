@@ -134,6 +134,16 @@ std::optional<CouplingMessage> Participant::next_step(proto::Envelope::BodyCase 
   return message;
 }
 
+std::optional<CouplingMessage> Participant::next_step(proto::Envelope::BodyCase body,
+                                                     const StepPosition& position) {
+  CouplingMessage message = next_request();
+  if (!check_step_request(message, body, position)) {  // Shutdown
+    send_goodbye(position.steps_done);
+    return std::nullopt;
+  }
+  return message;
+}
+
 void check_finite_input(const char* field, const ArrayFrame& values, std::int64_t step) {
   const long i = first_non_finite_index(values.data(), values.size());
   LBMLSM_CHECK(i < 0, "protocol error: non-finite input " << field << "[" << i << "] = " << values.data()[i]

@@ -223,6 +223,11 @@ constexpr double kHalfDiagonal = 0.86602540378443865;  // √3/2: the solid-cove
 constexpr double kHalfFaceDiagonal = 0.70710678118654752;  // √2/2: half the longest D3Q19 link
 constexpr std::int64_t kMaxSteps = 1000000000;
 constexpr int kMaxSubsteps = 100000;
+// Implicit coupling: a step of 1000 iterations costs as much as 1000 explicit steps; 100 past
+// steps of IQN-ILS columns are 2 x 100 x max_iterations vectors of 3n doubles.
+constexpr int kMaxImplicitIterations = 1000;
+constexpr int kMaxImplicitReuse = 100;
+constexpr double kMinImplicitTolerance = 1e-12;
 
 /// Range checks of one scene, each naming the field path, its value, the allowed range and the
 /// physical reason (docs/scenarios.md, "Allowed ranges").
@@ -403,6 +408,37 @@ void check_fluid(const SceneChecker& check, const proto::Scenario& s) {
   }
 }
 
+/// coupling.implicit (docs/scenarios.md, `coupling`): the sub-iterations of implicit coupling.
+void check_implicit_coupling(const SceneChecker& check, const proto::Scenario& s) {
+  const proto::ImplicitCoupling& c = s.coupling().implicit();
+  const bool iqn = c.acceleration() == proto::ImplicitCoupling::IQN_ILS;
+  check.require(s.has_fluid(), {"coupling", "implicit"}, "present", "only with a fluid block",
+                "the sub-iterations converge the fluid forces on the shell; without a fluid there is "
+                "nothing to iterate");
+  check.require(c.max_iterations() >= 1 && c.max_iterations() <= kMaxImplicitIterations,
+                {"coupling", "implicit", "max_iterations"}, std::to_string(c.max_iterations()),
+                "range [1, " + std::to_string(kMaxImplicitIterations) + "]",
+                "each iteration costs a whole coupling step of both solvers (1 = the explicit scheme, "
+                "with its residual measured)");
+  check.require(std::isfinite(c.tolerance()) && c.tolerance() >= kMinImplicitTolerance && c.tolerance() < 1,
+                {"coupling", "implicit", "tolerance"}, str(c.tolerance()),
+                "range [" + str(kMinImplicitTolerance) + ", 1)",
+                "the relative residual |F - F~|/|F| of the interface forces; below 1e-12 the round-off "
+                "of the forces themselves (Eq. 16 sums over links) can keep it from being reached");
+  check.require(std::isfinite(c.initial_relaxation()) && c.initial_relaxation() > 0 &&
+                    c.initial_relaxation() <= 1,
+                {"coupling", "implicit", "initial_relaxation"}, str(c.initial_relaxation()),
+                "range (0, 1]",
+                "the under-relaxation F~ + omega (F - F~) of a step's first iteration (Aitken: the cap of "
+                "|omega| there); 1 is the plain fixed-point iteration");
+  check.require(c.reuse() >= 0 && c.reuse() <= kMaxImplicitReuse, {"coupling", "implicit", "reuse"},
+                std::to_string(c.reuse()), "range [0, " + std::to_string(kMaxImplicitReuse) + "]",
+                "IQN-ILS keeps the columns of this many past steps; each column costs 2 x 3n doubles");
+  check.require(iqn || c.reuse() == 0, {"coupling", "implicit", "reuse"}, std::to_string(c.reuse()),
+                "0 with acceleration: AITKEN",
+                "past steps' columns are IQN-ILS's; Aitken keeps only its factor omega");
+}
+
 }  // namespace
 
 void validate_scene(const LoadedScene& scene) {
@@ -438,6 +474,7 @@ void validate_scene(const LoadedScene& scene) {
                     " guarantees every link a neighbour; in between, the fluid refuses a step "
                     "with an unmapped link; the paper uses D = 5");
   if (s.has_fluid()) check_fluid(check, s);
+  if (s.coupling().has_implicit()) check_implicit_coupling(check, s);
 
   // ---- wall { ... } -----------------------------------------------------------------------------
   // Paper Eqs. (18)–(19); the wall (yz plane) lies on the −x side of the shell and pushes +x.

@@ -32,6 +32,11 @@ std::vector<CapabilityUse> required_capabilities(const proto::Scenario& scenario
       uses.push_back({"surface_correction", "shell.surface_correction",
                       "scale the spring constants of the surface nodes (docs/scenarios.md)"});
   }
+  // Implicit coupling repeats each step: both sides must restore their state at its start.
+  if (scenario.coupling().has_implicit())
+    uses.push_back({"implicit_coupling", "coupling.implicit",
+                    "restore its state at the start of a coupling step and compute the step again "
+                    "(sub-iterations, docs/protocol.md)"});
   if (role == proto::ROLE_FLUID && scenario.has_fluid()) {
     const proto::Fluid& fluid = scenario.fluid();
     if (fluid.initial_density_perturbation() != 0.0)

@@ -65,6 +65,18 @@ CouplingMessage decode_coupling_message(const zmq::message_t& header, std::vecto
 
 bool check_step_request(const CouplingMessage& message, proto::Envelope::BodyCase body,
                         std::int64_t steps_done) {
+  return check_step_request(message, body, StepPosition{steps_done, 0, false});
+}
+
+int request_iteration(const proto::Envelope& request) {
+  if (request.has_solid_step()) return request.solid_step().iteration();
+  if (request.has_fluid_step()) return request.fluid_step().iteration();
+  return 0;
+}
+
+bool check_step_request(const CouplingMessage& message, proto::Envelope::BodyCase body,
+                        const StepPosition& position) {
+  const std::int64_t steps_done = position.steps_done;
   const proto::Envelope& request = message.envelope;
   if (request.body_case() == proto::Envelope::kShutdown) return false;
   LBMLSM_CHECK(request.body_case() == body, "protocol error: expected " << body_name(body)
@@ -72,8 +84,21 @@ bool check_step_request(const CouplingMessage& message, proto::Envelope::BodyCas
                                                                          << body_name(request.body_case()));
   const std::int64_t step = body == proto::Envelope::kSolidStep ? request.solid_step().step()
                                                                 : request.fluid_step().step();
-  LBMLSM_CHECK(step == steps_done + 1, "protocol error: expected step " << steps_done + 1
-                                                                         << ", coupler sent step " << step);
+  const int iteration = request_iteration(request);
+  if (iteration != 0) {
+    // A repeat of the step just computed (implicit coupling): only for a participant that can
+    // restore its state at the step start, and only in order.
+    LBMLSM_CHECK(position.repeatable, "protocol error: coupler sent iteration " << iteration << " of step " << step
+                                          << ", but this participant cannot repeat a step (its Hello does not "
+                                             "list the \"implicit_coupling\" capability)");
+    LBMLSM_CHECK(step == steps_done && iteration == position.iteration + 1,
+                 "protocol error: expected step " << steps_done + 1 << " or iteration " << position.iteration + 1
+                                                  << " of step " << steps_done << ", coupler sent iteration "
+                                                  << iteration << " of step " << step);
+  } else {
+    LBMLSM_CHECK(step == steps_done + 1, "protocol error: expected step " << steps_done + 1
+                                                                           << ", coupler sent step " << step);
+  }
   // A NaN/Inf input would silently turn the solver's state into garbage: refuse it here, once
   // for every participant, naming the value.
   const auto& names = array_field_names(body);

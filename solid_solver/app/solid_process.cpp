@@ -17,6 +17,7 @@
 #include "lbmlsm/solid/solid_guards.hpp"
 #include "lbmlsm/solid/spring_network.hpp"
 #include "lbmlsm/solid/surface_correction.hpp"
+#include "solid_step_snapshot.hpp"
 
 namespace lbmlsm::solid {
 
@@ -241,7 +242,8 @@ void restore_solid_checkpoint(SolidModelSetup& model, const std::string& path, s
 
 const std::vector<std::string>& solid_capabilities() {
   static const std::vector<std::string> capabilities{
-      "lattice_spring", "initial_radial_strain", "initial_velocity", "substeps", "wall", "surface_correction", "checkpoint"};
+      "lattice_spring", "initial_radial_strain", "initial_velocity", "substeps", "wall", "surface_correction", "checkpoint",
+      "implicit_coupling"};
   return capabilities;
 }
 
@@ -286,9 +288,26 @@ int run_solid_participant(const CouplerAddress& coupler, double connect_timeout_
         }
         NodeArrays& external = model.solver->external_forces();
         const auto& ids = model.interface_nodes;
-        while (auto request = link.next_step(proto::Envelope::kSolidStep, step)) {
+        // Implicit coupling (docs/protocol.md, Sub-iterations): the state at each step's start
+        // is kept, and a repeated step (iteration > 0) starts from it again. A step's field
+        // snapshot waits until the step is accepted (the next step's first request, or Shutdown).
+        const bool implicit = setup.scenario().coupling().has_implicit();
+        SolidStepSnapshot snapshot;
+        StepPosition position{step, 0, implicit};
+        bool fields_pending = false;
+        while (auto request = link.next_step(proto::Envelope::kSolidStep, position)) {
           const proto::SolidStep& request_step = request->envelope.solid_step();
           Stopwatch compute;
+          if (implicit) {
+            if (request_step.iteration() == 0) {
+              if (fields_pending) write_solid_fields(model, *strain, step, *fields);
+              fields_pending = false;
+              snapshot.save(*model.solver, guards, step);
+            } else {
+              snapshot.restore(*model.solver, guards);
+              step = snapshot.steps_done();
+            }
+          }
           const ArrayFrame& forces = request->arrays[0];  // fluid_forces
           if (forces.size() > 0) {
             LBMLSM_CHECK(forces.size() == 3 * ids.size(),
@@ -310,9 +329,15 @@ int run_solid_participant(const CouplerAddress& coupler, double connect_timeout_
           // complete.
           if (!request_step.checkpoint_file().empty())
             write_solid_checkpoint(model, step, request_step.checkpoint_file());
+          state->set_iteration(request_step.iteration());
+          position = StepPosition{step, request_step.iteration(), implicit};
           link.send_reply(reply, state->mutable_timing(), compute.seconds());
-          if (fields && step % fields_every == 0) write_solid_fields(model, *strain, step, *fields);
+          if (fields && step % fields_every == 0) {
+            if (implicit) fields_pending = true;
+            else write_solid_fields(model, *strain, step, *fields);
+          }
         }
+        if (fields_pending) write_solid_fields(model, *strain, step, *fields);
         return static_cast<int>(kExitSuccess);
       });
 }

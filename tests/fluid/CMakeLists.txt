@@ -15,6 +15,7 @@ lbmlsm_add_gtest(fluid_tests
     # The fluid process's scene rules (box, initial state, guard), compiled in from app/: the
     # process is an executable, not a library.
     ${PROJECT_SOURCE_DIR}/fluid_solver/app/fluid_process.cpp
+    ${PROJECT_SOURCE_DIR}/fluid_solver/app/fluid_step_snapshot.cpp
     ${PROJECT_SOURCE_DIR}/fluid_solver/app/scene_box.cpp
   LIBS lbmlsm::fluid
   LABELS fluid)

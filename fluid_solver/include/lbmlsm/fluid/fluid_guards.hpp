@@ -66,6 +66,21 @@ class FluidGuards {
   const FluidGuardReading& last_reading() const { return reading_; }
   int check_every() const { return check_every_; }
 
+  /// What the guards accumulate from step to step (the mass balance since the last pass, the
+  /// warning state). Implicit coupling saves it at a step's start and restores it before the
+  /// step is computed again, so a repeated step enters the balance once.
+  struct State {
+    double reference_mass = 0.0, balance = 0.0;
+    int steps_since_check = 0;
+    bool warned = false;
+    FluidGuardReading reading;
+  };
+  State state() const { return {reference_mass_, balance_, steps_since_check_, warned_, reading_}; }
+  void restore(const State& s) {
+    reference_mass_ = s.reference_mass, balance_ = s.balance, steps_since_check_ = s.steps_since_check;
+    warned_ = s.warned, reading_ = s.reading;
+  }
+
  private:
   /// The full pass; throws on failure; returns a warning or "".
   std::string check(std::int64_t step, bool mass_balance = true);

@@ -13,6 +13,7 @@
 #include "lbmlsm/common/command_line.hpp"
 #include "lbmlsm/common/curve_auth.hpp"
 #include "lbmlsm/common/stopwatch.hpp"
+#include "lbmlsm/common/wire_checks.hpp"
 
 namespace lbmlsm {
 
@@ -56,6 +57,11 @@ class Participant {
   /// (throws lbmlsm::Error naming both steps, or the field, index and node). The request's
   /// arrays are in `arrays`, in the order of coupling_message.hpp.
   std::optional<CouplingMessage> next_step(proto::Envelope::BodyCase body, std::int64_t steps_done);
+
+  /// As above, with the sub-iterations of implicit coupling (check_step_request's rules for
+  /// `position`): the request is either step steps_done + 1 (iteration 0) or the next
+  /// iteration of step steps_done.
+  std::optional<CouplingMessage> next_step(proto::Envelope::BodyCase body, const StepPosition& position);
 
   /// Sends a step reply (its arrays in `reply.arrays`, moved out). `timing` (inside the
   /// reply's envelope) gets this step's wait and exchange seconds filled in, and the totals are

@@ -36,6 +36,24 @@ CouplingMessage decode_coupling_message(const zmq::message_t& header, std::vecto
 bool check_step_request(const CouplingMessage& request, proto::Envelope::BodyCase body,
                         std::int64_t steps_done);
 
+/// Where a participant stands in the sequence of step requests: the last step it computed, the
+/// sub-iteration of it (implicit coupling, docs/protocol.md "Sub-iterations"), and whether it
+/// can repeat a step at all (it lists the "implicit_coupling" capability).
+struct StepPosition {
+  std::int64_t steps_done = 0;
+  int iteration = 0;
+  bool repeatable = false;
+};
+
+/// As above, with sub-iterations: a request with iteration 0 must be for step steps_done + 1,
+/// one with iteration k > 0 for step steps_done again and k = iteration + 1, and only to a
+/// repeatable participant. Throws lbmlsm::Error naming both steps and iterations.
+bool check_step_request(const CouplingMessage& request, proto::Envelope::BodyCase body,
+                        const StepPosition& position);
+
+/// The iteration field of a SolidStep or FluidStep request.
+int request_iteration(const proto::Envelope& request);
+
 /// The interface node set the solid announces in Ready (and the fluid receives in Setup):
 /// n node ids, 3n finite reference and initial positions, 3n finite initial velocities, a
 /// finite node mass >= 0. `process` names the sender in the message.

@@ -64,6 +64,19 @@ class SolidGuards {
 
   const SolidGuardReading& last_reading() const { return reading_; }
 
+  /// What the guards accumulate from step to step (the work budget and the F·x sum of the step
+  /// in progress). Implicit coupling saves it at a step's start and restores it before the step
+  /// is computed again, so a repeated step is budgeted once (solid_step_snapshot.hpp).
+  struct State {
+    double force_dot_start = 0.0, energy_input = 0.0, step_work = 0.0;
+    SolidGuardReading reading;
+  };
+  State state() const { return {force_dot_start_, energy_input_, step_work_, reading_}; }
+  void restore(const State& s) {
+    force_dot_start_ = s.force_dot_start, energy_input_ = s.energy_input, step_work_ = s.step_work;
+    reading_ = s.reading;
+  }
+
  private:
   void check(std::int64_t step);
   /// Σ F·x over the force nodes with the current external forces and positions.
