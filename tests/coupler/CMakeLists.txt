@@ -9,3 +9,10 @@ if(TARGET lbmlsm_analysis)
     LABELS coupler)
   target_include_directories(coupler_tests PRIVATE ${PROJECT_SOURCE_DIR}/coupler/app)
 endif()
+
+# The accelerations of implicit coupling (Aitken, IQN-ILS) on fixed-point problems with known
+# answers (label: coupler).
+lbmlsm_add_gtest(acceleration_tests
+  SOURCES test_acceleration.cpp
+  LIBS lbmlsm::acceleration
+  LABELS coupler)

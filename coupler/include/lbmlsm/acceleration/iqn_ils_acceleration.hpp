@@ -20,9 +20,11 @@
 /// (tests/coupler/test_acceleration.cpp).
 ///
 /// Filter: a column whose part orthogonal to the newer ones is below kFilterLimit of its own
-/// norm is nearly dependent on them (α would be huge and amplify round-off) and is dropped,
-/// as preCICE's QR2 filter does. Columns beyond the vector length cannot be independent and
-/// are dropped too (oldest first).
+/// norm is dependent on them to round-off (α would be huge and amplify the round-off) and is
+/// dropped, as preCICE's QR filters do. The limit is a round-off guard only: looser limits
+/// (1e-2 ... 1e-6 were tried) drop columns that still carry a new direction and break the
+/// finite termination on linear maps (tests/coupler/test_acceleration.cpp). Columns beyond the
+/// vector length cannot be independent and are dropped too (oldest first).
 ///
 /// Memory: 2 × 3n doubles per column, at most max_iterations × (reuse + 1) columns: at paper
 /// scale (n = 207 412) 10 MB per column.
@@ -36,7 +38,7 @@ namespace lbmlsm::acceleration {
 
 class IqnIlsAcceleration final : public InterfaceAcceleration {
  public:
-  static constexpr double kFilterLimit = 1e-2;
+  static constexpr double kFilterLimit = 1e-10;
 
   /// `initial_relaxation` ω_init in (0, 1]; `reuse` past steps whose columns are kept (≥ 0).
   IqnIlsAcceleration(double initial_relaxation, int reuse);
