@@ -293,6 +293,19 @@ TEST(Scene, OutOfRangeFieldsAreRefusedWithRangeAndReason) {
       {"output { progress_every_seconds: -1 }", kScene, {"output.progress_every_seconds = -1"}},
       {"coupling { cutoff: 0.8 }", kScene,
        {"coupling.cutoff = 0.8", "[sqrt(3)/2 = 0.8660254038, inf)", "empty set"}},
+      {"coupling { implicit { } }", kScene, {"coupling.implicit = present", "only with a fluid block"}},
+      {"coupling { implicit { max_iterations: 0 } }", kFilled,
+       {"coupling.implicit.max_iterations = 0", "range [1, 1000]", "explicit scheme"}},
+      {"coupling { implicit { tolerance: 1e-13 } }", kFilled,
+       {"coupling.implicit.tolerance = 1e-13", "range [1e-12, 1)", "relative residual"}},
+      {"coupling { implicit { tolerance: 1 } }", kFilled, {"coupling.implicit.tolerance = 1", "range [1e-12, 1)"}},
+      {"coupling { implicit { initial_relaxation: 0 } }", kFilled,
+       {"coupling.implicit.initial_relaxation = 0", "range (0, 1]", "under-relaxation"}},
+      {"coupling { implicit { initial_relaxation: 1.5 } }", kFilled,
+       {"coupling.implicit.initial_relaxation = 1.5", "range (0, 1]"}},
+      {"coupling { implicit { reuse: -1 } }", kFilled, {"coupling.implicit.reuse = -1", "range [0, 100]"}},
+      {"coupling { implicit { acceleration: AITKEN reuse: 2 } }", kFilled,
+       {"coupling.implicit.reuse = 2", "0 with acceleration: AITKEN", "Aitken keeps only"}},
       {"fluid { density: 0 }", kFilled, {"fluid.density = 0", "range (0, inf)"}},
       {"fluid { shear_viscosity: 0 }", kFilled,
        {"fluid.shear_viscosity = 0", "allowed shear_viscosity range (0, inf)", "Eq. (7)"}},
@@ -323,6 +336,8 @@ TEST(Scene, OutOfRangeFieldsAreRefusedWithRangeAndReason) {
 TEST(Scene, RangeEdgesAreAccepted) {
   for (const char* fragment : {
            "coupling { cutoff: 0.8660254037844387 }",  // √3/2 rounded up (the limit itself)
+           "coupling { implicit { max_iterations: 1 tolerance: 1e-12 initial_relaxation: 1 } }",
+           "coupling { implicit { max_iterations: 1000 tolerance: 0.999 reuse: 100 } }",
            "shell { initial_radial_strain: -0.49 }",
            "fluid { initial_velocity { x: 0.23 } }",  // Ma = 0.398 < 0.4
            "fluid { box { origin { x: -11 y: -11 z: -11 } nx: 23 ny: 23 nz: 23 } }",  // [-11, 11] ⊃ [-10.5, 10.5]

@@ -138,6 +138,33 @@ TEST(WireChecks, StepRequestOfWrongKindStepOrWithNaNIsRefused) {
   EXPECT_FALSE(check_step_request(shutdown, proto::Envelope::kSolidStep, 0));
 }
 
+// Implicit coupling's sub-iterations (docs/protocol.md, "Sub-iterations"): iteration k > 0 of
+// the step just computed, in order, and only to a participant that can repeat a step.
+TEST(WireChecks, SubIterationsComeInOrderAndOnlyToARepeatableParticipant) {
+  CouplingMessage request;
+  request.envelope.mutable_solid_step()->set_step(4);
+  request.envelope.mutable_solid_step()->set_iteration(2);
+  arrays_from_fields(request);
+  // After iteration 1 of step 4: iteration 2 of step 4 is next, as is step 5.
+  EXPECT_TRUE(check_step_request(request, proto::Envelope::kSolidStep, StepPosition{4, 1, true}));
+  std::string e = error_of([&] { check_step_request(request, proto::Envelope::kSolidStep, StepPosition{4, 1, false}); });
+  EXPECT_TRUE(contains(e, "iteration 2 of step 4, but this participant cannot repeat a step")) << e;
+  EXPECT_TRUE(contains(e, "implicit_coupling")) << e;
+  // The plain overload is a participant without the capability.
+  EXPECT_TRUE(contains(error_of([&] { check_step_request(request, proto::Envelope::kSolidStep, 4); }),
+                       "cannot repeat a step"));
+  e = error_of([&] { check_step_request(request, proto::Envelope::kSolidStep, StepPosition{4, 0, true}); });
+  EXPECT_TRUE(contains(e, "expected step 5 or iteration 1 of step 4, coupler sent iteration 2 of step 4")) << e;
+  e = error_of([&] { check_step_request(request, proto::Envelope::kSolidStep, StepPosition{3, 1, true}); });
+  EXPECT_TRUE(contains(e, "expected step 4 or iteration 2 of step 3, coupler sent iteration 2 of step 4")) << e;
+  request.envelope.mutable_solid_step()->set_iteration(-1);
+  EXPECT_TRUE(contains(error_of([&] { check_step_request(request, proto::Envelope::kSolidStep, StepPosition{4, 0, true}); }),
+                       "coupler sent iteration -1 of step 4"));
+  request.envelope.mutable_solid_step()->set_iteration(0);
+  request.envelope.mutable_solid_step()->set_step(5);
+  EXPECT_TRUE(check_step_request(request, proto::Envelope::kSolidStep, StepPosition{4, 3, true}));
+}
+
 TEST(WireChecks, SolidArraysOfWrongSizeOrWithNaNAreRefused) {
   const proto::InterfaceNodes in = four_nodes();
   std::vector<double> x(12, 1.0), v(12, 0.0);

@@ -12,6 +12,7 @@ lbmlsm_add_gtest(fluid_tests
     test_scene_box.cpp
     test_shell_coupling.cpp
     test_waves.cpp
+    test_fluid_step_snapshot.cpp
     # The fluid process's scene rules (box, initial state, guard), compiled in from app/: the
     # process is an executable, not a library.
     ${PROJECT_SOURCE_DIR}/fluid_solver/app/fluid_process.cpp

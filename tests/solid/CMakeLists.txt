@@ -13,5 +13,9 @@ lbmlsm_add_gtest(solid_tests
     test_solid_guards.cpp
     test_surface_correction.cpp
     test_wall.cpp
+    test_solid_step_snapshot.cpp
+    # The implicit-coupling snapshot of the solid process, compiled in from app/.
+    ${PROJECT_SOURCE_DIR}/solid_solver/app/solid_step_snapshot.cpp
   LIBS lbmlsm::solid
   LABELS solid)
+target_include_directories(solid_tests PRIVATE ${PROJECT_SOURCE_DIR}/solid_solver/app)
