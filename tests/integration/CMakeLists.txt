@@ -26,6 +26,7 @@ foreach(script
     test_security.py
     test_wall.py
     test_impact_figure.py
+    test_implicit_coupling.py
     )
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME integration.${name}
