@@ -67,6 +67,10 @@ def guard_of(text):
     return "", ""
 
 
+IQN = "coupling { implicit { acceleration: IQN_ILS } }"
+AITKEN = "coupling { implicit { acceleration: AITKEN } }"
+
+
 def cases(R, h):
     a = R + h / 2
     gap = 3.0 * R / 50 if R < 50 else 3.0
@@ -98,6 +102,16 @@ def cases(R, h):
          "light shell, rho_s/rho_f = 0.5"),
         ("light_rho0.1", "breathing_filled", [filled, "shell { density: 0.1 }"],
          "light shell, rho_s/rho_f = 0.1"),
+        # The same light shells with implicit coupling (coupling.implicit, docs/protocol.md
+        # "Sub-iterations"): the remedy of the added-mass instability.
+        ("light_rho0.5_iqn", "breathing_filled", [filled, "shell { density: 0.5 }", IQN],
+         "light shell, rho_s/rho_f = 0.5, implicit coupling (IQN-ILS)"),
+        ("light_rho0.5_aitken", "breathing_filled", [filled, "shell { density: 0.5 }", AITKEN],
+         "light shell, rho_s/rho_f = 0.5, implicit coupling (Aitken)"),
+        ("light_rho0.1_iqn", "breathing_filled", [filled, "shell { density: 0.1 }", IQN],
+         "light shell, rho_s/rho_f = 0.1, implicit coupling (IQN-ILS)"),
+        ("stiff_E100_iqn", "breathing_filled", [filled, "shell { young_modulus: 100 }", IQN],
+         "stiff shell, E = 100, implicit coupling (IQN-ILS): is the stop the lagged force?"),
         ("low_viscosity", "breathing_filled", [filled, "fluid { shear_viscosity: 0.0016666666666667 }"],
          "eta = 1/600: lambda = -1.98, near the -2 limit"),
         ("high_viscosity", "breathing_filled",
@@ -142,9 +156,14 @@ def classify(result, summary):
 def measured(summary):
     if not summary:
         return ""
+    text = ""
     if summary.get("relative_error") is not None:
-        return f"frequency error {100 * summary['relative_error']:+.2f} %"
-    return ""
+        text = f"frequency error {100 * summary['relative_error']:+.2f} %"
+    implicit = summary.get("implicit_coupling")
+    if implicit:
+        text += (("; " if text else "") + f"{implicit['mean_iterations']:.2f} iterations per step"
+                 f" (max {implicit['max_iterations_taken']}), {implicit['unconverged_steps']} unconverged")
+    return text
 
 
 def rebound(out):
