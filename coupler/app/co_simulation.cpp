@@ -289,10 +289,11 @@ CouplingMessage CoSimulation::exchange_solid(std::int64_t step, int iteration, A
   solid_->coupler_wait_seconds += solid_->channel->statistics().wait_seconds - blocked_before;
   slowest_reply_seconds_ = std::max(slowest_reply_seconds_, waited.seconds());
   const proto::SolidState& state = state_message.envelope.solid_state();
-  LBMLSM_CHECK(state.step() == step && state.iteration() == iteration,
-               "protocol error: solid answered step " << state.step() << " (iteration " << state.iteration()
-                                                      << ") to a request for step " << step << " (iteration "
-                                                      << iteration << ")");
+  LBMLSM_CHECK(state.step() == step, "protocol error: solid answered step " << state.step()
+                                                                           << " to a request for step " << step);
+  LBMLSM_CHECK(state.iteration() == iteration, "protocol error: solid answered iteration "
+                                                   << state.iteration() << " of step " << step
+                                                   << " to a request for iteration " << iteration);
   solid_->add_timing(state.timing());
   if (trace_) {
     Stopwatch recording;
