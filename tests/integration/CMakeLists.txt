@@ -26,6 +26,8 @@ foreach(script
     test_security.py
     test_wall.py
     test_impact_figure.py
+    test_stability_study.py
+    test_bench_sphere.py
     test_implicit_coupling.py
     )
   get_filename_component(name ${script} NAME_WE)
