@@ -29,6 +29,7 @@ foreach(script
     test_shared_arrays.py
     test_stability_study.py
     test_bench_sphere.py
+    test_implicit_coupling.py
     )
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME integration.${name}
