@@ -30,6 +30,7 @@
 #include "lbmlsm/common/check.hpp"
 #include "lbmlsm/solid/lattice_spring_solver.hpp"
 #include "lbmlsm/solid/shell_lattice.hpp"
+#include "lbmlsm/solid/solid_guards.hpp"
 #include "lbmlsm/solid/surface_correction.hpp"
 #include "lbmlsm/solid/time_step_stability.hpp"
 
@@ -192,6 +193,66 @@ constexpr int kRun = 32;  // about the mean bond-run length of the paper's shell
   return fix[0] + fjz[kRun - 1];
 }
 
+// The solid process's work per coupling step outside the LSM steps (solid_process.cpp's loop,
+// a coupled scene with observables every step): copying the fluid forces into the external
+// forces (SolidGuards::load_forces, with its per-step guard), gathering the interface nodes'
+// positions and velocities into the reply, the observables (centre of mass, mean velocity,
+// kinetic and elastic energy, mean radial displacement) and the full guard check (every
+// SolidGuards::kDefaultCheckEvery steps, amortised). Interface nodes: those within
+// R - h/2 + cutoff + 2 of the centre (solid_process.cpp), cutoff 5 as the filled scene.
+struct Overhead {
+  Cost load_forces, gather, observables, check;  // per coupling step
+  std::size_t interface_nodes = 0;
+};
+
+Overhead measure_overhead(lbmlsm::solid::LatticeSpringSolver& solver, const Options& o,
+                          const Eigen::Vector3d& center) {
+  using namespace lbmlsm::solid;
+  const NodeArrays& X = solver.network().reference_positions();
+  const double reach = o.radius - 0.5 * o.thickness + 5.0 + 2.0;
+  std::vector<std::int64_t> ids;
+  for (std::size_t i = 0; i < X.size(); ++i) {
+    const Eigen::Vector3d d = Eigen::Vector3d(X.x[i], X.y[i], X.z[i]) - center;
+    if (d.norm() <= reach) ids.push_back(static_cast<std::int64_t>(i));
+  }
+  Overhead h;
+  h.interface_nodes = ids.size();
+  std::vector<double> forces(3 * ids.size(), 1e-9), reply(6 * ids.size());
+  SolidGuards guards(solver, ids);
+  guards.reset(0);
+  NodeArrays& external = solver.external_forces();
+  std::int64_t step = 1;
+  h.load_forces = min_seconds(o.repetitions, [&] {
+    for (int i = 0; i < 10; ++i) guards.load_forces(step++, forces.data(), external);
+  });
+  const NodeArrays& x = solver.positions();
+  const NodeArrays& v = solver.velocities();
+  h.gather = min_seconds(o.repetitions, [&] {
+    for (int it = 0; it < 10; ++it) {
+      double* d = reply.data();
+      for (std::size_t k = 0; k < ids.size(); ++k) {
+        const auto i = static_cast<std::size_t>(ids[k]);
+        d[3 * k] = x.x[i], d[3 * k + 1] = x.y[i], d[3 * k + 2] = x.z[i];
+      }
+      d += 3 * ids.size();
+      for (std::size_t k = 0; k < ids.size(); ++k) {
+        const auto i = static_cast<std::size_t>(ids[k]);
+        d[3 * k] = v.x[i], d[3 * k + 1] = v.y[i], d[3 * k + 2] = v.z[i];
+      }
+    }
+  });
+  double sink = 0.0;
+  h.observables = min_seconds(o.repetitions, [&] {
+    for (int i = 0; i < 10; ++i) sink += solver.observables(center).elastic_energy;
+  });
+  h.check = min_seconds(o.repetitions, [&] { guards.after_step(0, true); });
+  if (sink == 12345.0 || reply[0] == 12345.0) std::printf(" ");  // keeps the results alive
+  for (Cost* c : {&h.load_forces, &h.gather, &h.observables}) c->wall /= 10.0, c->cpu /= 10.0;
+  const double every = SolidGuards::kDefaultCheckEvery;
+  h.check.wall /= every, h.check.cpu /= every;
+  return h;
+}
+
 struct Limits {
   Cost stream, arithmetic;  // per LSM step of the network
 };
@@ -277,6 +338,7 @@ int run(const Options& o) {
   const double median = times[times.size() / 2];
   const KernelTimes kernels = time_kernels(solver, o.repetitions);
   const Limits limits = measure_limits(nodes, bonds, o.repetitions);
+  const Overhead overhead = measure_overhead(solver, o, center);
   const double lsm_steps = static_cast<double>(o.steps) * stability.substeps;
   const double spring_rate = static_cast<double>(bonds) * lsm_steps / median;
   const double node_rate = static_cast<double>(nodes) * lsm_steps / median;
@@ -309,6 +371,19 @@ int run(const Options& o) {
       o.repetitions, 1e3 * limits.stream.wall, 1e3 * limits.stream.cpu,
       120.0 * static_cast<double>(nodes) / limits.stream.wall * 1e-9, 1e3 * limits.arithmetic.wall,
       1e3 * limits.arithmetic.cpu, static_cast<double>(bonds) / limits.arithmetic.cpu);
+  const Cost outside{overhead.load_forces.wall + overhead.gather.wall +
+                         overhead.observables.wall + overhead.check.wall,
+                     overhead.load_forces.cpu + overhead.gather.cpu + overhead.observables.cpu +
+                         overhead.check.cpu};
+  std::printf(
+      "per coupling step outside the LSM steps (min of %d, %zu interface nodes): load forces "
+      "%.3f ms wall, %.3f ms CPU; interface gather %.3f, %.3f; observables %.3f, %.3f; full "
+      "guard check / %d %.3f, %.3f; total %.3f ms wall, %.3f ms CPU\n",
+      o.repetitions, overhead.interface_nodes, 1e3 * overhead.load_forces.wall,
+      1e3 * overhead.load_forces.cpu, 1e3 * overhead.gather.wall, 1e3 * overhead.gather.cpu,
+      1e3 * overhead.observables.wall, 1e3 * overhead.observables.cpu,
+      SolidGuards::kDefaultCheckEvery, 1e3 * overhead.check.wall, 1e3 * overhead.check.cpu,
+      1e3 * outside.wall, 1e3 * outside.cpu);
   const double floor_cpu = std::max(limits.stream.cpu, limits.arithmetic.cpu);
   std::printf("solid LSM step: %.3f ms CPU; floor %.3f ms CPU; ratio %.2f\n", substep_cpu_ms,
               1e3 * floor_cpu, substep_cpu_ms / (1e3 * floor_cpu));

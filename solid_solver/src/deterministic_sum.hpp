@@ -47,4 +47,33 @@ double deterministic_sum(std::size_t n, const Term& term) {
       n, [&](std::size_t i, std::array<double, 1>& acc) { acc[0] += term(i); })[0];
 }
 
+/// Nodes per chunk of deterministic_sum_chunked (a stack buffer of doubles: L1-resident).
+inline constexpr std::size_t kSumChunk = 256;
+static_assert(kSumBlock % kSumChunk == 0, "a chunk never straddles two reduction blocks");
+
+/// The same sum as deterministic_sum (the same terms added in the same order, so bit for bit the
+/// same result), for terms that are cheaper to compute many at a time: fill(i0, len, out) writes
+/// the terms of nodes [i0, i0 + len) (len ≤ kSumChunk) into out[0, len), typically in one
+/// vectorised loop, and they are then added serially in index order.
+template <class Fill>
+double deterministic_sum_chunked(std::size_t n, const Fill& fill) {
+  const std::size_t blocks = (n + kSumBlock - 1) / kSumBlock;
+  std::vector<double> partial(blocks);
+#pragma omp parallel for schedule(static) if (n >= kMinParallelNodes)
+  for (std::size_t b = 0; b < blocks; ++b) {
+    alignas(64) double terms[kSumChunk];
+    double acc = 0.0;
+    const std::size_t end = (b + 1) * kSumBlock < n ? (b + 1) * kSumBlock : n;
+    for (std::size_t i0 = b * kSumBlock; i0 < end; i0 += kSumChunk) {
+      const std::size_t len = end - i0 < kSumChunk ? end - i0 : kSumChunk;
+      fill(i0, len, terms);
+      for (std::size_t l = 0; l < len; ++l) acc += terms[l];
+    }
+    partial[b] = acc;
+  }
+  double total = 0.0;
+  for (std::size_t b = 0; b < blocks; ++b) total += partial[b];
+  return total;
+}
+
 }  // namespace lbmlsm::solid::detail

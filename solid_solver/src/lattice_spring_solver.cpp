@@ -315,15 +315,26 @@ SolidObservables LatticeSpringSolver::observables(const Eigen::Vector3d& referen
   // of the shell does not register as breathing), relative to the reference radius about C.
   const Eigen::Vector3d c = obs.center_of_mass;
   const Eigen::Vector3d& C = reference_center;
+  // (Vectorised over chunks of nodes, summed in node order: the bits of the per-node sum; the
+  // lambda captures by value so that the pointers are not reloaded after each store.)
+  const double cx = c.x(), cy = c.y(), cz = c.z(), rx = C.x(), ry = C.y(), rz = C.z();
+  const double* px = positions_.x.data();
+  const double* py = positions_.y.data();
+  const double* pz = positions_.z.data();
+  const double* qx = X.x.data();
+  const double* qy = X.y.data();
+  const double* qz = X.z.data();
   obs.mean_radial_displacement =
-      inv_n * detail::deterministic_sum(n, [&](std::size_t i) {
-        const double r = std::sqrt((positions_.x[i] - c.x()) * (positions_.x[i] - c.x()) +
-                                   (positions_.y[i] - c.y()) * (positions_.y[i] - c.y()) +
-                                   (positions_.z[i] - c.z()) * (positions_.z[i] - c.z()));
-        const double r0 =
-            std::sqrt((X.x[i] - C.x()) * (X.x[i] - C.x()) + (X.y[i] - C.y()) * (X.y[i] - C.y()) +
-                      (X.z[i] - C.z()) * (X.z[i] - C.z()));
-        return r - r0;
+      inv_n * detail::deterministic_sum_chunked(n, [=](std::size_t i0, std::size_t len, double* t) {
+#pragma omp simd
+        for (std::size_t l = 0; l < len; ++l) {
+          const std::size_t i = i0 + l;
+          const double r = std::sqrt((px[i] - cx) * (px[i] - cx) + (py[i] - cy) * (py[i] - cy) +
+                                     (pz[i] - cz) * (pz[i] - cz));
+          const double r0 = std::sqrt((qx[i] - rx) * (qx[i] - rx) + (qy[i] - ry) * (qy[i] - ry) +
+                                      (qz[i] - rz) * (qz[i] - rz));
+          t[l] = r - r0;
+        }
       });
   obs.elastic_energy = network_.elastic_energy(positions_);
   obs.substeps = substeps_;

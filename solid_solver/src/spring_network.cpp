@@ -282,20 +282,62 @@ double SpringNetwork::elastic_energy(const NodeArrays& positions) const {
                                                     << positions.size() << " nodes, network has "
                                                     << node_count_);
   const double half_k = 0.5 * spring_constant_;
-  // Eq. (8), each spring once (even slots); blocked sum for thread-count independence.
-  return detail::deterministic_sum(node_count_, [&](std::size_t i) {
-    double e = 0.0;
-    for (int s = 0; s < kSlots; s += 2) {
-      const std::int32_t j = neighbour(i, s);
-      if (j == static_cast<std::int32_t>(i)) continue;
-      const double dx = positions.x[j] - positions.x[i];
-      const double dy = positions.y[j] - positions.y[i];
-      const double dz = positions.z[j] - positions.z[i];
-      const double stretch = std::sqrt(dx * dx + dy * dy + dz * dz) - kRestLength[s];
-      e += (half_constants_.empty() ? half_k : 0.5 * bond_constant(i, s)) * stretch * stretch;
+  const double* kh = half_constants_.empty() ? nullptr : half_constants_.data();
+  // Eq. (8), each spring once (even slots); blocked sum for thread-count independence. Node i's
+  // energy is the sum over its even slots, in slot order, of ½k_ij(|r_ij| − |r_ij⁰|)², and the
+  // nodes are summed in index order.
+  if (!sweepable_) {
+    return detail::deterministic_sum(node_count_, [&](std::size_t i) {
+      double e = 0.0;
+      for (int s = 0; s < kSlots; s += 2) {
+        const std::int32_t j = neighbour(i, s);
+        if (j == static_cast<std::int32_t>(i)) continue;
+        const double dx = positions.x[j] - positions.x[i];
+        const double dy = positions.y[j] - positions.y[i];
+        const double dz = positions.z[j] - positions.z[i];
+        const double stretch = std::sqrt(dx * dx + dy * dy + dz * dz) - kRestLength[s];
+        e += (kh == nullptr ? half_k : 0.5 * bond_constant(i, s)) * stretch * stretch;
+      }
+      return e;
+    });
+  }
+  // The same sums from the bond runs (contiguous vector loads at both ends; the gathers of the
+  // neighbour table are several times slower on this machine): each node's terms are added in
+  // slot order into its entry of node_energy_, then the entries are summed as above, so the
+  // result has the same bits as the per-node loop.
+  node_energy_.resize(node_count_);  // no-op (no allocation) once sized
+  double* __restrict e = node_energy_.data();
+  const double* __restrict px = positions.x.data();
+  const double* __restrict py = positions.y.data();
+  const double* __restrict pz = positions.z.data();
+  const auto planes = static_cast<Index>(plane_begin_.size() - 1);
+  const bool parallel = node_count_ >= SpringNetwork::kMinParallelNodes;
+#pragma omp parallel for schedule(static) if (parallel)
+  for (Index q = 0; q < planes; ++q) {
+    const std::size_t r_begin = run_begin_[2 * static_cast<std::size_t>(q)];
+    const std::size_t r_end = run_begin_[2 * static_cast<std::size_t>(q) + 2];
+    std::fill(e + plane_begin_[static_cast<std::size_t>(q)],
+              e + plane_begin_[static_cast<std::size_t>(q) + 1], 0.0);
+    for (int s = 0; s < kSlots; s += 2) {  // slot order; a plane's runs of one slot are adjacent
+      const double r0 = kRestLength[s];
+      for (std::size_t r = r_begin; r < r_end; ++r) {
+        const BondRun& b = runs_[r];
+        if (b.slot != s) continue;
+        const std::size_t i0 = static_cast<std::size_t>(b.i), j0 = static_cast<std::size_t>(b.j);
+        const auto len = static_cast<std::size_t>(b.length);
+#pragma omp simd
+        for (std::size_t l = 0; l < len; ++l) {
+          const double dx = px[j0 + l] - px[i0 + l];
+          const double dy = py[j0 + l] - py[i0 + l];
+          const double dz = pz[j0 + l] - pz[i0 + l];
+          const double stretch = std::sqrt(dx * dx + dy * dy + dz * dz) - r0;
+          const double half = kh != nullptr ? 0.5 * (kh[i0 + l] + kh[j0 + l]) : half_k;
+          e[i0 + l] += half * stretch * stretch;
+        }
+      }
     }
-    return e;
-  });
+  }
+  return detail::deterministic_sum(node_count_, [e](std::size_t i) { return e[i]; });
 }
 
 Eigen::Matrix3d SpringNetwork::node_stress(const NodeArrays& positions, std::size_t node) const {

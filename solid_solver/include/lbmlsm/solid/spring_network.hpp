@@ -230,6 +230,8 @@ class SpringNetwork {
   std::vector<std::size_t> run_begin_;
   std::vector<BondRun> runs_;
   std::size_t max_plane_nodes_ = 0;
+  /// Scratch of elastic_energy(): each node's energy (node_count() entries once used).
+  mutable std::vector<double> node_energy_;
 };
 
 }  // namespace lbmlsm::solid
