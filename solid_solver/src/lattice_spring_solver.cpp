@@ -19,8 +19,9 @@ using Index = std::int64_t;  // signed loop index for OpenMP
 // The wall is evaluated on planes whose lowest node is within this distance (Δx) above the
 // cutoff: a node moves far less than Δx per coupling step (|v| ≪ 1; advance() checks it).
 constexpr double kWallReach = 1.0;
-// Velocity Verlet's stability limit ω Δt < 2 and the target of the adaptive choice (as
-// choose_substeps()).
+// Velocity Verlet's stability limit ω Δt < 2 and the target of the wall-aware adaptive choice:
+// 1.5, below the kAutomaticOmegaDt = 1.8 of a scene without wall, because the wall's U'' is a
+// prediction of the deepest approach within the step (adaptive_wall_substeps()).
 constexpr double kVerletLimit = 2.0;
 constexpr double kTargetOmegaDt = 1.5;
 }  // namespace

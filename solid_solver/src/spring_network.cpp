@@ -433,6 +433,12 @@ double SpringNetwork::gershgorin_max_eigenvalue() const {
   return spring_constant_ * bound / node_mass_;
 }
 
+double SpringNetwork::lattice_max_eigenvalue() const {
+  double scale_max = 1.0;  // k_max / k
+  if (!scales_.empty()) scale_max = *std::max_element(scales_.begin(), scales_.end());
+  return 12.0 * spring_constant_ * scale_max / node_mass_;
+}
+
 double SpringNetwork::estimate_max_eigenvalue(int iterations) const {
   LBMLSM_CHECK(iterations >= 1,
                "max eigenvalue estimate: iterations = " << iterations << " must be at least 1");

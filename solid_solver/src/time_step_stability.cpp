@@ -10,7 +10,8 @@ namespace lbmlsm::solid {
 
 namespace {
 
-// Safety factor on the Lanczos estimate: the Ritz value approaches ω_max² from below.
+// Safety factor on the Lanczos estimate: the Ritz value approaches ω_max² from below (it
+// decides only where it is below the rigorous bound, i.e. for small networks).
 constexpr double kEstimateSafety = 1.02;
 // Velocity Verlet is stable for ω Δt < 2 (Eq. 11 applied to a harmonic mode).
 constexpr double kVerletLimit = 2.0;
@@ -55,10 +56,11 @@ StabilityReport check_stability(const SpringNetwork& network, int requested_subs
                                                                  << " must be positive and finite");
   StabilityReport report{};
   const double estimate = network.estimate_max_eigenvalue();
-  const double bound = network.gershgorin_max_eigenvalue();
+  const double bound =
+      std::min(network.gershgorin_max_eigenvalue(), network.lattice_max_eigenvalue());
   report.omega_max_estimate = std::sqrt(std::max(estimate, 0.0));
   report.omega_max_bound = std::sqrt(std::max(bound, 0.0));
-  // The Gershgorin bound is rigorous, so the safety factor never needs to exceed it.
+  // The bound is rigorous, so the safety factor never needs to exceed it.
   report.omega_max = std::min(kEstimateSafety * report.omega_max_estimate, report.omega_max_bound);
   report.stability_limit_dt = report.omega_max > 0.0 ? kVerletLimit / report.omega_max
                                                      : std::numeric_limits<double>::infinity();
@@ -73,14 +75,15 @@ StabilityReport check_stability(const SpringNetwork& network, int requested_subs
                    << network.young_modulus() << ", rho_s = " << network.density()
                    << " give k = 2E/5 = " << network.spring_constant()
                    << ", M = " << network.node_mass() << " and omega_max = " << report.omega_max
-                   << " (" << kEstimateSafety << " x Lanczos estimate " << report.omega_max_estimate
-                   << ", Gershgorin bound " << report.omega_max_bound << "); requested substeps = "
+                   << " (the smaller of " << kEstimateSafety << " x Lanczos estimate "
+                   << report.omega_max_estimate << " and the rigorous bound "
+                   << report.omega_max_bound << "); requested substeps = "
                    << requested_substeps << " gives LSM dt = " << coupling_time_step << "/"
                    << requested_substeps << " = " << report.lsm_time_step
                    << ", but velocity Verlet needs dt < 2/omega_max = " << report.stability_limit_dt
                    << ". Use substeps >= " << smallest_stable
                    << " (or substeps = 0 to choose automatically: " << suggested
-                   << " for omega_max*dt <= 1.5)");
+                   << " for omega_max*dt <= " << kAutomaticOmegaDt << ")");
   return report;
 }
 

@@ -67,7 +67,7 @@ class Launcher(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertIn("processes: coupler, solid_solver", r.stdout)
         self.assertIn("314712 nodes", r.stdout)  # R = 50, h = 10 shell
-        self.assertIn("4 LSM substeps", r.stdout)
+        self.assertIn("3 LSM substeps", r.stdout)  # omega_max dt <= 1.8, omega_max = sqrt(12k/M)
         self.assertIn("memory estimate", r.stdout)
 
     def test_typo_names_file_line_and_field(self):

@@ -16,8 +16,10 @@ through the real processes, R = 16, h = 4 (E = 67.5, rho_s = 11.25, strain 1e-3,
    (prediction - 1 point, prediction + 0.2 point), and the error must shrink at least 3-fold
    (measured 3.7 here, 3.7 - 4.7 at R = 20, h = 2 ... 10). A correction with the wrong
    T_bulk (say 15 or 17) moves e_c by ~3 points and fails.
-3. Same cost: the same nodes and springs, and the same LSM substep count (omega_max rises by
-   4.6 % at R = 20, h = 4, below the next substep threshold).
+3. The same nodes and springs; omega_max rises by a few per cent (4.6 % at R = 20, h = 4), and
+   each run takes the substeps of the automatic rule omega_max dt <= 1.8 (kAutomaticOmegaDt,
+   time_step_stability.hpp): the default 3 (omega_max <= sqrt(12k/M) = 5.37 rigorously), the
+   corrected 4 once its omega_max passes 5.4, so the correction can cost one substep.
 """
 import math
 import unittest
@@ -86,10 +88,14 @@ class SurfaceCorrection(unittest.TestCase):
     def test_same_nodes_springs_and_substeps(self):
         default = self.summary_of("NONE")["plan"]["solid_solver"]
         corrected = self.summary_of("MEMBRANE")["plan"]["solid_solver"]
-        for key in ("node_count", "bond_count", "substeps", "time_step"):
+        for key in ("node_count", "bond_count"):
             self.assertEqual(default[key], corrected[key], key)
-        # The scaled surface springs raise omega_max a little (the bound of the substep rule,
-        # omega_max dt <= 1.5, leaves room: 4 substeps up to omega_max = 6).
+        for plan in (default, corrected):
+            # The automatic rule: the smallest n with omega_max / n <= 1.8 (one LBM step).
+            self.assertEqual(plan["substeps"], math.ceil(plan["max_angular_frequency"] / 1.8))
+            self.assertAlmostEqual(plan["time_step"] * plan["substeps"], 1.0, places=14)
+        self.assertEqual(default["substeps"], 3)
+        # The scaled surface springs raise omega_max a little.
         ratio = corrected["max_angular_frequency"] / default["max_angular_frequency"]
         self.assertGreater(ratio, 1.0)
         self.assertLess(ratio, 1.1)

@@ -9,11 +9,14 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <vector>
 
 #include "lbmlsm/common/check.hpp"
+#include "lbmlsm/solid/lattice_spring_solver.hpp"
 #include "lbmlsm/solid/shell_lattice.hpp"
 #include "lbmlsm/solid/time_step_stability.hpp"
 #include "solid_test_support.hpp"
@@ -74,8 +77,8 @@ std::string failure(const SpringNetwork& net, int substeps, double dt = 1.0) {
 }
 
 // The paper's material, E = 67.5 and ρ_s = 11.25, with one LSM step per LBM step is unstable:
-// ω_max ≈ √(12k/M) = 5.37 > 2. Smallest stable count: ⌈ω_max/2⌉ = 3 (3 → ω_maxΔt ≈ 1.82 with
-// the 1.02 safety factor); the automatic choice, ω_maxΔt ≤ 1.5, gives 4.
+// ω_max ≈ √(12k/M) = 5.37 > 2. Smallest stable count: ⌈ω_max/2⌉ = 3; the automatic choice,
+// ω_maxΔt ≤ kAutomaticOmegaDt = 1.8 with ω_max ≤ √(12k/M) (rigorous), also gives 3.
 TEST(SolidStability, PaperMaterialRefusedAtOneAndTwoSubsteps) {
   const SpringNetwork net(spherical_shell_sites(12.0, 4.0), Eigen::Vector3d::Zero(), kE, kRho);
   for (int n : {1, 2}) {
@@ -100,12 +103,12 @@ TEST(SolidStability, PaperMaterialRefusedAtOneAndTwoSubsteps) {
       chosen.omega_max, chosen.omega_max_estimate, chosen.omega_max_bound,
       std::sqrt(12.0 * net.spring_constant() / net.node_mass()), chosen.stability_limit_dt,
       chosen.substeps);
-  EXPECT_EQ(chosen.substeps, 4);
+  EXPECT_EQ(chosen.substeps, 3);
   // Independent bracket of this shell's ω_max² (too large for a dense eigensolver): above the
   // Rayleigh quotient of the zone-boundary trial vector u_x = (−1)^x, evaluated here from the
   // bonds (test's own offsets, k = 2E/5, M = ρ_s), and below the infinite lattice's 12k/M. Any
-  // ω in 1.02 × [√RQ, √(12k/M)] gives ⌈ω/1.5⌉ = 4 substeps at Δt_coupling = 1, so 4 is fixed by
-  // the theory, not by the estimate; one substep fewer (3) would be ω_maxΔt = 1.8.
+  // ω in [√RQ, √(12k/M)] gives ⌈ω/1.8⌉ = 3 substeps at Δt_coupling = 1, so 3 is fixed by the
+  // theory, not by the estimate; one substep fewer (2) would be ω_maxΔt ≥ 2.5, unstable.
   const std::vector<Eigen::Vector3i> sites = spherical_shell_sites(12.0, 4.0);
   const auto index = test::site_index(sites);
   double energy2 = 0.0;  // Σ_bonds k (n·(u_j − u_i))², each bond seen from both ends
@@ -126,10 +129,15 @@ TEST(SolidStability, PaperMaterialRefusedAtOneAndTwoSubsteps) {
                 top);
   EXPECT_LE(rayleigh, chosen.omega_max_estimate * chosen.omega_max_estimate);
   EXPECT_LE(chosen.omega_max_estimate * chosen.omega_max_estimate, top * (1.0 + 1e-12));
-  EXPECT_EQ(static_cast<int>(std::ceil(1.02 * std::sqrt(rayleigh) / 1.5)), 4);
-  EXPECT_EQ(static_cast<int>(std::ceil(1.02 * std::sqrt(top) / 1.5)), 4);
-  EXPECT_LE(chosen.omega_max * chosen.lsm_time_step, 1.5);
-  EXPECT_NEAR(chosen.omega_max, 1.02 * chosen.omega_max_estimate, 1e-12);
+  EXPECT_EQ(static_cast<int>(std::ceil(std::sqrt(rayleigh) / kAutomaticOmegaDt)), 3);
+  EXPECT_EQ(static_cast<int>(std::ceil(std::sqrt(top) / kAutomaticOmegaDt)), 3);
+  EXPECT_GT(std::sqrt(rayleigh) * 0.5, 2.0);  // 2 substeps: unstable by the bracket alone
+  EXPECT_LE(chosen.omega_max * chosen.lsm_time_step, kAutomaticOmegaDt);
+  // ω_max is the smaller of 1.02 × Lanczos and the rigorous bound, here the lattice's √(12k/M)
+  // (1.02 × Lanczos is above it on this shell: the finite-size deficit is below 4 %).
+  EXPECT_DOUBLE_EQ(chosen.omega_max_bound, std::sqrt(top));
+  EXPECT_DOUBLE_EQ(chosen.omega_max,
+                   std::min(1.02 * chosen.omega_max_estimate, chosen.omega_max_bound));
   EXPECT_LE(chosen.omega_max, chosen.omega_max_bound);
   EXPECT_DOUBLE_EQ(chosen.stability_limit_dt, 2.0 / chosen.omega_max);
   EXPECT_THROW(check_stability(net, -1), lbmlsm::Error);
@@ -173,6 +181,8 @@ TEST(SolidStability, OmegaMaxMatchesDenseEigensolver) {
     EXPECT_LE(lambda, 12.0 * 0.4 * kE / kRho * (1.0 + 1e-12)) << s.name;  // ≤ infinite lattice
     EXPECT_NEAR(r.omega_max / std::sqrt(lambda), 1.02, 1e-12) << s.name;
     EXPECT_GE(net.gershgorin_max_eigenvalue(), lambda) << s.name;
+    EXPECT_GE(net.lattice_max_eigenvalue(), lambda) << s.name;
+    EXPECT_DOUBLE_EQ(net.lattice_max_eigenvalue(), 12.0 * 0.4 * kE / kRho) << s.name;
   }
 }
 
@@ -189,15 +199,100 @@ TEST(SolidStability, ExactBoundary) {
     }
   }
   // choose_substeps: smallest n with ω Δt / n ≤ target, including exact ties.
-  EXPECT_EQ(choose_substeps(5.3666, 1.0), 4);  // 5.3666/4 = 1.34
-  EXPECT_EQ(choose_substeps(6.0, 1.0), 4);     // 6/4 = 1.5 exactly: allowed
-  EXPECT_EQ(choose_substeps(6.0000001, 1.0), 5);
+  EXPECT_EQ(choose_substeps(5.3666, 1.0), 3);  // 5.3666/3 = 1.789 ≤ 1.8 (the default target)
+  EXPECT_EQ(choose_substeps(5.3666, 1.0, 1.5), 4);  // 5.3666/4 = 1.34
+  EXPECT_EQ(choose_substeps(6.0, 1.0, 1.5), 4);     // 6/4 = 1.5 exactly: allowed
+  EXPECT_EQ(choose_substeps(6.0000001, 1.0, 1.5), 5);
+  EXPECT_EQ(choose_substeps(5.41, 1.0), 4);  // 5.41/3 = 1.803 > 1.8
   EXPECT_EQ(choose_substeps(1.0, 1.0), 1);
   EXPECT_EQ(choose_substeps(0.0, 1.0), 1);
   EXPECT_EQ(choose_substeps(5.3666, 1.0, 1.0), 6);
   EXPECT_THROW(choose_substeps(1.0, 1.0, 2.0), lbmlsm::Error);
   EXPECT_THROW(choose_substeps(-1.0, 1.0), lbmlsm::Error);
   EXPECT_THROW(choose_substeps(1.0, 0.0), lbmlsm::Error);
+}
+
+// The Verlet limit itself, against theory: started in the network's highest normal mode (dense
+// eigensolver of the test's own dynamical matrix, 7x5x4 box) with a tiny amplitude a (linear
+// regime), velocity Verlet is x_{n+1} = (2 − (ωΔt)²) x_n − x_{n−1} for the mode's amplitude.
+//  - ωΔt = 2(1 − 1e-2): x_n = a cos(nφ), cos φ = 1 − (ωΔt)²/2 (x_1 = a cos φ from v_0 = 0),
+//    bounded by a for ever;
+//  - ωΔt = 2(1 + 1e-2): |x_n| grows like |μ|ⁿ, μ + 1/μ = 2 − (ωΔt)², |μ| = 1.3266 per step.
+// Tolerance 1e-4 (relative to a, and on ln|μ|): the geometric nonlinearity is of relative order
+// amplitude/Δx ≤ 1e-5 here, and the round-off of r_j − r_i (|r| ≈ 3) is 1e-16·3/a relative:
+// 3e-10 at a = 1e-6 (at a = 1e-9 it drifted the phase of 2000 steps by 4e-4, hence 1e-6 there).
+// The chosen automatic step (ω_max Δt ≤ 1.8, ω_max ≥ the true value) runs the same start
+// bounded too.
+TEST(SolidStability, VerletStableBelowTheLimitUnstableBeyond) {
+  const std::vector<Eigen::Vector3i> sites = test::box_sites(7, 5, 4);
+  const Eigen::MatrixXd D = test::dense_dynamical_matrix(sites, kE, kRho);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(D);
+  const Eigen::Index top = D.rows() - 1;  // eigenvalues in increasing order
+  const double lambda = eig.eigenvalues()(top);
+  const Eigen::VectorXd mode = eig.eigenvectors().col(top);  // unit norm
+  const double omega = std::sqrt(lambda);
+  const SpringNetwork net(sites, Eigen::Vector3d::Zero(), kE, kRho);
+  const NodeArrays& X = net.reference_positions();
+  // Mode amplitude after each of `steps` LSM steps of dt from x = X + a·mode, v = 0.
+  const auto amplitudes = [&](double a, double dt, int steps) {
+    LatticeSpringSolver solver(net, 1, dt);
+    NodeArrays x = X, v;
+    v.resize(X.size());
+    for (std::size_t i = 0; i < X.size(); ++i) {
+      x.x[i] += a * mode(3 * i), x.y[i] += a * mode(3 * i + 1), x.z[i] += a * mode(3 * i + 2);
+    }
+    solver.set_state(x, v);
+    std::vector<double> p;
+    for (int n = 0; n < steps; ++n) {
+      solver.advance();
+      const NodeArrays& r = solver.positions();
+      double proj = 0.0;
+      for (std::size_t i = 0; i < X.size(); ++i)
+        proj += (r.x[i] - X.x[i]) * mode(3 * i) + (r.y[i] - X.y[i]) * mode(3 * i + 1) +
+                (r.z[i] - X.z[i]) * mode(3 * i + 2);
+      p.push_back(proj);
+    }
+    return p;
+  };
+  {  // just below the limit: a cos(nφ)
+    const double dt = 2.0 / omega * (1.0 - 1e-2);
+    const double phi = std::acos(1.0 - 0.5 * lambda * dt * dt);
+    const double a = 1e-6;
+    const std::vector<double> p = amplitudes(a, dt, 2000);
+    double worst = 0.0, peak = 0.0;
+    for (std::size_t n = 0; n < p.size(); ++n) {
+      worst = std::max(worst, std::abs(p[n] / a - std::cos(static_cast<double>(n + 1) * phi)));
+      peak = std::max(peak, std::abs(p[n]) / a);
+    }
+    LBMLSM_REPORT("omega dt = %.4f (limit 2): 2000 steps, max |x_n/a| = %.8f, max |x_n/a - "
+                  "cos(n phi)| = %.2e", omega * dt, peak, worst);
+    EXPECT_LE(peak, 1.0 + 1e-4);
+    EXPECT_LE(worst, 1e-4);
+  }
+  {  // just beyond: growth |μ| per step
+    const double dt = 2.0 / omega * (1.0 + 1e-2);
+    const double c = lambda * dt * dt - 2.0;  // −μ − 1/μ
+    const double mu = 0.5 * (c + std::sqrt(c * c - 4.0));
+    const double a = 1e-9;  // grows to 4e-5 in 40 steps: still linear
+    const std::vector<double> p = amplitudes(a, dt, 40);
+    const double rate = std::log(std::abs(p[39] / p[19])) / 20.0;
+    LBMLSM_REPORT("omega dt = %.4f: amplitude x %.3g in 40 steps, growth per step %.6f, theory "
+                  "%.6f", omega * dt, std::abs(p[39]) / a, std::exp(rate), mu);
+    EXPECT_NEAR(rate, std::log(mu), 1e-4);
+    EXPECT_GT(std::abs(p[39]) / a, 1e4);
+  }
+  {  // the automatic choice for one LBM step
+    const StabilityReport r = check_stability(net, 0, 1.0);
+    EXPECT_GE(r.omega_max, omega);
+    EXPECT_LE(r.omega_max * r.lsm_time_step, kAutomaticOmegaDt);
+    const double a = 1e-6;
+    const std::vector<double> p = amplitudes(a, r.lsm_time_step, 2000);
+    double peak = 0.0;
+    for (const double x : p) peak = std::max(peak, std::abs(x) / a);
+    LBMLSM_REPORT("automatic: %d substeps, omega_true dt = %.4f, max |x_n/a| = %.8f", r.substeps,
+                  omega * r.lsm_time_step, peak);
+    EXPECT_LE(peak, 1.0 + 1e-4);
+  }
 }
 
 }  // namespace

@@ -174,6 +174,15 @@ class SpringNetwork {
   /// row sum is 16k/M, versus the true infinite-lattice maximum 12k/M.
   double gershgorin_max_eigenvalue() const;
 
+  /// Rigorous upper bound on the largest eigenvalue of D = K/M from the infinite lattice:
+  /// 12 k_max/M, k_max the largest spring constant (k, or k max_i s_i with stiffness scales).
+  /// Proof: uᵀKu = Σ_bonds k_ij (n_ij·(u_i − u_j))² ≤ k_max Σ_bonds (n_ij·(u_i − u_j))², and the
+  /// last sum is the quadratic form of the infinite {100}+{110} lattice (k = 1) for u extended
+  /// by zero, minus the non-negative terms of the bonds the network lacks; that form's largest
+  /// eigenvalue is 12 (the longitudinal mode at q = (π, 0, 0)). Tighter than Gershgorin (16k/M
+  /// for a full node) and, for a large network, within the finite-size deficit of the true value.
+  double lattice_max_eigenvalue() const;
+
   /// Estimate of the largest eigenvalue of D = K/M (ω_max²) by `iterations` Lanczos steps from a
   /// deterministic pseudo-random start vector (no reorthogonalisation: the extreme Ritz value is
   /// unaffected by the loss of orthogonality). The Ritz value never exceeds the true maximum,
