@@ -156,11 +156,13 @@ class BreathingVacuo(unittest.TestCase):
         energy = o["solid_energy"]
         # Velocity Verlet conserves a shadow energy: the energy sampled at whole steps fluctuates
         # (by up to ~(omega*dt)^2/4 of the energy in the fastest modes; the uniform initial strain
-        # puts a little energy there; 1.8 % measured at omega_max*dt = 1.35) but must not drift.
+        # puts a little energy there: 1.8 % measured at omega_max*dt = 1.35 with 4 substeps, 3.2 %
+        # at 1.77 with the 3 of the automatic rule omega_max*dt <= 1.8, the (omega*dt)^2 scaling;
+        # the bound 4 % leaves 25 % for that estimate) but must not drift.
         quarter = len(energy) // 4
         drift = (energy[-quarter:].mean() - energy[:quarter].mean()) / energy[0]
         self.assertLess(abs(drift), 1e-3)
-        self.assertLess(np.max(np.abs(energy - energy[0])) / energy[0], 0.03)
+        self.assertLess(np.max(np.abs(energy - energy[0])) / energy[0], 0.04)
         # A breathing mode moves no centre of mass.
         self.assertLess(np.max(np.abs(o["center_of_mass"])), 1e-9)
         self.assertLess(np.max(np.abs(o["mean_velocity"])), 1e-12)
