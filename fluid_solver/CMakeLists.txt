@@ -3,8 +3,10 @@
 add_library(lbmlsm_fluid
   src/collision.cpp
   src/fast_fluid_lattice.cpp
+  src/fast_fluid_moments.cpp
   src/fluid_guards.cpp
   src/fluid_lattice.cpp
+  src/fluid_moments.cpp
   src/grid.cpp
   src/node_type.cpp
   src/reference_fluid_lattice.cpp
@@ -16,6 +18,9 @@ target_include_directories(lbmlsm_fluid PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 target_link_libraries(lbmlsm_fluid PUBLIC lbmlsm::coupling Eigen3::Eigen OpenMP::OpenMP_CXX)
 # Eqs. (13)/(16) must compute bit-identical squared distances in both passes (no FMA contraction).
 set_source_files_properties(src/shell_coupling.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# The two implementations of FluidLattice::fluid_moments() must round |j|² alike (bit-identical).
+set_source_files_properties(src/fluid_moments.cpp src/fast_fluid_moments.cpp
+                            PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 # ---- fluid_solver executable ---------------------------------------------------------------
 # The process (app/): the only code where lbmlsm::fluid meets the protocol library.

@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <sstream>
 #include <vector>
 
@@ -179,43 +180,15 @@ void FluidModel::add_compute_parts(proto::StepTiming* timing) const {
   parts["eq16"] = seconds_eq16_;
 }
 
-proto::FluidObservables FluidModel::observables() const {
-  // Mass, momentum and kinetic energy in one pass over the fluid nodes. Partial sums over fixed
-  // blocks of lattice nodes, combined in block order: the blocks do not move with the thread
-  // count, so the result is bit-identical for any OMP_NUM_THREADS (a replay with another thread
-  // count must match; per-thread chunks made the last bits depend on it).
-  constexpr Index kBlock = 4096;
-  const Index size = lattice_->grid().size();
-  const auto& types = lattice_->node_types();
-  const Index blocks = (size + kBlock - 1) / kBlock;
-  std::vector<std::array<double, 5>> partial(static_cast<std::size_t>(blocks), {0, 0, 0, 0, 0});
-#pragma omp parallel for schedule(static)
-  for (Index b = 0; b < blocks; ++b) {
-    std::array<double, 5> sum{0, 0, 0, 0, 0};
-    double f[19];
-    const Index begin = b * kBlock, end = std::min(size, begin + kBlock);
-    for (Index node = begin; node < end; ++node) {
-      if (types[static_cast<std::size_t>(node)] != NodeType::FLUID) continue;
-      lattice_->get_distributions(node, f);
-      double rho = 0, jx = 0, jy = 0, jz = 0;
-      for (int i = 0; i < 19; ++i) {
-        rho += f[i];
-        jx += f[i] * D3Q19::e[i][0];
-        jy += f[i] * D3Q19::e[i][1];
-        jz += f[i] * D3Q19::e[i][2];
-      }
-      sum[0] += rho, sum[1] += jx, sum[2] += jy, sum[3] += jz;
-      sum[4] += 0.5 * (jx * jx + jy * jy + jz * jz) / rho;
-    }
-    partial[static_cast<std::size_t>(b)] = sum;
-  }
-  std::array<double, 5> total{0, 0, 0, 0, 0};
-  for (const auto& p : partial)
-    for (int k = 0; k < 5; ++k) total[k] += p[k];
+proto::FluidObservables FluidModel::observables(const FluidMoments& m) const {
+  // Mass, momentum and kinetic energy: one pass over the fluid nodes in fixed blocks of lattice
+  // nodes (FluidMoments), bit-identical for any OMP_NUM_THREADS. A non-finite node (which the
+  // guards stop at their next check) makes the sums NaN, as summing it would.
   proto::FluidObservables o;
-  o.set_fluid_mass(total[0]);
-  set_vec3(o.mutable_fluid_momentum(), {total[1], total[2], total[3]});
-  o.set_kinetic_energy(total[4]);
+  const bool finite = m.non_finite_node < 0;
+  o.set_fluid_mass(finite ? m.mass : NAN);
+  set_vec3(o.mutable_fluid_momentum(), finite ? m.momentum : Eigen::Vector3d(Eigen::Vector3d::Constant(NAN)));
+  o.set_kinetic_energy(finite ? m.kinetic_energy : NAN);
   o.set_fluid_nodes(lattice_->fluid_node_count());
   o.set_created_nodes(last_report_.created);
   o.set_destroyed_nodes(last_report_.destroyed);
@@ -403,13 +376,19 @@ int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_
             throw Error(guards.diagnose(s.step(), e.what()));  // names Mach, density, node
           }
           step = s.step();
-          const std::string warning = guards.after_step(step, model.last_report(), step == setup.scenario().steps());
+          // One reading of the moments for the guards and the observables when both want it.
+          const bool last = step == setup.scenario().steps();
+          std::optional<FluidMoments> moments;
+          if (s.want_observables() || guards.check_due(step, last))
+            moments = model.lattice().fluid_moments();
+          const std::string warning = guards.after_step(step, model.last_report(), last,
+                                                        moments ? &*moments : nullptr);
           if (!warning.empty()) std::fprintf(stderr, "fluid_solver: %s\n", warning.c_str());
           CouplingMessage reply;
           proto::FluidForces* out = reply.envelope.mutable_fluid_forces();
           out->set_step(step);
           reply.arrays.emplace_back(forces.data(), forces.size());
-          if (s.want_observables()) *out->mutable_observables() = model.observables();
+          if (s.want_observables()) *out->mutable_observables() = model.observables(*moments);
           if (!s.checkpoint_file().empty())
             model.write_checkpoint(step, s.checkpoint_file(), positions.data(), velocities.data(),
                                    forces.data());

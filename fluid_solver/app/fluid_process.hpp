@@ -42,7 +42,10 @@ class FluidModel {
   /// "lattice" (stream, bounce-back, collide), "eq16" (force spreading).
   void add_compute_parts(proto::StepTiming* timing) const;
 
-  proto::FluidObservables observables() const;
+  /// The observables of the current state, from `moments` = lattice().fluid_moments() of it (read
+  /// once per step and shared with the guards).
+  proto::FluidObservables observables(const FluidMoments& moments) const;
+  proto::FluidObservables observables() const { return observables(lattice_->fluid_moments()); }
   /// One snapshot for ParaView: density, velocity and node type on the whole lattice.
   void write_fields(std::int64_t step, FieldSeriesFile& file) const;
   proto::SolverPlan plan() const;

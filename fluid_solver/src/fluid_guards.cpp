@@ -13,17 +13,6 @@ namespace lbmlsm::fluid {
 
 namespace {
 
-/// Per block of nodes: mass, Σ|ρ| (round-off scale), max |u|², min ρ and where; the first
-/// non-finite node.
-struct BlockReading {
-  double mass = 0.0, scale = 0.0;
-  double max_u2 = -1.0;
-  Index max_u2_node = -1;
-  double min_density = std::numeric_limits<double>::infinity();
-  Index min_density_node = -1;
-  Index non_finite_node = -1;
-};
-
 std::string number(double v) {
   std::ostringstream s;
   s.precision(6);
@@ -61,13 +50,18 @@ void FluidGuards::reset(std::int64_t step) {
   check(step);
 }
 
-std::string FluidGuards::after_step(std::int64_t step, const CouplingStepReport& report, bool full) {
+bool FluidGuards::check_due(std::int64_t step, bool full) const {
+  const int every = warned_ ? std::min(check_every_, kCheckEveryAfterWarning) : check_every_;
+  return full || step % every == 0;
+}
+
+std::string FluidGuards::after_step(std::int64_t step, const CouplingStepReport& report, bool full,
+                                    const FluidMoments* moments) {
   // CouplingStepReport: M(after step) − M(before prepare_step) = created − destroyed + bounce-back.
   balance_ += report.created_total.mass - report.destroyed_total.mass + report.bounce_back_mass;
   ++steps_since_check_;
-  const int every = warned_ ? std::min(check_every_, kCheckEveryAfterWarning) : check_every_;
-  if (!full && step % every != 0) return "";
-  return check(step);
+  if (!check_due(step, full)) return "";
+  return check(step, true, moments);
 }
 
 std::string FluidGuards::diagnose(std::int64_t step, const std::string& error) {
@@ -79,49 +73,11 @@ std::string FluidGuards::diagnose(std::int64_t step, const std::string& error) {
   return error;
 }
 
-std::string FluidGuards::check(std::int64_t step, bool mass_balance) {
-  constexpr Index kBlock = 4096;
-  const Index size = lattice_.grid().size();
-  const auto& types = lattice_.node_types();
-  const Index blocks = (size + kBlock - 1) / kBlock;
-  std::vector<BlockReading> partial(static_cast<std::size_t>(blocks));
-#pragma omp parallel for schedule(static)
-  for (Index b = 0; b < blocks; ++b) {
-    BlockReading r;
-    double f[19];
-    const Index begin = b * kBlock, end = std::min(size, begin + kBlock);
-    for (Index node = begin; node < end; ++node) {
-      if (types[static_cast<std::size_t>(node)] != NodeType::FLUID) continue;
-      lattice_.get_distributions(node, f);
-      double rho = 0, jx = 0, jy = 0, jz = 0;
-      for (int i = 0; i < 19; ++i) {
-        rho += f[i];
-        jx += f[i] * D3Q19::e[i][0];
-        jy += f[i] * D3Q19::e[i][1];
-        jz += f[i] * D3Q19::e[i][2];
-      }
-      const double j2 = jx * jx + jy * jy + jz * jz;
-      if (!std::isfinite(rho) || !std::isfinite(j2)) {
-        if (r.non_finite_node < 0) r.non_finite_node = node;
-        continue;
-      }
-      r.mass += rho;
-      r.scale += std::abs(rho);
-      if (rho < r.min_density) r.min_density = rho, r.min_density_node = node;
-      const double u2 = rho > 0 ? j2 / (rho * rho) : 0.0;
-      if (u2 > r.max_u2) r.max_u2 = u2, r.max_u2_node = node;
-    }
-    partial[static_cast<std::size_t>(b)] = r;
-  }
-  // Combined in block order (strict comparisons keep the lowest node on ties).
-  BlockReading all;
-  for (const auto& r : partial) {
-    all.mass += r.mass;
-    all.scale += r.scale;
-    if (r.max_u2 > all.max_u2) all.max_u2 = r.max_u2, all.max_u2_node = r.max_u2_node;
-    if (r.min_density < all.min_density) all.min_density = r.min_density, all.min_density_node = r.min_density_node;
-    if (all.non_finite_node < 0) all.non_finite_node = r.non_finite_node;
-  }
+std::string FluidGuards::check(std::int64_t step, bool mass_balance, const FluidMoments* moments) {
+  // One pass over the fluid nodes (or the caller's reading of this state), in fixed blocks.
+  constexpr Index kBlock = FluidMoments::kBlock;
+  const Index blocks = (lattice_.grid().size() + kBlock - 1) / kBlock;
+  const FluidMoments all = moments != nullptr ? *moments : lattice_.fluid_moments();
   reading_.step = step;
   reading_.mass = all.mass;
   reading_.min_density = all.min_density;
@@ -163,7 +119,7 @@ std::string FluidGuards::check(std::int64_t step, bool mass_balance) {
   if (std::isfinite(reference_mass_)) {
     reading_.expected_mass = reference_mass_ + balance_;
     const double sums = 2.0 * static_cast<double>(kBlock + blocks);
-    reading_.mass_tolerance = std::numeric_limits<double>::epsilon() * all.scale *
+    reading_.mass_tolerance = std::numeric_limits<double>::epsilon() * all.abs_mass *
                               (sums + 64.0 * static_cast<double>(steps_since_check_));
     const double drift = all.mass - reading_.expected_mass;
     if (!(std::abs(drift) <= reading_.mass_tolerance)) {

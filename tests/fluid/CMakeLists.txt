@@ -4,6 +4,7 @@ lbmlsm_add_gtest(fluid_tests
     test_boundary_force.cpp
     test_collision.cpp
     test_fluid_guards.cpp
+    test_fluid_moments.cpp
     test_couette.cpp
     test_kernels.cpp
     test_moving_capsule.cpp

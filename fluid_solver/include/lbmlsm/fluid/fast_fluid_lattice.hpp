@@ -47,6 +47,9 @@ class FastFluidLattice final : public FluidLattice {
   const char* kernel_name() const override { return "fast"; }
   void get_distributions(Index node, double* f) const override;
   void set_distributions(Index node, const double* f) override;
+  /// One pass over the fluid segments in either AA layout (fast_fluid_moments.cpp), OpenMP
+  /// over the fixed blocks of FluidMoments: equal to reference_fluid_moments() bit for bit.
+  FluidMoments fluid_moments() const override;
 
   /// Lattices with at most this many fluid nodes step on one thread: small lattices would
   /// otherwise spend their time in OpenMP barriers (and stall on a shared, busy machine).

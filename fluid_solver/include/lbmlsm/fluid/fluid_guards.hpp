@@ -30,11 +30,12 @@ struct FluidGuardReading {
 ///  - mass: M must equal M_ref + Σ(created − destroyed + bounce-back) mass of the steps since the
 ///    last check (the exact balance of CouplingStepReport) to a round-off bound.
 ///
-/// Cost: one read of every fluid node's 19 distributions (about half the memory traffic of a
-/// lattice step), so the pass runs only every `check_every` steps and on the steps whose
-/// observables are wanted; the mass balance is accumulated every step (O(1)). The default
-/// interval keeps the guards below 1 % of the fluid's time (docs/stability.md gives the
-/// measurement). Reductions use fixed node blocks: bit-identical for any thread count.
+/// Cost: one read of every fluid node's 19 distributions (FluidLattice::fluid_moments(), about half
+/// the memory traffic of a lattice step), so the pass runs only every `check_every` steps; on
+/// the steps whose observables are wanted the process reads the moments once for both. The mass
+/// balance is accumulated every step (O(1)). The default interval keeps the guards below 1 % of
+/// the fluid's time (docs/stability.md gives the measurement). Reductions use fixed node blocks
+/// (FluidMoments): bit-identical for any thread count.
 class FluidGuards {
  public:
   /// Full passes at least this often (coupling steps).
@@ -52,11 +53,17 @@ class FluidGuards {
   void reset(std::int64_t step);
 
   /// After the lattice step of coupling step `step`, with the report of its prepare_step().
-  /// Runs the full check when `full` is true or step is a multiple of check_every.
+  /// Runs the full check when check_due(step, full). `moments`, if given, must be
+  /// lattice.fluid_moments() of the current state (read once and shared with the observables); else
+  /// the check reads them itself.
   /// Returns a one-time warning (Mach past the warning limit), else "".
   /// @throws lbmlsm::Error naming the quantity, the node and its position, the step and the
   ///         scene parameter to change when a guard fails.
-  std::string after_step(std::int64_t step, const CouplingStepReport& report, bool full);
+  std::string after_step(std::int64_t step, const CouplingStepReport& report, bool full,
+                         const FluidMoments* moments = nullptr);
+  /// Whether after_step(step, ·, full) runs the full check: `full` is true or step is a
+  /// multiple of check_every (of kCheckEveryAfterWarning once warned).
+  bool check_due(std::int64_t step, bool full) const;
 
   /// When a fluid step failed with `error` (e.g. a created node with a negative density): the
   /// guards' reading of the state at that step (non-finite, negative density, Mach; no mass
@@ -67,8 +74,10 @@ class FluidGuards {
   int check_every() const { return check_every_; }
 
  private:
-  /// The full pass; throws on failure; returns a warning or "".
-  std::string check(std::int64_t step, bool mass_balance = true);
+  /// The full check (of `moments`, or of lattice_.fluid_moments() when null); throws on failure;
+  /// returns a warning or "".
+  std::string check(std::int64_t step, bool mass_balance = true,
+                    const FluidMoments* moments = nullptr);
   std::string where(Index node) const;
 
   const FluidLattice& lattice_;

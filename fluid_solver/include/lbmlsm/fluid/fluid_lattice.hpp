@@ -10,6 +10,7 @@
 
 #include "lbmlsm/fluid/boundary_link.hpp"
 #include "lbmlsm/fluid/d3q19.hpp"
+#include "lbmlsm/fluid/fluid_moments.hpp"
 #include "lbmlsm/fluid/grid.hpp"
 #include "lbmlsm/fluid/node_type.hpp"
 #include "lbmlsm/fluid/relaxation.hpp"
@@ -138,6 +139,13 @@ class FluidLattice {
   double total_mass() const;
   /// Σ j over FLUID nodes.
   Eigen::Vector3d total_momentum() const;
+  /// Mass, momentum, kinetic energy and the guards' extremes over the FLUID nodes in one pass
+  /// (the summation order FluidMoments documents: bit-identical for any thread count and equal
+  /// to reference_fluid_moments()). The default is reference_fluid_moments(); kernels override it.
+  virtual FluidMoments fluid_moments() const;
+  /// The plain pass (the oracle of the kernels' fluid_moments()): every node of the box in index
+  /// order, get_distributions() on each FLUID node. Serial.
+  FluidMoments reference_fluid_moments() const;
 
   /// Advances one time step (Eq. 1 with Eq. 12 at the links), then time() += 1.
   /// @throws lbmlsm::Error if the geometry is not up to date.

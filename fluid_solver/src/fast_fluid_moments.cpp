@@ -1,0 +1,121 @@
+// FastFluidLattice::fluid_moments(): ρ, j (Eq. 2), kinetic energy and the guards' extremes over the
+// FLUID nodes in one pass over the kernel's fluid segments, in either AA layout, with the
+// summation order of FluidMoments (so it equals reference_fluid_moments() bit for bit, for any
+// thread count). Compiled with -ffp-contract=off (CMakeLists.txt), like fluid_moments.cpp.
+#include <omp.h>
+
+#include <algorithm>
+#include <array>
+#include <vector>
+
+#include "lbmlsm/fluid/fast_fluid_lattice.hpp"
+
+namespace lbmlsm::fluid {
+
+namespace {
+
+constexpr int Q = D3Q19::Q;
+constexpr Index kBlock = FluidMoments::kBlock;
+/// Nodes per chunk: the vectorised moments of a chunk go to the stack (7 × 8 × kChunk bytes,
+/// inside L1), then the serial, order-fixed sums read them.
+constexpr Index kChunk = 128;
+
+/// Adds nodes [begin, end) of one piece of a segment to `block`, where f_i(node) = p[i][node].
+/// Two phases per chunk: Eq. (2) and the per-node quantities vectorised over the nodes (each
+/// node's arithmetic is exactly that of reference_fluid_moments(): sums in order of i, starting from
+/// 0), then the node-order sums of FluidMoments::add_node, which are a serial chain by
+/// definition of the order.
+void add_piece(const double* const* p, Index begin, Index end, FluidMoments& block) {
+  const double* f0 = p[0];
+  const double* f1 = p[1];
+  const double* f2 = p[2];
+  const double* f3 = p[3];
+  const double* f4 = p[4];
+  const double* f5 = p[5];
+  const double* f6 = p[6];
+  const double* f7 = p[7];
+  const double* f8 = p[8];
+  const double* f9 = p[9];
+  const double* f10 = p[10];
+  const double* f11 = p[11];
+  const double* f12 = p[12];
+  const double* f13 = p[13];
+  const double* f14 = p[14];
+  const double* f15 = p[15];
+  const double* f16 = p[16];
+  const double* f17 = p[17];
+  const double* f18 = p[18];
+  alignas(64) double rho[kChunk], jx[kChunk], jy[kChunk], jz[kChunk], j2[kChunk], ke[kChunk],
+      u2[kChunk];
+  for (Index c = begin; c < end; c += kChunk) {
+    const Index count = std::min(kChunk, end - c);
+#pragma omp simd
+    for (Index k = 0; k < count; ++k) {
+      const Index n = c + k;
+      // ρ: f_0 … f_18 in order. j: the f_i with e_ia = ±1 in order of i (d3q19.hpp):
+      // x: 1 2 7 8 9 10 11 12 13 14; y: 3 4 7 8 9 10 15 16 17 18; z: 5 6 11 12 13 14 15 16 17 18.
+      const double r = 0.0 + f0[n] + f1[n] + f2[n] + f3[n] + f4[n] + f5[n] + f6[n] + f7[n] +
+                       f8[n] + f9[n] + f10[n] + f11[n] + f12[n] + f13[n] + f14[n] + f15[n] +
+                       f16[n] + f17[n] + f18[n];
+      const double x = 0.0 + f1[n] - f2[n] + f7[n] - f8[n] + f9[n] - f10[n] + f11[n] - f12[n] +
+                       f13[n] - f14[n];
+      const double y = 0.0 + f3[n] - f4[n] + f7[n] - f8[n] - f9[n] + f10[n] + f15[n] - f16[n] +
+                       f17[n] - f18[n];
+      const double z = 0.0 + f5[n] - f6[n] + f11[n] - f12[n] - f13[n] + f14[n] + f15[n] -
+                       f16[n] - f17[n] + f18[n];
+      const double s = x * x + y * y + z * z;
+      rho[k] = r;
+      jx[k] = x;
+      jy[k] = y;
+      jz[k] = z;
+      j2[k] = s;
+      ke[k] = 0.5 * s / r;
+      u2[k] = r > 0 ? s / (r * r) : 0.0;
+    }
+    for (Index k = 0; k < count; ++k)
+      block.add_node(c + k, rho[k], jx[k], jy[k], jz[k], j2[k], ke[k], u2[k]);
+  }
+}
+
+}  // namespace
+
+FluidMoments FastFluidLattice::fluid_moments() const {
+  // Where f_i of the nodes of a segment live, as a base pointer indexed by the node: slot i of
+  // the node itself (natural layout), or slot opposite(i) of r − e_i = r + e_opposite(i)
+  // (swapped layout), the segment's constant offset.
+  const Index size = grid_.size();
+  const Index blocks = (size + kBlock - 1) / kBlock;
+  std::vector<FluidMoments> partial(static_cast<std::size_t>(blocks));
+  const double* data = data_.get();
+  const std::vector<Segment>& segments = segments_;
+  const std::size_t stride = stride_;
+  const bool swapped = swapped_;
+#pragma omp parallel for schedule(dynamic, 4) if (fluid_node_count() > parallel_threshold)
+  for (Index b = 0; b < blocks; ++b) {
+    const Index block_begin = b * kBlock, block_end = std::min(size, block_begin + kBlock);
+    // Segments are ordered by node index (row, then x) and disjoint: the first one that
+    // reaches into the block.
+    auto s = std::partition_point(segments.begin(), segments.end(),
+                                  [&](const Segment& seg) { return seg.end <= block_begin; });
+    FluidMoments block;
+    std::array<const double*, Q> p{};
+    for (; s != segments.end() && s->begin < block_end; ++s) {
+      for (int i = 0; i < Q; ++i) {
+        const auto ui = static_cast<std::size_t>(i);
+        if (!swapped) {
+          p[ui] = data + ui * stride;
+        } else {
+          const auto k = static_cast<std::size_t>(D3Q19::opposite[ui]);
+          p[ui] = data + k * stride + s->offset[k];
+        }
+      }
+      add_piece(p.data(), std::max(s->begin, block_begin), std::min(s->end, block_end), block);
+    }
+    partial[static_cast<std::size_t>(b)] = block;
+  }
+  FluidMoments all;
+  for (const FluidMoments& block : partial) all.add_block(block);
+  return all;
+}
+
+}  // namespace lbmlsm::fluid
