@@ -2,3 +2,7 @@
 # same run (see bench_fluid.cpp --help).
 add_executable(bench_fluid bench_fluid.cpp)
 target_link_libraries(bench_fluid PRIVATE lbmlsm::fluid)
+# bench_moments: one reading of the fluid's moments (observables, guards) at paper scale, against
+# the per-node pass it replaced (see bench_moments.cpp --help).
+add_executable(bench_moments bench_moments.cpp)
+target_link_libraries(bench_moments PRIVATE lbmlsm::fluid)

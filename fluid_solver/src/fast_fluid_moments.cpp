@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
+#include <limits>
 #include <vector>
 
 #include "lbmlsm/fluid/fast_fluid_lattice.hpp"
@@ -19,12 +21,23 @@ constexpr Index kBlock = FluidMoments::kBlock;
 /// Nodes per chunk: the vectorised moments of a chunk go to the stack (7 × 8 × kChunk bytes,
 /// inside L1), then the serial, order-fixed sums read them.
 constexpr Index kChunk = 128;
+#ifndef LBMLSM_MOMENTS_PREFETCH
+#define LBMLSM_MOMENTS_PREFETCH 1
+#endif
+/// Software prefetch of the 19 streams kPrefetchAhead nodes (doubles) ahead into L2, as the
+/// lattice kernel does (fast_fluid_lattice.cpp): the hardware prefetchers do not keep 19
+/// streams per core in flight. Prefetches never fault: running past a row or the array is
+/// harmless.
+constexpr Index kPrefetchAhead = 384;
 
 /// Adds nodes [begin, end) of one piece of a segment to `block`, where f_i(node) = p[i][node].
-/// Two phases per chunk: Eq. (2) and the per-node quantities vectorised over the nodes (each
-/// node's arithmetic is exactly that of reference_fluid_moments(): sums in order of i, starting from
-/// 0), then the node-order sums of FluidMoments::add_node, which are a serial chain by
-/// definition of the order.
+/// Per chunk of nodes: Eq. (2) and the per-node quantities, vectorised over the nodes (each
+/// node's arithmetic is exactly that of FluidMoments::add_node and reference_fluid_moments():
+/// sums in order of i, starting from 0), with the chunk's min ρ, max |u|² and count of
+/// non-finite nodes (min and max are exact in any order); then the sums in node order, a
+/// serial chain by definition of the order. The extremes' nodes are looked up only when the
+/// chunk improves on the block; a chunk with a non-finite node (the run is about to stop) takes
+/// the node-by-node path.
 void add_piece(const double* const* p, Index begin, Index end, FluidMoments& block) {
   const double* f0 = p[0];
   const double* f1 = p[1];
@@ -49,7 +62,14 @@ void add_piece(const double* const* p, Index begin, Index end, FluidMoments& blo
       u2[kChunk];
   for (Index c = begin; c < end; c += kChunk) {
     const Index count = std::min(kChunk, end - c);
-#pragma omp simd
+#if LBMLSM_MOMENTS_PREFETCH
+    for (int i = 0; i < Q; ++i)
+      for (Index q = c + kPrefetchAhead; q < c + count + kPrefetchAhead; q += 8)
+        __builtin_prefetch(p[i] + q, 0, 1);
+#endif
+    double chunk_min = std::numeric_limits<double>::infinity(), chunk_max = -1.0;
+    int bad = 0;
+#pragma omp simd reduction(min : chunk_min) reduction(max : chunk_max) reduction(+ : bad)
     for (Index k = 0; k < count; ++k) {
       const Index n = c + k;
       // ρ: f_0 … f_18 in order. j: the f_i with e_ia = ±1 in order of i (d3q19.hpp):
@@ -64,16 +84,54 @@ void add_piece(const double* const* p, Index begin, Index end, FluidMoments& blo
       const double z = 0.0 + f5[n] - f6[n] + f11[n] - f12[n] - f13[n] + f14[n] + f15[n] -
                        f16[n] - f17[n] + f18[n];
       const double s = x * x + y * y + z * z;
+      const double v2 = r > 0 ? s / (r * r) : 0.0;
       rho[k] = r;
       jx[k] = x;
       jy[k] = y;
       jz[k] = z;
       j2[k] = s;
       ke[k] = 0.5 * s / r;
-      u2[k] = r > 0 ? s / (r * r) : 0.0;
+      u2[k] = v2;
+      // A NaN |u|² (ρ² underflowing) would compare differently in a reduction than in the
+      // node-order test: counted as bad too.
+      bad += (std::isfinite(r) && std::isfinite(s) && v2 == v2) ? 0 : 1;
+      chunk_min = std::min(chunk_min, r);
+      chunk_max = std::max(chunk_max, v2);
     }
-    for (Index k = 0; k < count; ++k)
-      block.add_node(c + k, rho[k], jx[k], jy[k], jz[k], j2[k], ke[k], u2[k]);
+    if (bad != 0) {  // node by node, exactly as FluidMoments::add_node
+      for (Index k = 0; k < count; ++k)
+        block.add_node(c + k, rho[k], jx[k], jy[k], jz[k], j2[k], ke[k], u2[k]);
+      continue;
+    }
+    double mass = block.mass, mx = block.momentum.x(), my = block.momentum.y(),
+           mz = block.momentum.z(), energy = block.kinetic_energy, abs_mass = block.abs_mass;
+    for (Index k = 0; k < count; ++k) {
+      mass += rho[k];
+      mx += jx[k];
+      my += jy[k];
+      mz += jz[k];
+      energy += ke[k];
+      abs_mass += std::abs(rho[k]);
+    }
+    block.fluid_nodes += count;
+    block.mass = mass;
+    block.momentum = Eigen::Vector3d(mx, my, mz);
+    block.kinetic_energy = energy;
+    block.abs_mass = abs_mass;
+    // The first node holding the chunk's extreme, if it beats the block's so far (strict, as
+    // in add_node: ties keep the lower node).
+    if (chunk_min < block.min_density) {
+      Index k = 0;
+      while (!(rho[k] == chunk_min)) ++k;
+      block.min_density = rho[k];
+      block.min_density_node = c + k;
+    }
+    if (chunk_max > block.max_u2) {
+      Index k = 0;
+      while (!(u2[k] == chunk_max)) ++k;
+      block.max_u2 = u2[k];
+      block.max_u2_node = c + k;
+    }
   }
 }
 
