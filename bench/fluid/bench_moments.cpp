@@ -154,5 +154,16 @@ int main(int argc, char** argv) {
     std::printf("%-9s %-34s %10.3f %10.3f\n", name, "fluid_moments (segments)", 1e3 * fast.wall, 1e3 * fast.cpu);
     lattice.step();
   }
+  // The other per-step passes of the observables, for scale: the mean link radius (a serial sum
+  // over the boundary links, FluidModel::observables()).
+  const auto& links = lattice.boundary_links();
+  const Eigen::Vector3d centre(c, c, c);
+  const Timing radius = median_time(repetitions, [&] {
+    double sum = 0;
+    for (const auto& link : links) sum += (link.midpoint - centre).norm();
+    sink = sink + sum;
+  });
+  std::printf("%-9s %-34s %10.3f %10.3f   (%zu links)\n", "-", "mean link radius (serial)",
+              1e3 * radius.wall, 1e3 * radius.cpu, links.size());
   return 0;
 }

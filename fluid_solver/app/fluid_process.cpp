@@ -135,11 +135,33 @@ Eigen::Vector3d FluidModel::centroid(const double* positions) const {
   return sum / static_cast<double>(node_ids_.size());
 }
 
-void FluidModel::track_center(const double* positions) {
+bool FluidModel::centroid_inside_box(const double* positions, Eigen::Vector3d& c) const {
+  // centroid() (the same sums in the same order) and check_inside_box()'s test (every
+  // coordinate within [low + 1, high − 1]; NaN fails it) in one pass over the positions.
+  const Grid& grid = lattice_->grid();
+  const Eigen::Vector3d low = grid.origin();
+  const Eigen::Vector3d high = low + Eigen::Vector3d(grid.nx() - 1, grid.ny() - 1, grid.nz() - 1);
+  const double lx = low.x() + 1, ly = low.y() + 1, lz = low.z() + 1;
+  const double hx = high.x() - 1, hy = high.y() - 1, hz = high.z() - 1;
+  double sx = 0, sy = 0, sz = 0;
+  bool inside = true;
+  const std::size_t n = node_ids_.size();
+  for (std::size_t k = 0; k < n; ++k) {
+    const double x = positions[3 * k], y = positions[3 * k + 1], z = positions[3 * k + 2];
+    sx += x, sy += y, sz += z;
+    inside &= (x >= lx) & (x <= hx) & (y >= ly) & (y <= hy) & (z >= lz) & (z <= hz);
+  }
+  c = Eigen::Vector3d(sx, sy, sz) / static_cast<double>(n);
+  return inside;
+}
+
+void FluidModel::track_center(const double* positions) { track_center(centroid(positions)); }
+
+void FluidModel::track_center(const Eigen::Vector3d& centroid) {
   // The lattice node nearest the start centre, shifted by whole nodes with the capsule (the
   // interface nodes' centroid): a translating capsule's centre stays a fluid node. Exactly the
   // start node while the centroid has moved less than half a node (breathing, rigid shells).
-  const Eigen::Vector3d shift = centroid(positions) - initial_centroid_;
+  const Eigen::Vector3d shift = centroid - initial_centroid_;
   current_center_ = center_ + shift;
   auto c = lattice_->grid().coordinates(start_center_node_);
   const auto& n = lattice_->grid().dimensions();
@@ -156,8 +178,13 @@ void FluidModel::track_center(const double* positions) {
 void FluidModel::step(const double* positions, const double* velocities, double* forces) {
   ++steps_done_;
   // The box must hold the capsule (docs/scenarios.md): stop before the fluid reaches a face.
-  check_inside_box(lattice_->grid(), positions, node_ids_, steps_done_, scenario_.fluid().has_box());
-  track_center(positions);
+  // One pass for the test and the centroid; check_inside_box() names the node when it fails.
+  Eigen::Vector3d c;
+  if (!centroid_inside_box(positions, c)) {
+    check_inside_box(lattice_->grid(), positions, node_ids_, steps_done_, scenario_.fluid().has_box());
+    LBMLSM_CHECK(false, "internal error: check_inside_box() found no node outside the box");
+  }
+  track_center(c);
   last_report_ = coupling_->prepare_step(positions, velocities);
   Stopwatch part;
   lattice_->step();

@@ -75,8 +75,12 @@ class FluidModel {
   Eigen::Vector3d last_force_ = Eigen::Vector3d::Zero();
   /// Mean interface position (index order).
   Eigen::Vector3d centroid(const double* positions) const;
+  /// centroid() into `c`, and whether every position lies inside the box with check_inside_box()'s
+  /// margin, in one pass.
+  bool centroid_inside_box(const double* positions, Eigen::Vector3d& c) const;
   /// center_node_ follows the capsule by whole nodes (−1 once outside the box).
   void track_center(const double* positions);
+  void track_center(const Eigen::Vector3d& centroid);
 
   std::vector<std::int64_t> node_ids_;  ///< LSM node ids of the interface nodes (messages)
   Eigen::Vector3d initial_centroid_ = Eigen::Vector3d::Zero();

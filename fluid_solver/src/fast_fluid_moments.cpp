@@ -21,14 +21,13 @@ constexpr Index kBlock = FluidMoments::kBlock;
 /// Nodes per chunk: the vectorised moments of a chunk go to the stack (7 × 8 × kChunk bytes,
 /// inside L1), then the serial, order-fixed sums read them.
 constexpr Index kChunk = 128;
-#ifndef LBMLSM_MOMENTS_PREFETCH
-#define LBMLSM_MOMENTS_PREFETCH 1
-#endif
-/// Software prefetch of the 19 streams kPrefetchAhead nodes (doubles) ahead into L2, as the
-/// lattice kernel does (fast_fluid_lattice.cpp): the hardware prefetchers do not keep 19
-/// streams per core in flight. Prefetches never fault: running past a row or the array is
-/// harmless.
-constexpr Index kPrefetchAhead = 384;
+/// Nodes per vector (AVX-512: 8 doubles); kChunk is a multiple of it.
+constexpr Index kLanes = 8;
+static_assert(kChunk % kLanes == 0);
+// No software prefetch (unlike the lattice kernel): measured on the loaded development
+// machine (2 threads, paper-scale sphere, bench_moments, alternating), prefetching the 19
+// streams 384 nodes ahead made no difference outside the noise, and it costs ~20 % when the
+// state is in the caches.
 
 /// Adds nodes [begin, end) of one piece of a segment to `block`, where f_i(node) = p[i][node].
 /// Per chunk of nodes: Eq. (2) and the per-node quantities, vectorised over the nodes (each
@@ -62,41 +61,43 @@ void add_piece(const double* const* p, Index begin, Index end, FluidMoments& blo
       u2[kChunk];
   for (Index c = begin; c < end; c += kChunk) {
     const Index count = std::min(kChunk, end - c);
-#if LBMLSM_MOMENTS_PREFETCH
-    for (int i = 0; i < Q; ++i)
-      for (Index q = c + kPrefetchAhead; q < c + count + kPrefetchAhead; q += 8)
-        __builtin_prefetch(p[i] + q, 0, 1);
-#endif
+    // Whole vectors of kLanes nodes, the last one running past the piece: those lanes read
+    // other nodes' slots (inside the allocation: rows are padded) and are masked out of the
+    // reductions and never summed, so no scalar remainder loop is needed.
+    const Index padded = (count + kLanes - 1) / kLanes * kLanes;
     double chunk_min = std::numeric_limits<double>::infinity(), chunk_max = -1.0;
     int bad = 0;
+    for (Index v = 0; v < padded; v += kLanes) {
 #pragma omp simd reduction(min : chunk_min) reduction(max : chunk_max) reduction(+ : bad)
-    for (Index k = 0; k < count; ++k) {
-      const Index n = c + k;
-      // ρ: f_0 … f_18 in order. j: the f_i with e_ia = ±1 in order of i (d3q19.hpp):
-      // x: 1 2 7 8 9 10 11 12 13 14; y: 3 4 7 8 9 10 15 16 17 18; z: 5 6 11 12 13 14 15 16 17 18.
-      const double r = 0.0 + f0[n] + f1[n] + f2[n] + f3[n] + f4[n] + f5[n] + f6[n] + f7[n] +
-                       f8[n] + f9[n] + f10[n] + f11[n] + f12[n] + f13[n] + f14[n] + f15[n] +
-                       f16[n] + f17[n] + f18[n];
-      const double x = 0.0 + f1[n] - f2[n] + f7[n] - f8[n] + f9[n] - f10[n] + f11[n] - f12[n] +
-                       f13[n] - f14[n];
-      const double y = 0.0 + f3[n] - f4[n] + f7[n] - f8[n] - f9[n] + f10[n] + f15[n] - f16[n] +
-                       f17[n] - f18[n];
-      const double z = 0.0 + f5[n] - f6[n] + f11[n] - f12[n] - f13[n] + f14[n] + f15[n] -
-                       f16[n] - f17[n] + f18[n];
-      const double s = x * x + y * y + z * z;
-      const double v2 = r > 0 ? s / (r * r) : 0.0;
-      rho[k] = r;
-      jx[k] = x;
-      jy[k] = y;
-      jz[k] = z;
-      j2[k] = s;
-      ke[k] = 0.5 * s / r;
-      u2[k] = v2;
-      // A NaN |u|² (ρ² underflowing) would compare differently in a reduction than in the
-      // node-order test: counted as bad too.
-      bad += (std::isfinite(r) && std::isfinite(s) && v2 == v2) ? 0 : 1;
-      chunk_min = std::min(chunk_min, r);
-      chunk_max = std::max(chunk_max, v2);
+      for (Index l = 0; l < kLanes; ++l) {
+        const Index k = v + l, n = c + k;
+        // ρ: f_0 … f_18 in order. j: the f_i with e_ia = ±1 in order of i (d3q19.hpp):
+        // x: 1 2 7 8 9 10 11 12 13 14; y: 3 4 7 8 9 10 15 16 17 18; z: 5 6 11 12 13 14 15 16 17 18.
+        const double r = 0.0 + f0[n] + f1[n] + f2[n] + f3[n] + f4[n] + f5[n] + f6[n] + f7[n] +
+                         f8[n] + f9[n] + f10[n] + f11[n] + f12[n] + f13[n] + f14[n] + f15[n] +
+                         f16[n] + f17[n] + f18[n];
+        const double x = 0.0 + f1[n] - f2[n] + f7[n] - f8[n] + f9[n] - f10[n] + f11[n] -
+                         f12[n] + f13[n] - f14[n];
+        const double y = 0.0 + f3[n] - f4[n] + f7[n] - f8[n] - f9[n] + f10[n] + f15[n] -
+                         f16[n] + f17[n] - f18[n];
+        const double z = 0.0 + f5[n] - f6[n] + f11[n] - f12[n] - f13[n] + f14[n] + f15[n] -
+                         f16[n] - f17[n] + f18[n];
+        const double s = x * x + y * y + z * z;
+        const double v2 = r > 0 ? s / (r * r) : 0.0;
+        rho[k] = r;
+        jx[k] = x;
+        jy[k] = y;
+        jz[k] = z;
+        j2[k] = s;
+        ke[k] = 0.5 * s / r;
+        u2[k] = v2;
+        // A NaN |u|² (ρ² underflowing) would compare differently in a reduction than in the
+        // node-order test: counted as bad too.
+        const bool in = k < count;
+        bad += (in && !(std::isfinite(r) && std::isfinite(s) && v2 == v2)) ? 1 : 0;
+        chunk_min = std::min(chunk_min, in ? r : std::numeric_limits<double>::infinity());
+        chunk_max = std::max(chunk_max, in ? v2 : -1.0);
+      }
     }
     if (bad != 0) {  // node by node, exactly as FluidMoments::add_node
       for (Index k = 0; k < count; ++k)
