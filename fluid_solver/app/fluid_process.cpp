@@ -227,8 +227,24 @@ proto::FluidObservables FluidModel::observables(const FluidMoments& m) const {
                            ? lattice_->density(center_node_)
                            : NAN);
   const auto& links = lattice_->boundary_links();
+  // Σ |midpoint − C| in fixed blocks of links, OpenMP over the blocks, the block sums added in
+  // block order: bit-identical for any thread count (one serial sum cost ~0.4 ms at paper
+  // scale, 145 k links).
+  constexpr std::int64_t kLinkBlock = 4096;
+  const auto link_count = static_cast<std::int64_t>(links.size());
+  const std::int64_t link_blocks = (link_count + kLinkBlock - 1) / kLinkBlock;
+  std::vector<double> partial(static_cast<std::size_t>(link_blocks), 0.0);
+  const Eigen::Vector3d centre = current_center_;
+#pragma omp parallel for schedule(static) if (link_blocks > 4)
+  for (std::int64_t b = 0; b < link_blocks; ++b) {
+    double sum = 0;
+    const std::int64_t end = std::min(link_count, (b + 1) * kLinkBlock);
+    for (std::int64_t l = b * kLinkBlock; l < end; ++l)
+      sum += (links[static_cast<std::size_t>(l)].midpoint - centre).norm();
+    partial[static_cast<std::size_t>(b)] = sum;
+  }
   double radius = 0;
-  for (const auto& link : links) radius += (link.midpoint - current_center_).norm();
+  for (const double p : partial) radius += p;
   o.set_boundary_links(static_cast<std::int64_t>(links.size()));
   o.set_mean_link_radius(links.empty() ? 0.0 : radius / static_cast<double>(links.size()));
   set_vec3(o.mutable_force_on_solid(), last_force_);
