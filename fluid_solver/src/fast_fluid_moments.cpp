@@ -73,15 +73,27 @@ void add_piece(const double* const* p, Index begin, Index end, FluidMoments& blo
         const Index k = v + l, n = c + k;
         // ρ: f_0 … f_18 in order. j: the f_i with e_ia = ±1 in order of i (d3q19.hpp):
         // x: 1 2 7 8 9 10 11 12 13 14; y: 3 4 7 8 9 10 15 16 17 18; z: 5 6 11 12 13 14 15 16 17 18.
-        const double r = 0.0 + f0[n] + f1[n] + f2[n] + f3[n] + f4[n] + f5[n] + f6[n] + f7[n] +
-                         f8[n] + f9[n] + f10[n] + f11[n] + f12[n] + f13[n] + f14[n] + f15[n] +
-                         f16[n] + f17[n] + f18[n];
-        const double x = 0.0 + f1[n] - f2[n] + f7[n] - f8[n] + f9[n] - f10[n] + f11[n] -
-                         f12[n] + f13[n] - f14[n];
-        const double y = 0.0 + f3[n] - f4[n] + f7[n] - f8[n] - f9[n] + f10[n] + f15[n] -
-                         f16[n] + f17[n] - f18[n];
-        const double z = 0.0 + f5[n] - f6[n] + f11[n] - f12[n] - f13[n] + f14[n] + f15[n] -
-                         f16[n] - f17[n] + f18[n];
+        // Written in order of i, each f_i used at once by the sums it enters (each sum keeps
+        // its order; the loaded f_i need not stay live, which spilled them to the stack).
+        double r = 0.0 + f0[n], x = 0.0, y = 0.0, z = 0.0, f;
+        f = f1[n], r += f, x += f;
+        f = f2[n], r += f, x -= f;
+        f = f3[n], r += f, y += f;
+        f = f4[n], r += f, y -= f;
+        f = f5[n], r += f, z += f;
+        f = f6[n], r += f, z -= f;
+        f = f7[n], r += f, x += f, y += f;
+        f = f8[n], r += f, x -= f, y -= f;
+        f = f9[n], r += f, x += f, y -= f;
+        f = f10[n], r += f, x -= f, y += f;
+        f = f11[n], r += f, x += f, z += f;
+        f = f12[n], r += f, x -= f, z -= f;
+        f = f13[n], r += f, x += f, z -= f;
+        f = f14[n], r += f, x -= f, z += f;
+        f = f15[n], r += f, y += f, z += f;
+        f = f16[n], r += f, y -= f, z -= f;
+        f = f17[n], r += f, y += f, z -= f;
+        f = f18[n], r += f, y -= f, z += f;
         const double s = x * x + y * y + z * z;
         const double v2 = r > 0 ? s / (r * r) : 0.0;
         rho[k] = r;
