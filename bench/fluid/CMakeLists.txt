@@ -6,3 +6,8 @@ target_link_libraries(bench_fluid PRIVATE lbmlsm::fluid)
 # the per-node pass it replaced (see bench_moments.cpp --help).
 add_executable(bench_moments bench_moments.cpp)
 target_link_libraries(bench_moments PRIVATE lbmlsm::fluid)
+
+# bench_mapping: Eqs. (13) and (16) of ShellCoupling, each MappingPath timed alternately in one
+# process on the paper-scale shell (see bench_mapping.cpp --help).
+add_executable(bench_mapping bench_mapping.cpp)
+target_link_libraries(bench_mapping PRIVATE lbmlsm::fluid)

@@ -198,8 +198,12 @@ void CoSimulation::handshake(Peer& peer, double timeout_seconds) {
   // the others keep the repeated fields, and Channel converts at the edge.
   const bool raw = peer.has_capability("raw_arrays");
   welcome.mutable_welcome()->set_raw_arrays(raw);
+  // Shared-memory arrays on top, on one host (docs/protocol.md, "Shared-memory arrays").
+  const bool shared = !options_.no_shared_arrays && offer_shared_arrays(h, peer.channel->endpoint());
+  welcome.mutable_welcome()->set_shared_arrays(shared);
   peer.channel->send(welcome);
   peer.channel->set_raw_arrays(raw);
+  peer.channel->set_shared_arrays(shared);
 }
 
 void CoSimulation::setup_participants() {
@@ -508,7 +512,11 @@ JsonObject CoSimulation::summary(const std::string& status, const std::string& e
     if (peer->channel) {
       const auto& st = peer->channel->statistics();
       t.set("bytes_to_peer", static_cast<long long>(st.bytes_sent))
-          .set("bytes_from_peer", static_cast<long long>(st.bytes_received));
+          .set("bytes_from_peer", static_cast<long long>(st.bytes_received))
+          // How the step arrays travelled (docs/protocol.md): shared memory, raw frames, fields.
+          .set("arrays", peer->channel->shared_arrays() ? "shared"
+                         : peer->channel->raw_arrays()  ? "raw_frames"
+                                                        : "repeated_fields");
     }
     t.set("implementation", peer->implementation);
     t.set_bool("said_goodbye", peer->said_goodbye);
