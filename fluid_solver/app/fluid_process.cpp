@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <sstream>
 #include <vector>
 
@@ -137,11 +138,33 @@ Eigen::Vector3d FluidModel::centroid(const double* positions) const {
   return sum / static_cast<double>(node_ids_.size());
 }
 
-void FluidModel::track_center(const double* positions) {
+bool FluidModel::centroid_inside_box(const double* positions, Eigen::Vector3d& c) const {
+  // centroid() (the same sums in the same order) and check_inside_box()'s test (every
+  // coordinate within [low + 1, high − 1]; NaN fails it) in one pass over the positions.
+  const Grid& grid = lattice_->grid();
+  const Eigen::Vector3d low = grid.origin();
+  const Eigen::Vector3d high = low + Eigen::Vector3d(grid.nx() - 1, grid.ny() - 1, grid.nz() - 1);
+  const double lx = low.x() + 1, ly = low.y() + 1, lz = low.z() + 1;
+  const double hx = high.x() - 1, hy = high.y() - 1, hz = high.z() - 1;
+  double sx = 0, sy = 0, sz = 0;
+  bool inside = true;
+  const std::size_t n = node_ids_.size();
+  for (std::size_t k = 0; k < n; ++k) {
+    const double x = positions[3 * k], y = positions[3 * k + 1], z = positions[3 * k + 2];
+    sx += x, sy += y, sz += z;
+    inside &= (x >= lx) & (x <= hx) & (y >= ly) & (y <= hy) & (z >= lz) & (z <= hz);
+  }
+  c = Eigen::Vector3d(sx, sy, sz) / static_cast<double>(n);
+  return inside;
+}
+
+void FluidModel::track_center(const double* positions) { track_center(centroid(positions)); }
+
+void FluidModel::track_center(const Eigen::Vector3d& centroid) {
   // The lattice node nearest the start centre, shifted by whole nodes with the capsule (the
   // interface nodes' centroid): a translating capsule's centre stays a fluid node. Exactly the
   // start node while the centroid has moved less than half a node (breathing, rigid shells).
-  const Eigen::Vector3d shift = centroid(positions) - initial_centroid_;
+  const Eigen::Vector3d shift = centroid - initial_centroid_;
   current_center_ = center_ + shift;
   auto c = lattice_->grid().coordinates(start_center_node_);
   const auto& n = lattice_->grid().dimensions();
@@ -158,8 +181,13 @@ void FluidModel::track_center(const double* positions) {
 void FluidModel::step(const double* positions, const double* velocities, double* forces) {
   ++steps_done_;
   // The box must hold the capsule (docs/scenarios.md): stop before the fluid reaches a face.
-  check_inside_box(lattice_->grid(), positions, node_ids_, steps_done_, scenario_.fluid().has_box());
-  track_center(positions);
+  // One pass for the test and the centroid; check_inside_box() names the node when it fails.
+  Eigen::Vector3d c;
+  if (!centroid_inside_box(positions, c)) {
+    check_inside_box(lattice_->grid(), positions, node_ids_, steps_done_, scenario_.fluid().has_box());
+    LBMLSM_CHECK(false, "internal error: check_inside_box() found no node outside the box");
+  }
+  track_center(c);
   last_report_ = coupling_->prepare_step(positions, velocities);
   Stopwatch part;
   lattice_->step();
@@ -182,43 +210,15 @@ void FluidModel::add_compute_parts(proto::StepTiming* timing) const {
   parts["eq16"] = seconds_eq16_;
 }
 
-proto::FluidObservables FluidModel::observables() const {
-  // Mass, momentum and kinetic energy in one pass over the fluid nodes. Partial sums over fixed
-  // blocks of lattice nodes, combined in block order: the blocks do not move with the thread
-  // count, so the result is bit-identical for any OMP_NUM_THREADS (a replay with another thread
-  // count must match; per-thread chunks made the last bits depend on it).
-  constexpr Index kBlock = 4096;
-  const Index size = lattice_->grid().size();
-  const auto& types = lattice_->node_types();
-  const Index blocks = (size + kBlock - 1) / kBlock;
-  std::vector<std::array<double, 5>> partial(static_cast<std::size_t>(blocks), {0, 0, 0, 0, 0});
-#pragma omp parallel for schedule(static)
-  for (Index b = 0; b < blocks; ++b) {
-    std::array<double, 5> sum{0, 0, 0, 0, 0};
-    double f[19];
-    const Index begin = b * kBlock, end = std::min(size, begin + kBlock);
-    for (Index node = begin; node < end; ++node) {
-      if (types[static_cast<std::size_t>(node)] != NodeType::FLUID) continue;
-      lattice_->get_distributions(node, f);
-      double rho = 0, jx = 0, jy = 0, jz = 0;
-      for (int i = 0; i < 19; ++i) {
-        rho += f[i];
-        jx += f[i] * D3Q19::e[i][0];
-        jy += f[i] * D3Q19::e[i][1];
-        jz += f[i] * D3Q19::e[i][2];
-      }
-      sum[0] += rho, sum[1] += jx, sum[2] += jy, sum[3] += jz;
-      sum[4] += 0.5 * (jx * jx + jy * jy + jz * jz) / rho;
-    }
-    partial[static_cast<std::size_t>(b)] = sum;
-  }
-  std::array<double, 5> total{0, 0, 0, 0, 0};
-  for (const auto& p : partial)
-    for (int k = 0; k < 5; ++k) total[k] += p[k];
+proto::FluidObservables FluidModel::observables(const FluidMoments& m) const {
+  // Mass, momentum and kinetic energy: one pass over the fluid nodes in fixed blocks of lattice
+  // nodes (FluidMoments), bit-identical for any OMP_NUM_THREADS. A non-finite node (which the
+  // guards stop at their next check) makes the sums NaN, as summing it would.
   proto::FluidObservables o;
-  o.set_fluid_mass(total[0]);
-  set_vec3(o.mutable_fluid_momentum(), {total[1], total[2], total[3]});
-  o.set_kinetic_energy(total[4]);
+  const bool finite = m.non_finite_node < 0;
+  o.set_fluid_mass(finite ? m.mass : NAN);
+  set_vec3(o.mutable_fluid_momentum(), finite ? m.momentum : Eigen::Vector3d(Eigen::Vector3d::Constant(NAN)));
+  o.set_kinetic_energy(finite ? m.kinetic_energy : NAN);
   o.set_fluid_nodes(lattice_->fluid_node_count());
   o.set_created_nodes(last_report_.created);
   o.set_destroyed_nodes(last_report_.destroyed);
@@ -230,8 +230,24 @@ proto::FluidObservables FluidModel::observables() const {
                            ? lattice_->density(center_node_)
                            : NAN);
   const auto& links = lattice_->boundary_links();
+  // Σ |midpoint − C| in fixed blocks of links, OpenMP over the blocks, the block sums added in
+  // block order: bit-identical for any thread count (one serial sum cost ~0.4 ms at paper
+  // scale, 145 k links).
+  constexpr std::int64_t kLinkBlock = 4096;
+  const auto link_count = static_cast<std::int64_t>(links.size());
+  const std::int64_t link_blocks = (link_count + kLinkBlock - 1) / kLinkBlock;
+  std::vector<double> partial(static_cast<std::size_t>(link_blocks), 0.0);
+  const Eigen::Vector3d centre = current_center_;
+#pragma omp parallel for schedule(static) if (link_blocks > 4)
+  for (std::int64_t b = 0; b < link_blocks; ++b) {
+    double sum = 0;
+    const std::int64_t end = std::min(link_count, (b + 1) * kLinkBlock);
+    for (std::int64_t l = b * kLinkBlock; l < end; ++l)
+      sum += (links[static_cast<std::size_t>(l)].midpoint - centre).norm();
+    partial[static_cast<std::size_t>(b)] = sum;
+  }
   double radius = 0;
-  for (const auto& link : links) radius += (link.midpoint - current_center_).norm();
+  for (const double p : partial) radius += p;
   o.set_boundary_links(static_cast<std::int64_t>(links.size()));
   o.set_mean_link_radius(links.empty() ? 0.0 : radius / static_cast<double>(links.size()));
   set_vec3(o.mutable_force_on_solid(), last_force_);
@@ -429,7 +445,13 @@ int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_
             throw Error(guards.diagnose(s.step(), e.what()));  // names Mach, density, node
           }
           step = s.step();
-          const std::string warning = guards.after_step(step, model.last_report(), step == setup.scenario().steps());
+          // One reading of the moments for the guards and the observables when both want it.
+          const bool last = step == setup.scenario().steps();
+          std::optional<FluidMoments> moments;
+          if (s.want_observables() || guards.check_due(step, last))
+            moments = model.lattice().fluid_moments();
+          const std::string warning = guards.after_step(step, model.last_report(), last,
+                                                        moments ? &*moments : nullptr);
           if (!warning.empty()) std::fprintf(stderr, "fluid_solver: %s\n", warning.c_str());
           CouplingMessage reply;
           proto::FluidForces* out = reply.envelope.mutable_fluid_forces();
@@ -437,7 +459,7 @@ int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_
           // Into the channel's frame (its shared segment over ipc: no copy to send).
           reply.arrays.push_back(link.channel().new_array(forces.size()));
           std::copy(forces.begin(), forces.end(), reply.arrays.back().data());
-          if (s.want_observables()) *out->mutable_observables() = model.observables();
+          if (s.want_observables()) *out->mutable_observables() = model.observables(*moments);
           if (!s.checkpoint_file().empty())
             model.write_checkpoint(step, s.checkpoint_file(), positions.data(), velocities.data(),
                                    forces.data());
