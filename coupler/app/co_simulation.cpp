@@ -221,7 +221,7 @@ void CoSimulation::setup_participants() {
       setup.mutable_setup()->set_restart_step(restart_step_);
     }
     solid_->channel->send(setup);
-    solid_->ready = solid_->receive(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).envelope.ready();
+    solid_->ready = solid_->receive(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * kSetupTimeoutFactor)).envelope.ready();
     if (trace_) trace_->record_setup(proto::ROLE_SOLID, solid_->implementation, setup.setup(), solid_->ready);
     const auto& interface = solid_->ready.interface();
     // All three arrays and the mass before the interface is forwarded: the fluid reads 3n
@@ -241,7 +241,7 @@ void CoSimulation::setup_participants() {
       setup.mutable_setup()->set_restart_step(restart_step_);
     }
     fluid_->channel->send(setup);
-    fluid_->ready = fluid_->receive(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).envelope.ready();
+    fluid_->ready = fluid_->receive(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * kSetupTimeoutFactor)).envelope.ready();
     if (trace_) trace_->record_setup(proto::ROLE_FLUID, fluid_->implementation, setup.setup(), fluid_->ready);
     const std::size_t n3 = 3 * static_cast<std::size_t>(solid_->ready.interface().node_ids_size());
     if (restart_step_ > 0) {

@@ -154,7 +154,7 @@ int Replay::run() {
     }
     channel->send(setup);
     const proto::Ready ready =
-        channel->expect(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * 10)).envelope.ready();
+        channel->expect(proto::Envelope::kReady, seconds_to_ms(options_.connect_timeout_seconds * kSetupTimeoutFactor)).envelope.ready();
     const proto::Ready recorded_ready = trace_.ready(solid);
     // A trace recorded from step A of an uninterrupted run holds the Ready of step 0; the
     // restored participant reports the state of step A − 1, so only the interface is compared.

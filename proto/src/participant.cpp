@@ -184,7 +184,9 @@ int run_participant(const std::string& name, proto::Role role, const CouplerAddr
     link = std::make_unique<Participant>(role, coupler, name + " " LBMLSM_VERSION, capabilities);
     const auto timeout = std::chrono::milliseconds(static_cast<long>(1000 * connect_timeout_seconds));
     link->handshake(timeout);
-    const std::optional<proto::Setup> setup = link->receive_setup(timeout);
+    // The fluid's Setup follows the solid's whole set-up (kSetupTimeoutFactor).
+    const std::optional<proto::Setup> setup = link->receive_setup(
+        std::chrono::milliseconds(static_cast<long>(1000 * connect_timeout_seconds * (kSetupTimeoutFactor + 1))));
     if (!setup) return kExitSuccess;  // shut down before set-up; Goodbye has been sent
     return body(*link, *setup, steps_done);
   } catch (const PeerGone& e) {

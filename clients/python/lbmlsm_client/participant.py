@@ -384,6 +384,9 @@ def _on_terminate(_signal, _frame):
     raise _Interrupted()
 
 
+SETUP_TIMEOUT_FACTOR = 10.0
+
+
 def run_participant(solver, endpoint, connect_timeout, participant_class=None, curve_keys=None):
     """The life of a participant process; returns its exit code (see the module docstring).
     The connection is a `participant_class` (default: the solver's `participant_class`
@@ -398,7 +401,9 @@ def run_participant(solver, endpoint, connect_timeout, participant_class=None, c
         link = participant_class(solver.role, endpoint, f"{solver.name} {solver.version}",
                                  solver.capabilities, curve_keys=curve_keys)
         link.handshake(connect_timeout)
-        setup = link.receive_setup(connect_timeout)
+        # The fluid's Setup follows the solid's whole set-up: the coupler allows each set-up
+        # SETUP_TIMEOUT_FACTOR connect timeouts (kSetupTimeoutFactor in channel.hpp).
+        setup = link.receive_setup(connect_timeout * (SETUP_TIMEOUT_FACTOR + 1))
         if setup is None:
             return ExitCode.SUCCESS
         if setup.restart_file:  # only sent when capabilities list "checkpoint"

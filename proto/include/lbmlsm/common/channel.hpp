@@ -29,6 +29,14 @@
 
 namespace lbmlsm {
 
+/// How long a set-up may take, in multiples of the connect timeout (`--connect-timeout`). The
+/// coupler waits this long for each participant's Ready; a participant waits this long plus one
+/// connect timeout for its Setup, because the fluid's Setup is sent only after the solid's
+/// set-up (at paper scale on a loaded machine the solid's network and Lanczos estimate took
+/// 85-106 s, beyond the 60 s default). A peer that dies meanwhile is noticed at once through the
+/// ZMTP heartbeats (PeerGone), so the long budget never hangs a run on a dead process.
+constexpr double kSetupTimeoutFactor = 10.0;
+
 /// The peer process disconnected (crashed, was killed, or stopped answering heartbeats).
 class PeerGone : public Error {
  public:
