@@ -6,3 +6,6 @@ target_link_libraries(bench_solid PRIVATE lbmlsm::solid OpenMP::OpenMP_CXX)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(bench_solid PRIVATE -fno-math-errno)
 endif()
+# bench_solid_runs: the cost of the shell's short bond runs (shell vs full box, per spring).
+add_executable(bench_solid_runs bench_solid_runs.cpp)
+target_link_libraries(bench_solid_runs PRIVATE lbmlsm::solid OpenMP::OpenMP_CXX)
