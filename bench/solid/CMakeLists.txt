@@ -9,3 +9,9 @@ endif()
 # bench_solid_runs: the cost of the shell's short bond runs (shell vs full box, per spring).
 add_executable(bench_solid_runs bench_solid_runs.cpp)
 target_link_libraries(bench_solid_runs PRIVATE lbmlsm::solid OpenMP::OpenMP_CXX)
+# bench_solid_node_centric: a prototype gather-free node-centric force kernel vs the sweep.
+add_executable(bench_solid_node_centric bench_solid_node_centric.cpp)
+target_link_libraries(bench_solid_node_centric PRIVATE lbmlsm::solid OpenMP::OpenMP_CXX)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(bench_solid_node_centric PRIVATE -fno-math-errno)
+endif()
