@@ -12,23 +12,16 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
-#include <cstdlib>
 
 #include "fuzz_frames.hpp"
-#include "lbmlsm/common/channel.hpp"
+#include "lbmlsm/common/channel.hpp"  // body_name
 #include "lbmlsm/common/wire_checks.hpp"
 
 namespace {
 
-void require(bool ok) {
-  if (!ok) std::abort();
-}
-
-bool all_finite(const lbmlsm::ArrayFrame& values) {
-  for (double v : values)
-    if (!std::isfinite(v)) return false;
-  return true;
-}
+using lbmlsm::fuzz::all_finite;
+using lbmlsm::fuzz::decode_frames;
+using lbmlsm::fuzz::require;
 
 lbmlsm::proto::InterfaceNodes four_nodes() {
   lbmlsm::proto::InterfaceNodes in;
@@ -51,18 +44,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const bool fluid = (data[0] & 1) != 0;
   const bool want_observables = (data[0] & 2) != 0;
   const bool follow_step = (data[0] & 4) != 0;
-  std::vector<zmq::message_t> frames = lbmlsm::fuzz::split_frames(data + 1, size - 1);
-  zmq::message_t header = std::move(frames.front());
-  frames.erase(frames.begin());
   lbmlsm::CouplingMessage message;
-  try {
-    std::int64_t received = 0;
-    message = lbmlsm::decode_coupling_message(header, std::move(frames), "fuzz_participant", received);
-  } catch (const lbmlsm::Error&) {
-    return 0;
-  }
+  if (!decode_frames(data + 1, size - 1, "fuzz_participant", message)) return 0;
   const lbmlsm::proto::Envelope& reply = message.envelope;
-  require(message.arrays.size() == lbmlsm::array_field_names(reply.body_case()).size());
   static const lbmlsm::proto::InterfaceNodes interface = four_nodes();
   try {
     if (reply.has_ready()) {

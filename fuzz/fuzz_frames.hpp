@@ -4,13 +4,23 @@
 /// a little-endian uint32 byte count and that many bytes (the last frame takes what is left
 /// when the count runs past the end). Frame 0 is the header (an Envelope), the others are the
 /// raw array frames that follow it (docs/protocol.md, "Raw array frames"); they go through
-/// decode_coupling_message as Channel::receive_message hands them over.
+/// decode_coupling_message as Channel::receive_message hands them over. Also the oracle
+/// helpers both message targets share.
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include <zmq.hpp>
+
+#include "lbmlsm/common/check.hpp"
+#include "lbmlsm/common/coupling_message.hpp"
+#include "lbmlsm/common/wire_checks.hpp"
 
 namespace lbmlsm::fuzz {
 
@@ -30,6 +40,38 @@ inline std::vector<zmq::message_t> split_frames(const std::uint8_t* data, std::s
     at += take;
   }
   return frames;
+}
+
+/// A finding: a check let through what the code after it relies on. Aborts, so that libFuzzer
+/// reports the input as a crash and writes it to a crash-* file.
+inline void require(bool ok) {
+  if (!ok) std::abort();
+}
+
+inline bool all_finite(const ArrayFrame& values) {
+  for (double v : values)
+    if (!std::isfinite(v)) return false;
+  return true;
+}
+
+/// Splits the frames after the selector byte (`data`, `size`: the input without it) and decodes
+/// them as Channel::receive_message does (no shared arrays negotiated), the sender named
+/// `peer`. Returns false when decoding refused the message with lbmlsm::Error (an expected
+/// outcome). A decoded message must carry exactly one array per array field of its body (what
+/// the solvers and the coupler index): otherwise a finding.
+inline bool decode_frames(const std::uint8_t* data, std::size_t size, const std::string& peer,
+                          CouplingMessage& message) {
+  std::vector<zmq::message_t> frames = split_frames(data, size);
+  zmq::message_t header = std::move(frames.front());
+  frames.erase(frames.begin());
+  try {
+    std::int64_t received = 0;
+    message = decode_coupling_message(header, std::move(frames), peer, received);
+  } catch (const Error&) {
+    return false;
+  }
+  require(message.arrays.size() == array_field_names(message.envelope.body_case()).size());
+  return true;
 }
 
 }  // namespace lbmlsm::fuzz

@@ -10,43 +10,22 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
-#include <cstdlib>
 
 #include "fuzz_frames.hpp"
 #include "lbmlsm/common/scene.hpp"
 #include "lbmlsm/common/wire_checks.hpp"
 
-namespace {
-
-void require(bool ok) {
-  if (!ok) std::abort();  // a finding: a check let through what the solver relies on
-}
-
-bool all_finite(const lbmlsm::ArrayFrame& values) {
-  for (double v : values)
-    if (!std::isfinite(v)) return false;
-  return true;
-}
-
-}  // namespace
+using lbmlsm::fuzz::all_finite;
+using lbmlsm::fuzz::decode_frames;
+using lbmlsm::fuzz::require;
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < 1) return 0;
   const bool solid = (data[0] & 1) != 0;
   const bool follow_step = (data[0] & 2) != 0;
-  std::vector<zmq::message_t> frames = lbmlsm::fuzz::split_frames(data + 1, size - 1);
-  zmq::message_t header = std::move(frames.front());
-  frames.erase(frames.begin());
   lbmlsm::CouplingMessage message;
-  try {
-    std::int64_t received = 0;
-    message = lbmlsm::decode_coupling_message(header, std::move(frames), "coupler", received);
-  } catch (const lbmlsm::Error&) {
-    return 0;
-  }
+  if (!decode_frames(data + 1, size - 1, "coupler", message)) return 0;
   const lbmlsm::proto::Envelope& request = message.envelope;
-  // Every array body has exactly its number of frames (what the solvers index).
-  require(message.arrays.size() == lbmlsm::array_field_names(request.body_case()).size());
   using lbmlsm::proto::Envelope;
   if (request.has_setup()) {
     const auto& setup = request.setup();

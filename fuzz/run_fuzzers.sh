@@ -4,27 +4,31 @@
 # dated section with target, time, executions, coverage and any crash files to
 # fuzz/findings.md. Outside CI by design.
 #
-# usage: fuzz/run_fuzzers.sh [--seconds N] [--build DIR] [--no-record] [TARGET...]
+# usage: fuzz/run_fuzzers.sh [--seconds N] [--build DIR] [--corpus DIR] [--no-record] [TARGET...]
 #   TARGET: fuzz_scene fuzz_participant_request fuzz_coupler_reply (default: all)
-#   Needs Debian's clang (apt-get install -y clang). The corpora grow in BUILD/corpus/TARGET
-#   and are reused by the next run; findings (crash-*, timeout-*, leak-*) go to BUILD/findings.
+#   Needs Debian's clang (apt-get install -y clang). The corpora grow in CORPUS/TARGET (default
+#   CORPUS = BUILD/corpus; keep them outside git) and are reused by the next run; findings
+#   (crash-*, timeout-*, leak-*) go to BUILD/findings. The fuzzers run under nice -n 19.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 repo="$(dirname "$here")"
 seconds=120
 build="$repo/build-fuzz"
+corpus_root=""
 record=1
 targets=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --seconds) seconds="$2"; shift 2 ;;
     --build) build="$2"; shift 2 ;;
+    --corpus) corpus_root="$2"; shift 2 ;;
     --no-record) record=0; shift ;;
-    -h|--help) sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     -*) echo "run_fuzzers.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
     *) targets+=("$1"); shift ;;
   esac
 done
+[ -n "$corpus_root" ] || corpus_root="$build/corpus"
 [ ${#targets[@]} -gt 0 ] || targets=(fuzz_scene fuzz_participant_request fuzz_coupler_reply)
 command -v clang++ >/dev/null || { echo "run_fuzzers.sh: clang++ not found (apt-get install -y clang)" >&2; exit 2; }
 
@@ -64,7 +68,7 @@ mkdir -p "$build/findings" "$build/logs"
 summary=""
 status=0
 for target in "${targets[@]}"; do
-  corpus="$build/corpus/$target"
+  corpus="$corpus_root/$target"
   mkdir -p "$corpus"
   log="$build/logs/$target.log"
   dict=()
@@ -72,7 +76,7 @@ for target in "${targets[@]}"; do
   echo "== $target: ${seconds} s" >&2
   set +e
   ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-    "$build/bin/$target" "$corpus" "$seeds/$target" -max_total_time="$seconds" -timeout=10 \
+    nice -n 19 "$build/bin/$target" "$corpus" "$seeds/$target" -max_total_time="$seconds" -timeout=10 \
     -rss_limit_mb=2048 -max_len=16384 -print_final_stats=1 \
     -artifact_prefix="$build/findings/$target-" "${dict[@]}" >"$log" 2>&1
   rc=$?
