@@ -23,13 +23,10 @@ import time
 import unittest
 
 import h5py
-import zmq
 
-from lbmlsm_testing import (LAUNCHER, REPO, SCENARIOS, SCRIPTED_CAPABILITIES, protocol_modules,
-                            receive, scratch, send,
-                            socket_directory)
+from lbmlsm_testing import (BUILD, LAUNCHER, SCENARIOS, connect_scripted, protocol_modules, receive,
+                            scratch, send, socket_directory)
 
-BUILD = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(REPO, "build"))
 coupling_pb2 = protocol_modules()
 
 FILLED = f"{SCENARIOS}/breathing_filled.textproto"
@@ -196,15 +193,8 @@ class KilledProcesses(unittest.TestCase):
 
 
 def connect(endpoint, role, name):
-    socket = zmq.Context.instance().socket(zmq.DEALER)
-    socket.setsockopt(zmq.LINGER, 0)
-    socket.setsockopt(zmq.RCVTIMEO, 20000)
-    socket.connect(endpoint)
-    send(socket, hello=coupling_pb2.Hello(role=role, protocol_version=coupling_pb2.PROTOCOL_VERSION_CURRENT,
-                                          implementation=f"{name} 1",
-                                          capabilities=SCRIPTED_CAPABILITIES))
-    assert receive(socket).WhichOneof("body") == "welcome"
-    return socket
+    """A scripted participant's socket after Hello (SCRIPTED_CAPABILITIES) and Welcome."""
+    return connect_scripted(endpoint, role, name, [])[0]
 
 
 class NonFiniteValues(unittest.TestCase):

@@ -10,102 +10,27 @@ participants in Python:
 - refusal: a frame whose byte length differs from the header's count, a missing frame, and a
   NaN in a raw frame each stop the run with a clear error (exit code 1).
 """
-import os
-import struct
-import subprocess
-import time
 import unittest
 
-import zmq
+from lbmlsm_testing import IDS, ODD, XYZ, ScriptedRun, pack, protocol_modules, receive_frames, send_frames
 
-from lbmlsm_testing import (REPO, SCENARIOS, SCRIPTED_CAPABILITIES, scratch, socket_directory,
-                            protocol_modules)
-
-BUILD = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(REPO, "build"))
 pb = protocol_modules()
-FILLED = f"{SCENARIOS}/breathing_filled.textproto"
-IDS = [101, 205]
-XYZ = [0.0, 0.0, 2.0, 0.0, 0.0, -2.0]
-# Values that any decimal or float32 round trip, or a byte-order slip, would change.
-ODD = [-0.0, 5e-324, 1.0 / 3.0, 1.7976931348623157e308, -2.2250738585072014e-308, 0.1]
 
 
-def pack(values):
-    return struct.pack(f"<{len(values)}d", *values)
-
-
-def unpack(frame):
-    return list(struct.unpack(f"<{len(frame) // 8}d", frame))
-
-
-def send(socket, arrays=None, **body):
-    """One message: the Envelope and, when `arrays` is given, one raw frame per array (bytes)."""
-    (name, message), = body.items()
-    envelope = pb.Envelope()
-    getattr(envelope, name).CopyFrom(message)
-    socket.send_multipart([envelope.SerializeToString()] + list(arrays or []))
-
-
-def receive(socket):
-    """(Envelope, [array frames as bytes])."""
-    frames = socket.recv_multipart()
-    envelope = pb.Envelope()
-    envelope.ParseFromString(frames[0])
-    return envelope, frames[1:]
-
-
-def connect(endpoint, role, name, raw):
-    socket = zmq.Context.instance().socket(zmq.DEALER)
-    socket.setsockopt(zmq.LINGER, 0)
-    socket.setsockopt(zmq.RCVTIMEO, 20000)
-    socket.connect(endpoint)
-    send(socket, hello=pb.Hello(role=role, protocol_version=pb.PROTOCOL_VERSION_CURRENT,
-                                implementation=f"{name} 1",
-                                capabilities=(["raw_arrays"] if raw else []) + SCRIPTED_CAPABILITIES))
-    welcome, _ = receive(socket)
-    assert welcome.WhichOneof("body") == "welcome", welcome
-    return socket, welcome.welcome
-
-
-class RawFrames(unittest.TestCase):
+class RawFrames(ScriptedRun, unittest.TestCase):
     def start(self, name, steps, fluid_raw, solid_raw=True):
-        out = scratch(name)
-        directory = socket_directory()
-        solid_endpoint, fluid_endpoint = f"ipc://{directory}/solid.sock", f"ipc://{directory}/fluid.sock"
-        self.coupler = subprocess.Popen(
-            [os.path.join(BUILD, "bin", "coupler"), "--scene", FILLED, "--set",
-             f"steps: {steps} shell {{ middle_radius: 8 thickness: 3 }}", "--out", out,
-             "--solid-endpoint", solid_endpoint, "--fluid-endpoint", fluid_endpoint, "--quiet",
-             "--connect-timeout", "20"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(0.3)
-        self.solid, solid_welcome = connect(solid_endpoint, pb.ROLE_SOLID, "scripted_solid", solid_raw)
-        self.fluid, fluid_welcome = connect(fluid_endpoint, pb.ROLE_FLUID, "scripted_fluid", fluid_raw)
+        solid_welcome, fluid_welcome, (setup, frames), fluid_setup = self.start_scripted(
+            name, steps, ["raw_arrays"] if solid_raw else [], ["raw_arrays"] if fluid_raw else [])
         self.assertEqual(solid_welcome.raw_arrays, solid_raw)
         self.assertEqual(fluid_welcome.raw_arrays, fluid_raw)
-        setup, frames = receive(self.solid)
         self.assertEqual((setup.WhichOneof("body"), frames), ("setup", []))
-        send(self.solid, ready=pb.Ready(interface=pb.InterfaceNodes(
-            node_ids=IDS, reference_positions=XYZ, initial_positions=XYZ, initial_velocities=[0.0] * 6,
-            node_mass=1.0)))
-        setup, _ = receive(self.fluid)
-        self.assertEqual(list(setup.setup.interface.node_ids), IDS)
-        send(self.fluid, ready=pb.Ready())
-
-    def finish(self, expected_code):
-        for socket in (self.solid, self.fluid):
-            message, _ = receive(socket)
-            self.assertEqual(message.WhichOneof("body"), "shutdown")
-            send(socket, goodbye=pb.Goodbye())
-            socket.close()
-        _, stderr = self.coupler.communicate(timeout=30)
-        self.assertEqual(self.coupler.returncode, expected_code, stderr)
-        return stderr
+        self.assertEqual(list(fluid_setup.setup.interface.node_ids), IDS)
 
     def test_frames_are_forwarded_bit_for_bit(self):
         self.start("raw-forward", steps=2, fluid_raw=True)
         forces = ODD[::-1]
         for step in (1, 2):
-            request, frames = receive(self.solid)
+            request, frames = receive_frames(self.solid)
             self.assertEqual(request.solid_step.step, step)
             self.assertEqual(len(frames), 1, "solid_step carries one array frame (fluid_forces)")
             self.assertEqual(request.solid_step.fluid_forces_values, 6)
@@ -113,33 +38,33 @@ class RawFrames(unittest.TestCase):
             # Step 1: the zero forces before the first fluid step; step 2: the fluid's frame.
             self.assertEqual(frames[0], pack([0.0] * 6) if step == 1 else pack(forces))
             positions, velocities = [x + step for x in XYZ], ODD
-            send(self.solid, [pack(positions), pack(velocities)],
-                 solid_state=pb.SolidState(step=step, positions_values=6, velocities_values=6))
-            request, frames = receive(self.fluid)
+            send_frames(self.solid, [pack(positions), pack(velocities)],
+                        solid_state=pb.SolidState(step=step, positions_values=6, velocities_values=6))
+            request, frames = receive_frames(self.fluid)
             self.assertEqual((request.fluid_step.step, request.fluid_step.positions_values,
                               request.fluid_step.velocities_values), (step, 6, 6))
             self.assertEqual(frames, [pack(positions), pack(velocities)])  # the same bytes
-            send(self.fluid, [pack(forces)], fluid_forces=pb.FluidForces(step=step, forces_values=6))
-        self.finish(0)
+            send_frames(self.fluid, [pack(forces)], fluid_forces=pb.FluidForces(step=step, forces_values=6))
+        self.finish_scripted(0)
 
     def test_a_fluid_without_raw_arrays_gets_the_same_doubles(self):
         self.start("raw-mixed", steps=1, fluid_raw=False)
-        receive(self.solid)
-        send(self.solid, [pack(XYZ), pack(ODD)],
-             solid_state=pb.SolidState(step=1, positions_values=6, velocities_values=6))
-        request, frames = receive(self.fluid)
+        receive_frames(self.solid)
+        send_frames(self.solid, [pack(XYZ), pack(ODD)],
+                    solid_state=pb.SolidState(step=1, positions_values=6, velocities_values=6))
+        request, frames = receive_frames(self.fluid)
         self.assertEqual(frames, [])
         self.assertEqual(request.fluid_step.positions_values, 0)
         self.assertEqual(pack(request.fluid_step.positions), pack(XYZ))
         self.assertEqual(pack(request.fluid_step.velocities), pack(ODD))  # bit for bit, −0.0 too
-        send(self.fluid, fluid_forces=pb.FluidForces(step=1, forces=ODD))
-        self.finish(0)
+        send_frames(self.fluid, fluid_forces=pb.FluidForces(step=1, forces=ODD))
+        self.finish_scripted(0)
 
     def refused(self, name, frames, state, expected):
         self.start(name, steps=2, fluid_raw=True)
-        receive(self.solid)
-        send(self.solid, frames, solid_state=state)
-        stderr = self.finish(1)
+        receive_frames(self.solid)
+        send_frames(self.solid, frames, solid_state=state)
+        stderr = self.finish_scripted(1)
         self.assertIn(expected, stderr)
 
     def test_a_frame_shorter_than_declared_is_refused(self):

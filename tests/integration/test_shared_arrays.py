@@ -29,25 +29,14 @@ import unittest
 
 import h5py
 import numpy as np
-import zmq
 
-from lbmlsm_testing import (REPO, SCENARIOS, SCRIPTED_CAPABILITIES, lbmlsm, scratch, socket_directory,
-                            protocol_modules)
+from lbmlsm_testing import (BUILD, FILLED, ODD, SMALL, XYZ, ScriptedRun, lbmlsm, pack, protocol_modules,
+                            receive_frames, scratch, send_frames, socket_directory)
 
-BUILD = os.environ.get("LBMLSM_BUILD_DIR", os.path.join(REPO, "build"))
 pb = protocol_modules()
-FILLED = f"{SCENARIOS}/breathing_filled.textproto"
-SMALL = "shell { middle_radius: 8 thickness: 3 }"
-IDS = [101, 205]
-XYZ = [0.0, 0.0, 2.0, 0.0, 0.0, -2.0]
-ODD = [-0.0, 5e-324, 1.0 / 3.0, 1.7976931348623157e308, -2.2250738585072014e-308, 0.1]
 
 # The segment layout of docs/protocol.md.
 HEADER, BANK_HEADER, BANKS = 4096, 64, 2
-
-
-def pack(values):
-    return struct.pack(f"<{len(values)}d", *values)
 
 
 class Segment:
@@ -92,67 +81,20 @@ def read(directory, d):
     return MAPPED[path][d.offset:d.offset + d.length]
 
 
-def send(socket, frames=(), shared=(), **body):
-    (name, message), = body.items()
-    envelope = pb.Envelope()
-    getattr(envelope, name).CopyFrom(message)
-    envelope.shared_arrays.extend(shared)
-    socket.send_multipart([envelope.SerializeToString()] + list(frames))
-
-
-def receive(socket):
-    frames = socket.recv_multipart()
-    envelope = pb.Envelope()
-    envelope.ParseFromString(frames[0])
-    return envelope, frames[1:]
-
-
-def connect(endpoint, role, name, capabilities):
-    socket = zmq.Context.instance().socket(zmq.DEALER)
-    socket.setsockopt(zmq.LINGER, 0)
-    socket.setsockopt(zmq.RCVTIMEO, 20000)
-    socket.connect(endpoint)
-    send(socket, hello=pb.Hello(role=role, protocol_version=pb.PROTOCOL_VERSION_CURRENT,
-                                implementation=f"{name} 1", capabilities=capabilities + SCRIPTED_CAPABILITIES))
-    welcome, _ = receive(socket)
-    assert welcome.WhichOneof("body") == "welcome", welcome
-    return socket, welcome.welcome
-
-
 SHARED = ["raw_arrays", "shared_arrays"]
 
 
-class ScriptedParticipants(unittest.TestCase):
+class ScriptedParticipants(ScriptedRun, unittest.TestCase):
     def start(self, name, steps, fluid_capabilities=SHARED, solid_capabilities=SHARED):
-        out = scratch(name)
-        self.dir = socket_directory()
-        solid_endpoint, fluid_endpoint = f"ipc://{self.dir}/solid.sock", f"ipc://{self.dir}/fluid.sock"
-        self.coupler = subprocess.Popen(
-            [os.path.join(BUILD, "bin", "coupler"), "--scene", FILLED, "--set", f"steps: {steps} {SMALL}",
-             "--out", out, "--solid-endpoint", solid_endpoint, "--fluid-endpoint", fluid_endpoint, "--quiet",
-             "--connect-timeout", "20"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(0.3)
-        self.solid, solid_welcome = connect(solid_endpoint, pb.ROLE_SOLID, "scripted_solid", solid_capabilities)
-        self.fluid, fluid_welcome = connect(fluid_endpoint, pb.ROLE_FLUID, "scripted_fluid", fluid_capabilities)
+        solid_welcome, fluid_welcome, _, _ = self.start_scripted(name, steps, solid_capabilities,
+                                                                 fluid_capabilities)
         self.assertEqual(solid_welcome.shared_arrays, "shared_arrays" in solid_capabilities)
         self.assertEqual(fluid_welcome.shared_arrays, "shared_arrays" in fluid_capabilities)
-        receive(self.solid)  # Setup
-        send(self.solid, ready=pb.Ready(interface=pb.InterfaceNodes(
-            node_ids=IDS, reference_positions=XYZ, initial_positions=XYZ, initial_velocities=[0.0] * 6,
-            node_mass=1.0)))
-        receive(self.fluid)
-        send(self.fluid, ready=pb.Ready())
         self.solid_segment = Segment(self.dir, "scripted-solid.g1.shm")
         self.fluid_segment = Segment(self.dir, "scripted-fluid.g1.shm")
 
     def finish(self, expected_code):
-        for socket in (self.solid, self.fluid):
-            message, _ = receive(socket)
-            self.assertEqual(message.WhichOneof("body"), "shutdown")
-            send(socket, goodbye=pb.Goodbye())
-            socket.close()
-        _, stderr = self.coupler.communicate(timeout=30)
-        self.assertEqual(self.coupler.returncode, expected_code, stderr)
+        stderr = self.finish_scripted(expected_code)
         # The coupler's own segments are gone (and its sockets): only the scripted files remain.
         self.assertEqual([f for f in os.listdir(self.dir) if not f.startswith("scripted-")], [])
         return stderr
@@ -161,7 +103,7 @@ class ScriptedParticipants(unittest.TestCase):
         self.start("shm-forward", steps=2)
         forces = ODD[::-1]
         for step in (1, 2):
-            request, frames = receive(self.solid)
+            request, frames = receive_frames(self.solid)
             self.assertEqual((request.solid_step.step, frames, request.solid_step.fluid_forces_values),
                              (step, [], 6))
             (d,) = request.shared_arrays
@@ -175,45 +117,45 @@ class ScriptedParticipants(unittest.TestCase):
                 self.assertEqual([f for f in os.listdir(self.dir) if ".coupler-" in f], [])
             positions = [x + step for x in XYZ]
             sent = self.solid_segment.write(step, [pack(positions), pack(ODD)])
-            send(self.solid, shared=sent,
-                 solid_state=pb.SolidState(step=step, positions_values=6, velocities_values=6))
-            request, frames = receive(self.fluid)
+            send_frames(self.solid, shared=sent,
+                        solid_state=pb.SolidState(step=step, positions_values=6, velocities_values=6))
+            request, frames = receive_frames(self.fluid)
             self.assertEqual((request.fluid_step.step, frames), (step, []))
             self.assertEqual(list(request.shared_arrays), sent)  # same segment, offsets, sequence
             self.assertEqual([read(self.dir, d) for d in request.shared_arrays], [pack(positions), pack(ODD)])
             (fluid_descriptor,) = self.fluid_segment.write(step, [pack(forces)])
-            send(self.fluid, shared=[fluid_descriptor], fluid_forces=pb.FluidForces(step=step, forces_values=6))
+            send_frames(self.fluid, shared=[fluid_descriptor], fluid_forces=pb.FluidForces(step=step, forces_values=6))
         self.finish(0)
 
     def test_a_fluid_without_shared_arrays_gets_raw_frames(self):
         self.start("shm-mixed", steps=2, fluid_capabilities=["raw_arrays"])
-        request, _ = receive(self.solid)
+        request, _ = receive_frames(self.solid)
         self.assertEqual(read(self.dir, request.shared_arrays[0]), pack([0.0] * 6))  # mapped now
-        send(self.solid, shared=self.solid_segment.write(1, [pack(XYZ), pack(ODD)]),
-             solid_state=pb.SolidState(step=1, positions_values=6, velocities_values=6))
-        request, frames = receive(self.fluid)
+        send_frames(self.solid, shared=self.solid_segment.write(1, [pack(XYZ), pack(ODD)]),
+                    solid_state=pb.SolidState(step=1, positions_values=6, velocities_values=6))
+        request, frames = receive_frames(self.fluid)
         self.assertEqual(list(request.shared_arrays), [])
         self.assertEqual(frames, [pack(XYZ), pack(ODD)])
-        send(self.fluid, [pack(ODD)], fluid_forces=pb.FluidForces(step=1, forces_values=6))
+        send_frames(self.fluid, [pack(ODD)], fluid_forces=pb.FluidForces(step=1, forces_values=6))
         # The raw frame goes on to the shared solid through the coupler's segment.
-        request, frames = receive(self.solid)
+        request, frames = receive_frames(self.solid)
         (d,) = request.shared_arrays
         self.assertTrue(d.segment.startswith("solid.sock.coupler-"), d.segment)
         self.assertEqual((frames, read(self.dir, d)), ([], pack(ODD)))
-        send(self.solid, shared=self.solid_segment.write(2, [pack(XYZ), pack(ODD)]),
-             solid_state=pb.SolidState(step=2, positions_values=6, velocities_values=6))
-        receive(self.fluid)
-        send(self.fluid, [pack(ODD)], fluid_forces=pb.FluidForces(step=2, forces_values=6))
+        send_frames(self.solid, shared=self.solid_segment.write(2, [pack(XYZ), pack(ODD)]),
+                    solid_state=pb.SolidState(step=2, positions_values=6, velocities_values=6))
+        receive_frames(self.fluid)
+        send_frames(self.fluid, [pack(ODD)], fluid_forces=pb.FluidForces(step=2, forces_values=6))
         self.finish(0)
 
     def refused(self, name, edit, expected):
         self.start(name, steps=2)
-        receive(self.solid)
+        receive_frames(self.solid)
         segment = self.solid_segment
         descriptors = segment.write(1, [pack(XYZ), pack(ODD)])
         edit(descriptors[0])
-        send(self.solid, shared=descriptors,
-             solid_state=pb.SolidState(step=1, positions_values=6, velocities_values=6))
+        send_frames(self.solid, shared=descriptors,
+                    solid_state=pb.SolidState(step=1, positions_values=6, velocities_values=6))
         stderr = self.finish(1)
         self.assertIn("coupler: run failed at step 1: malformed message from scripted_solid: shared array "
                       "solid_state.positions " + expected.replace("SEG", segment.name), stderr)
@@ -253,10 +195,10 @@ class ScriptedParticipants(unittest.TestCase):
 
     def test_a_readable_segment_is_refused(self):
         self.start("shm-mode", steps=2)
-        receive(self.solid)
+        receive_frames(self.solid)
         segment = Segment(self.dir, "scripted-open.g1.shm", mode=0o644)
-        send(self.solid, shared=segment.write(1, [pack(XYZ), pack(ODD)]),
-             solid_state=pb.SolidState(step=1, positions_values=6, velocities_values=6))
+        send_frames(self.solid, shared=segment.write(1, [pack(XYZ), pack(ODD)]),
+                    solid_state=pb.SolidState(step=1, positions_values=6, velocities_values=6))
         stderr = self.finish(1)
         self.assertIn(f"coupler: run failed at step 1: malformed message from scripted_solid: shared array solid_state.positions names "
                       f"{self.dir}/scripted-open.g1.shm, which is not a regular file of this user with mode 0600 "
@@ -264,9 +206,9 @@ class ScriptedParticipants(unittest.TestCase):
 
     def test_descriptors_without_negotiation_are_refused(self):
         self.start("shm-unasked", steps=2, solid_capabilities=["raw_arrays"])
-        receive(self.solid)
-        send(self.solid, shared=self.solid_segment.write(1, [pack(XYZ), pack(ODD)]),
-             solid_state=pb.SolidState(step=1, positions_values=6, velocities_values=6))
+        receive_frames(self.solid)
+        send_frames(self.solid, shared=self.solid_segment.write(1, [pack(XYZ), pack(ODD)]),
+                    solid_state=pb.SolidState(step=1, positions_values=6, velocities_values=6))
         stderr = self.finish(1)
         self.assertIn("coupler: run failed at step 1: malformed message from scripted_solid: solid_state names shared arrays, which were "
                       "not negotiated (Welcome.shared_arrays)", stderr)
