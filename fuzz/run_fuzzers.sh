@@ -75,7 +75,10 @@ for target in "${targets[@]}"; do
   [ "$target" = fuzz_scene ] && dict=(-dict="$build/scene.dict")
   echo "== $target: ${seconds} s" >&2
   set +e
-  ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+  # Leaks: libFuzzer's -detect_leaks=1 (its default under LSan) checks every input that
+  # allocated more than it freed, during the run. The whole-heap check at exit is off: on this
+  # loaded machine at nice 19 it took more than 10 minutes for a 1 GB heap (fuzz_scene, 2026-12-21).
+  ASAN_OPTIONS=detect_leaks=1:leak_check_at_exit=0 UBSAN_OPTIONS=print_stacktrace=1 \
     nice -n 19 "$build/bin/$target" "$corpus" "$seeds/$target" -max_total_time="$seconds" -timeout=10 \
     -rss_limit_mb=2048 -max_len=16384 -print_final_stats=1 \
     -artifact_prefix="$build/findings/$target-" "${dict[@]}" >"$log" 2>&1
@@ -85,14 +88,15 @@ for target in "${targets[@]}"; do
   last="$(grep -E '^#[0-9]+' "$log" | tail -1)"
   cov="$(echo "$last" | grep -o 'cov: [0-9]*' | grep -o '[0-9]*' || true)"
   ft="$(echo "$last" | grep -o 'ft: [0-9]*' | grep -o '[0-9]*' || true)"
-  units="$(echo "$last" | grep -o 'corp: [0-9]*' | grep -o '[0-9]*' || true)"
+  units="$(echo "$last" | grep -o 'corp: [0-9]*/[0-9]*[a-zA-Z]*' | sed 's/corp: //; s|/| units, |' || true)"
+  files="$(find "$corpus" -type f | wc -l)"
   artifacts="$(grep -o "Test unit written to .*" "$log" | sed 's/Test unit written to //' || true)"
   result="nothing (exit $rc)"
   if [ "$rc" -ne 0 ]; then
     result="FINDING (exit $rc): $(grep -m1 -E 'ERROR: |runtime error|deadly signal|terminate' "$log" || echo see "$log") ${artifacts}"
     status=1
   fi
-  line="| $target | $seconds | ${execs:-?} | ${cov:-?} | ${ft:-?} | $units | $result |"
+  line="| $target | $seconds | ${execs:-?} | ${cov:-?} | ${ft:-?} | ${units:-?} | $files | $result |"
   echo "$line" >&2
   summary+="$line"$'\n'
 done
@@ -102,8 +106,8 @@ if [ "$record" -eq 1 ]; then
     echo
     echo "### Run of $(date -u '+%Y-%m-%d %H:%M UTC') ($(clang++ --version | head -1), $(git -C "$repo" rev-parse --short HEAD 2>/dev/null || echo '?'))"
     echo
-    echo "| target | seconds | executions | cov (edges) | ft (features) | corpus (units kept) | result |"
-    echo "| --- | --- | --- | --- | --- | --- | --- |"
+    echo "| target | seconds | executions | cov (edges) | ft (features) | corpus in use (units, bytes) | corpus files | result |"
+    echo "| --- | --- | --- | --- | --- | --- | --- | --- |"
     printf '%s' "$summary"
   } >> "$here/findings.md"
 fi
