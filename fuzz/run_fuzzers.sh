@@ -77,7 +77,7 @@ for target in "${targets[@]}"; do
   set +e
   # Leaks: libFuzzer's -detect_leaks=1 (its default under LSan) checks every input that
   # allocated more than it freed, during the run. The whole-heap check at exit is off: on this
-  # loaded machine at nice 19 it took more than 10 minutes for a 1 GB heap (fuzz_scene, 2026-12-21).
+  # loaded machine at nice 19 it took more than 10 minutes for a process of 1 GB (fuzz_scene, 2026-12-21).
   ASAN_OPTIONS=detect_leaks=1:leak_check_at_exit=0 UBSAN_OPTIONS=print_stacktrace=1 \
     nice -n 19 "$build/bin/$target" "$corpus" "$seeds/$target" -max_total_time="$seconds" -timeout=10 \
     -rss_limit_mb=2048 -max_len=16384 -print_final_stats=1 \
