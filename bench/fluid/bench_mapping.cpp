@@ -59,8 +59,8 @@ void usage() {
       "  differences of the wall velocities and node forces from the reference path.\n"
       "  --steps N    coupling steps (default 20)\n"
       "  --radius R   inner radius of the shell (default 45, the paper's; box 2R + 20)\n"
-      "  --setups S   comma-separated of reference, fast (default both; the first is the one\n"
-      "               the others are compared with)\n"
+      "  --setups S   comma-separated of reference, fast, pernode (default all three; the first\n"
+      "               is the one the others are compared with)\n"
       "  Run with OMP_WAIT_POLICY=passive OMP_NUM_THREADS=2.\n");
 }
 
@@ -69,7 +69,7 @@ void usage() {
 int main(int argc, char** argv) try {
   int steps = 20;
   double radius = 45.0;
-  std::string setups = "reference,fast";
+  std::string setups = "reference,fast,pernode";
   for (int a = 1; a < argc; ++a) {
     const std::string arg = argv[a];
     if (arg == "--help" || arg == "-h") {
@@ -123,8 +123,10 @@ int main(int argc, char** argv) try {
       s.path = MappingPath::Reference;
     } else if (name == "fast") {
       s.path = MappingPath::Fast;
+    } else if (name == "pernode") {
+      s.path = MappingPath::PerNode;
     } else {
-      std::fprintf(stderr, "bench_mapping: unknown set-up '%s' (reference, fast)\n",
+      std::fprintf(stderr, "bench_mapping: unknown set-up '%s' (reference, fast, pernode)\n",
                    name.c_str());
       return 2;
     }
@@ -134,10 +136,13 @@ int main(int argc, char** argv) try {
     s.coupling->set_mapping(s.path);
     const double t0 = omp_get_wtime();
     s.coupling->initialize(x.data());
-    std::printf("%-9s: initialize %.2f s, links %zu, candidate pairs %lld, blocks/runs %lld\n",
+    std::printf("%-9s: initialize %.2f s, links %zu, candidate pairs %lld, blocks %lld, "
+                "evaluated blocks %lld, link groups %lld\n",
                 name.c_str(), omp_get_wtime() - t0, s.lattice->boundary_links().size(),
                 static_cast<long long>(s.coupling->candidate_pairs()),
-                static_cast<long long>(s.coupling->candidate_blocks()));
+                static_cast<long long>(s.coupling->candidate_blocks()),
+                static_cast<long long>(s.coupling->evaluated_blocks()),
+                static_cast<long long>(s.coupling->link_groups()));
     s.forces.resize(3 * offsets.size());
     all.push_back(std::move(s));
   }
@@ -166,7 +171,7 @@ int main(int argc, char** argv) try {
       s.cpu_classify.push_back((c1 - c0) * (1.0 - share));
       s.wall_classify.push_back(w1 - w0 - r.seconds_wall_velocity);
       evaluated[(q + static_cast<std::size_t>(step)) % n] =
-          static_cast<double>(s.coupling->candidate_blocks() * s.coupling->block_lanes());
+          static_cast<double>(s.coupling->evaluated_blocks() * s.coupling->block_lanes());
       if (q == 0) {
         geometry_changes += r.geometry_changed ? 1 : 0;
         rebuilds += r.neighbour_lists_rebuilt ? 1 : 0;

@@ -459,6 +459,7 @@ void ShellCoupling::rebuild_lists() {
   blocks_.clear();
   append_lists(which_);
   live_blocks_ = static_cast<std::int64_t>(blocks_.size());
+  if (path_ == MappingPath::PerNode) build_groups(true);
   partition_nodes();
   ++list_rebuilds_;
 }
@@ -489,7 +490,9 @@ std::int64_t ShellCoupling::update_lists_for_new_links() {
   live_blocks_ = std::accumulate(block_count_.begin(), block_count_.end(), std::int64_t{0});
   // Lists of removed links are garbage in blocks_: compact when they are the majority.
   if (static_cast<std::int64_t>(blocks_.size()) > 2 * live_blocks_ + 4096) compact_lists();
-  return static_cast<std::int64_t>(which_.size());
+  const auto added = static_cast<std::int64_t>(which_.size());
+  if (path_ == MappingPath::PerNode) build_groups(false);  // uses which_ as scratch
+  return added;
 }
 
 void ShellCoupling::compact_lists() {
@@ -510,9 +513,17 @@ void ShellCoupling::partition_nodes() const {
   const int threads = std::max(1, omp_get_max_threads());
   const auto nblocks = static_cast<std::size_t>(slots_) / lanes_;
   std::vector<std::int64_t> count(nblocks, 0);
-  for (std::size_t b = 0; b < block_offset_.size(); ++b) {
-    const I32* list = blocks_.data() + block_offset_[b];
-    for (I32 k = 0; k < block_count_[b]; ++k) ++count[static_cast<std::size_t>(list[k])];
+  if (path_ == MappingPath::PerNode) {  // a group's block costs one evaluation per link
+    for (std::size_t g = 0; g < group_count_.size(); ++g) {
+      const I32* list = group_blocks_.data() + group_offset_[g];
+      const std::int64_t links = group_first_[g + 1] - group_first_[g];
+      for (I32 k = 0; k < group_count_[g]; ++k) count[static_cast<std::size_t>(list[k])] += links;
+    }
+  } else {
+    for (std::size_t b = 0; b < block_offset_.size(); ++b) {
+      const I32* list = blocks_.data() + block_offset_[b];
+      for (I32 k = 0; k < block_count_[b]; ++k) ++count[static_cast<std::size_t>(list[k])];
+    }
   }
   const std::int64_t total = std::accumulate(count.begin(), count.end(), std::int64_t{0});
   node_split_.assign(static_cast<std::size_t>(threads) + 1, static_cast<std::int64_t>(nblocks));

@@ -7,9 +7,6 @@
 // agree on which LSM nodes lie within D (an FMA in one place and not in the other could flip a
 // borderline node and break Σ weights = 1).
 #include <omp.h>
-#if defined(__AVX512F__)
-#include <immintrin.h>
-#endif
 
 #include <algorithm>
 #include <cmath>
@@ -19,81 +16,18 @@
 #include "lbmlsm/common/check.hpp"
 #include "lbmlsm/fluid/d3q19.hpp"
 #include "lbmlsm/fluid/shell_coupling.hpp"
+#include "mapping_vectors.hpp"
 
 namespace lbmlsm::fluid {
 
 namespace {
 
+using namespace mapping;
+
 // Below these sizes the loops run on one thread (OpenMP start-up would dominate).
 constexpr std::int64_t kParallelLinks = 1024;
 constexpr std::int64_t kParallelNodes = 4096;
-constexpr int kAhead = 8;  // blocks prefetched ahead in the Eq. (13) and (16) loops
-
-// Four- and eight-lane double vectors (GCC vector extensions; AVX2 / AVX-512 with
-// -march=native; without AVX-512 an 8-lane vector is two 4-lane halves, same results).
-typedef double V4 __attribute__((vector_size(32)));
-typedef long long M4 __attribute__((vector_size(32)));
-typedef double V8 __attribute__((vector_size(64)));
-typedef long long M8 __attribute__((vector_size(64)));
-
-inline V4 splat(double v) {
-  return V4{v, v, v, v};
-}
-inline V8 splat8(double v) {
-  return V8{v, v, v, v, v, v, v, v};
-}
-/// value where mask is set, +0 elsewhere.
-inline V4 select(M4 mask, V4 value) {
-  return reinterpret_cast<V4>(reinterpret_cast<M4>(value) & mask);
-}
-inline V8 select(M8 mask, V8 value) {
-  return reinterpret_cast<V8>(reinterpret_cast<M8>(value) & mask);
-}
-/// Fixed-order combination of the lanes.
-inline double reduce(V4 v) {
-  return (v[0] + v[1]) + (v[2] + v[3]);
-}
-inline double reduce(V8 v) {
-  return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]));
-}
-inline V4 load4(const double* p) {
-  V4 v;
-  __builtin_memcpy(&v, p, sizeof v);
-  return v;
-}
-inline void store4(double* p, V4 v) {
-  __builtin_memcpy(p, &v, sizeof v);
-}
-/// Aligned 8-lane load / store (pos4_, vel4_, force4_ are cache-line aligned, blocks of 24).
-inline V8 load8(const double* p) {
-  return *static_cast<const V8*>(__builtin_assume_aligned(p, 64));
-}
-inline void store8(double* p, V8 v) {
-  *static_cast<V8*>(__builtin_assume_aligned(p, 64)) = v;
-}
-
-/// a·b + c with one rounding (IEEE fused multiply-add: the same bits on every CPU; written out,
-/// not left to -ffp-contract, so that both passes contract the same way).
-inline V8 fma8(V8 a, V8 b, V8 c) {
-#if defined(__AVX512F__)
-  return _mm512_fmadd_pd(a, b, c);
-#else
-  V8 r;
-  for (int l = 0; l < 8; ++l) r[l] = __builtin_fma(a[l], b[l], c[l]);
-  return r;
-#endif
-}
-
-/// Eq. (13)/(16) weights of one block of 8 LSM nodes (x at p, y at p + 8, z at p + 16) seen
-/// from the point (mx, my, mz): 1/d² within D, +0 beyond (and for the +inf padding). The one
-/// expression both passes use, so that they agree bit for bit.
-inline V8 weights8(const double* p, V8 mx, V8 my, V8 mz, V8 d2max) {
-  const V8 dx = load8(p) - mx;
-  const V8 dy = load8(p + 8) - my;
-  const V8 dz = load8(p + 16) - mz;
-  const V8 d2 = fma8(dz, dz, fma8(dy, dy, dx * dx));
-  return select(d2 <= d2max, 1.0 / d2);
-}
+constexpr int kAhead = 8;  // blocks prefetched ahead in the reference Eq. (13) and (16) loops
 
 }  // namespace
 
@@ -184,10 +118,10 @@ void ShellCoupling::link_pass(CouplingStepReport& report) {
   std::vector<BoundaryLink>& links = lattice_.boundary_links();
   const auto L = static_cast<std::int64_t>(links.size());
   weight_sum_.resize(static_cast<std::size_t>(L));
-  if (path_ == MappingPath::Reference) {
-    wall_velocities_reference();
-  } else {
-    wall_velocities_fast();
+  switch (path_) {
+    case MappingPath::Reference: wall_velocities_reference(); break;
+    case MappingPath::Fast: wall_velocities_fast(); break;
+    case MappingPath::PerNode: wall_velocities_per_node(); break;
   }
   // Serial, fixed order: the balance terms of the coming step and the unmapped links.
   unmapped_.clear();
@@ -312,10 +246,10 @@ void ShellCoupling::spread_forces(double* forces) const {
   // build; the result does not depend on it).
   if (static_cast<int>(node_split_.size()) - 1 != std::max(1, omp_get_max_threads()))
     partition_nodes();
-  if (path_ == MappingPath::Reference) {
-    scatter_reference();
-  } else {
-    scatter_fast();
+  switch (path_) {
+    case MappingPath::Reference: scatter_reference(); break;
+    case MappingPath::Fast: scatter_fast(); break;
+    case MappingPath::PerNode: scatter_per_node(); break;
   }
   // Back to the caller's order.
   const double* f4 = force4_.data();
@@ -333,6 +267,12 @@ void ShellCoupling::spread_forces(double* forces) const {
   }
 }
 
+void ShellCoupling::thread_blocks_range(int t, bool parallel, I32& lo, I32& hi) const {
+  lo = static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t)] : 0);
+  hi = static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t) + 1]
+                                 : slots_ / static_cast<Index>(lanes_));
+}
+
 void ShellCoupling::scatter_reference() const {
   // Scatter in ascending link order; thread t adds only to its range of blocks
   // [split_t, split_t+1), so every node receives its terms in ascending link order whatever the
@@ -346,26 +286,19 @@ void ShellCoupling::scatter_reference() const {
   const bool parallel = threads > 1 && n_ > kParallelNodes && L > kParallelLinks;
 #pragma omp parallel num_threads(parallel ? threads : 1)
   {
-    const int t = omp_get_thread_num();
-    const auto nblocks = static_cast<I32>(slots_ / 4);
-    const auto lo = static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t)] : 0);
-    const auto hi =
-        static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t) + 1] : nblocks);
-    std::fill(f4 + 12 * lo, f4 + 12 * hi, 0.0);
+    I32 lo = 0, hi = 0;
+    thread_blocks_range(omp_get_thread_num(), parallel, lo, hi);
+    std::fill(f4 + 12 * static_cast<std::size_t>(lo), f4 + 12 * static_cast<std::size_t>(hi), 0.0);
     for (std::int64_t b = 0; b < L; ++b) {
       const auto u = static_cast<std::size_t>(b);
-      const I32 count = block_count_[u];
-      if (count == 0) continue;
-      const I32* list = blocks_.data() + block_offset_[u];
-      if (list[0] >= hi || list[count - 1] < lo) continue;  // blocks are ascending
-      const I32* k = list[0] >= lo ? list : std::lower_bound(list, list + count, lo);
-      const I32* k_end = list[count - 1] < hi ? list + count : std::lower_bound(k, list + count, hi);
+      const BlockSpan span = blocks_within(blocks_.data() + block_offset_[u], block_count_[u], lo, hi);
+      if (span.empty()) continue;
       const Eigen::Vector3d& m = links[u].midpoint;
       const V4 mx = splat(m.x()), my = splat(m.y()), mz = splat(m.z());
       const V4 g0 = splat(gx_[u]), g1 = splat(gy_[u]), g2 = splat(gz_[u]);
-      for (; k < k_end; ++k) {
+      for (const I32* k = span.begin; k < span.end; ++k) {
         const std::size_t j = 12 * static_cast<std::size_t>(*k);
-        if (k + kAhead < k_end) {
+        if (k + kAhead < span.end) {
           const std::size_t a = 12 * static_cast<std::size_t>(k[kAhead]);
           __builtin_prefetch(pos + a, 0, 3);
           __builtin_prefetch(pos + a + 11, 0, 3);
@@ -399,24 +332,17 @@ void ShellCoupling::scatter_fast() const {
   const bool parallel = threads > 1 && n_ > kParallelNodes && L > kParallelLinks;
 #pragma omp parallel num_threads(parallel ? threads : 1)
   {
-    const int t = omp_get_thread_num();
-    const auto nblocks = static_cast<I32>(slots_ / 8);
-    const auto lo = static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t)] : 0);
-    const auto hi =
-        static_cast<I32>(parallel ? node_split_[static_cast<std::size_t>(t) + 1] : nblocks);
-    std::fill(f4 + 24 * lo, f4 + 24 * hi, 0.0);
+    I32 lo = 0, hi = 0;
+    thread_blocks_range(omp_get_thread_num(), parallel, lo, hi);
+    std::fill(f4 + 24 * static_cast<std::size_t>(lo), f4 + 24 * static_cast<std::size_t>(hi), 0.0);
     for (std::int64_t b = 0; b < L; ++b) {
       const auto u = static_cast<std::size_t>(b);
-      const I32 count = block_count_[u];
-      if (count == 0) continue;
-      const I32* list = blocks_.data() + block_offset_[u];
-      if (list[0] >= hi || list[count - 1] < lo) continue;  // blocks are ascending
-      const I32* k = list[0] >= lo ? list : std::lower_bound(list, list + count, lo);
-      const I32* k_end = list[count - 1] < hi ? list + count : std::lower_bound(k, list + count, hi);
+      const BlockSpan span = blocks_within(blocks_.data() + block_offset_[u], block_count_[u], lo, hi);
+      if (span.empty()) continue;
       const Eigen::Vector3d& m = links[u].midpoint;
       const V8 mx = splat8(m.x()), my = splat8(m.y()), mz = splat8(m.z());
       const V8 g0 = splat8(gx_[u]), g1 = splat8(gy_[u]), g2 = splat8(gz_[u]);
-      for (; k < k_end; ++k) {
+      for (const I32* k = span.begin; k < span.end; ++k) {
         const std::size_t j = 24 * static_cast<std::size_t>(*k);
         const V8 w = weights8(pos + j, mx, my, mz, d2max);  // Eq. (16)
         double* f = f4 + j;

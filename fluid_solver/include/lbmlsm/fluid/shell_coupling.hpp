@@ -63,8 +63,14 @@ enum class MappingPath {
   /// reference the fast one is tested against).
   Reference,
   /// Blocks of 8 LSM nodes, 8-lane double vectors (one AVX-512 register, whose division costs
-  /// what a 4-lane one does on this CPU), cache-line-aligned node blocks.
+  /// what a 4-lane one does on this CPU), cache-line-aligned node blocks, one link at a time.
   Fast,
+  /// The blocks of Fast, evaluated for up to 4 links of one boundary fluid node at a time over
+  /// the union of their block lists: each block's positions (and velocities, Eq. 13) are loaded
+  /// once for the group, and Eq. (16) reads and writes a block's node forces once per group.
+  /// The same results as Fast bit for bit (the extra blocks of the union are beyond D for the
+  /// links that did not list them and add exactly +0; see shell_coupling_node_groups.cpp).
+  PerNode,
 };
 
 namespace detail {
@@ -110,8 +116,8 @@ struct CacheLineAllocator {
 /// link's midpoint at the build (r_b is fixed, so an LSM node within D of r_b now has moved less
 /// than skin/2 since the build and was within D + skin/2). The LSM nodes are kept in a spatial
 /// order internally, so a list is stored as the aligned vector blocks that hold a candidate
-/// (MappingPath::Reference: 4 consecutive nodes along x; Fast: one 2×2×2 brick of the reference
-/// lattice in 8 slots) and evaluated with contiguous vector loads (the other nodes of a block
+/// (MappingPath::Reference: 4 consecutive nodes along x; Fast and PerNode: one 2×2×2 brick of
+/// the reference lattice in 8 slots) and evaluated with contiguous vector loads (the other nodes of a block
 /// are beyond D and contribute +0). The lists are reused until some LSM node moved more than
 /// skin/2 since the build; when the link set changes, surviving links keep their lists and only new
 /// links are searched. The weights 1/d² are computed from the current positions every step.
@@ -199,8 +205,16 @@ class ShellCoupling {
   /// Number of (link, block of LSM nodes) entries the candidate lists are stored as: the
   /// vector evaluations per pass of Eq. (13) or (16).
   std::int64_t candidate_blocks() const;
-  /// LSM nodes per block (vector lanes): 4 for MappingPath::Reference, 8 for Fast.
+  /// LSM nodes per block (vector lanes): 4 for MappingPath::Reference, 8 for Fast and PerNode.
   int block_lanes() const { return static_cast<int>(lanes_); }
+  /// (link, block) weight evaluations of one Eq. (13) or (16) pass: candidate_blocks() for
+  /// Reference and Fast; for PerNode Σ over groups of (links in the group) × (blocks in the
+  /// union of their lists).
+  std::int64_t evaluated_blocks() const;
+  /// Number of link groups of MappingPath::PerNode (0 for the other paths).
+  std::int64_t link_groups() const {
+    return path_ == MappingPath::PerNode ? static_cast<std::int64_t>(group_count_.size()) : 0;
+  }
 
  private:
   using I32 = std::int32_t;
@@ -236,6 +250,14 @@ class ShellCoupling {
   void wall_velocities_fast();
   void scatter_reference() const;
   void scatter_fast() const;
+  // MappingPath::PerNode (shell_coupling_node_groups.cpp): the groups of links and the unions
+  // of their lists (after every list change; reuses the unions of unchanged groups unless
+  // `rebuilt`), and the two passes over them.
+  void build_groups(bool rebuilt);
+  void wall_velocities_per_node();
+  void scatter_per_node() const;
+  /// The blocks [lo, hi) whose node forces Eq. (16) thread t adds to (all blocks if !parallel).
+  void thread_blocks_range(int t, bool parallel, I32& lo, I32& hi) const;
 
   FluidLattice& lattice_;
   Grid grid_;
@@ -302,6 +324,16 @@ class ShellCoupling {
   std::int64_t live_blocks_ = 0;
   std::vector<std::int64_t> old_block_offset_;
   std::vector<I32> old_block_count_, old_candidate_count_;
+  // MappingPath::PerNode: group g = links [group_first_[g], group_first_[g + 1]) of one fluid
+  // node (≤ 4, consecutive); the ascending union of their block lists in group_blocks_.
+  std::vector<std::int64_t> group_first_;   // per group + 1, into the current links
+  std::vector<std::int64_t> group_offset_;  // per group, into group_blocks_
+  std::vector<I32> group_count_;            // per group
+  std::vector<I32> group_blocks_;
+  std::int64_t live_group_blocks_ = 0;
+  std::vector<std::int64_t> old_group_first_, old_group_offset_;
+  std::vector<I32> old_group_count_;
+  std::vector<std::int64_t> group_at_link_;  // scratch: old group starting at an old link, or −1
   std::vector<double> weight_sum_;  // Σ 1/d² per current link
   std::vector<Index> unmapped_;
   Index prepared_links_ = -1;

@@ -1,0 +1,299 @@
+// MappingPath::PerNode of ShellCoupling: Eqs. (13) and (16) (paper Sec. II C) evaluated for up to
+// kGroupLinks links of one boundary fluid node at a time, over the union of their block lists.
+//
+// The links of one fluid node r have their midpoints r + e_i/2 within √2/2 of r, so their lists
+// (the 2×2×2 bricks of LSM nodes within D + skin/2 of each midpoint at the build) mostly
+// coincide. A group loads each brick of the union once: its positions, and for Eq. (13) its
+// velocities, or for Eq. (16) its node forces, which it reads and writes once for all the
+// group's links instead of once per link.
+//
+// Same results as MappingPath::Fast, bit for bit:
+// - the weight of every (link, node) pair is weights8() of x_j − r_b, the expression of Fast;
+// - a brick of the union that a link did not list holds no node within D + skin/2 of its
+//   midpoint at the build, hence none within D now: its weights are +0, and adding +0 to a sum
+//   (or an FMA with a +0 factor) leaves the sum unchanged (no sum here is ever −0);
+// - Eq. (13) sums each link's lanes over the union in ascending brick order, i.e. its own bricks
+//   in the order Fast sums them; Eq. (16) adds the group's links to a brick's node forces in
+//   ascending link order, and groups are consecutive runs of links in ascending order, so every
+//   node still receives its terms in ascending link order.
+// The union therefore changes only the work, never the result: results stay independent of the
+// thread count and of which Verlet build produced the lists.
+//
+// Compiled with -ffp-contract=off (fluid_solver/CMakeLists.txt), as shell_coupling_mapping.cpp.
+#include <omp.h>
+
+#include <algorithm>
+#include <iterator>
+#include <numeric>
+
+#include "lbmlsm/common/check.hpp"
+#include "lbmlsm/fluid/shell_coupling.hpp"
+#include "mapping_vectors.hpp"
+
+namespace lbmlsm::fluid {
+
+namespace {
+
+using namespace mapping;
+
+constexpr std::int64_t kParallelLinks = 1024;
+constexpr std::int64_t kParallelNodes = 4096;
+// Links per group: 4 links × 4 accumulators (Σ w, Σ w v) fill half of the 32 AVX-512 registers
+// in Eq. (13). A fluid node with more links is split into ⌈n/4⌉ groups of nearly equal size.
+constexpr std::int64_t kGroupLinks = 4;
+
+/// Eq. (13) for the K links at `link` (one fluid node's, consecutive) over the ascending union
+/// `list` of their blocks: Σ 1/d² and the weighted velocity of each link, lanes by slot mod 8 in
+/// ascending block order, combined in a fixed order (as ShellCoupling::wall_velocities_fast()).
+template <int K>
+void eq13_group(BoundaryLink* link, double* weight_sum, const std::int32_t* list,
+                std::int32_t count, const double* pos, const double* vel, V8 d2max) {
+  V8 mx[K], my[K], mz[K], s[K], sx[K], sy[K], sz[K];
+  for (int l = 0; l < K; ++l) {
+    mx[l] = splat8(link[l].midpoint.x());
+    my[l] = splat8(link[l].midpoint.y());
+    mz[l] = splat8(link[l].midpoint.z());
+    s[l] = sx[l] = sy[l] = sz[l] = splat8(0.0);
+  }
+  for (std::int32_t k = 0; k < count; ++k) {
+    const std::size_t j = 24 * static_cast<std::size_t>(list[k]);
+    const V8 px = load8(pos + j), py = load8(pos + j + 8), pz = load8(pos + j + 16);
+    const V8 vx = load8(vel + j), vy = load8(vel + j + 8), vz = load8(vel + j + 16);
+#pragma GCC unroll 4
+    for (int l = 0; l < K; ++l) {
+      const V8 w = weights8(px - mx[l], py - my[l], pz - mz[l], d2max);  // Eq. (13)
+      s[l] += w;
+      sx[l] = fma8(w, vx, sx[l]);
+      sy[l] = fma8(w, vy, sy[l]);
+      sz[l] = fma8(w, vz, sz[l]);
+    }
+  }
+  for (int l = 0; l < K; ++l) {
+    const double total = reduce(s[l]);
+    weight_sum[l] = total;
+    link[l].wall_velocity = total > 0.0 ? Eigen::Vector3d(reduce(sx[l]) / total,
+                                                          reduce(sy[l]) / total,
+                                                          reduce(sz[l]) / total)
+                                        : Eigen::Vector3d::Zero();
+  }
+}
+
+/// Eq. (16) for the K links at `link` over the blocks [begin, end) of their union: each block's
+/// node forces read once, the links' terms F̄_b w_jb / Σ_k w_kb (g = F̄_b / Σ_k w_kb, per link)
+/// added in ascending link order, written once.
+template <int K>
+void eq16_group(const BoundaryLink* link, const double* gx, const double* gy, const double* gz,
+                BlockSpan span, const double* pos, double* f4, V8 d2max) {
+  V8 mx[K], my[K], mz[K], g0[K], g1[K], g2[K];
+  for (int l = 0; l < K; ++l) {
+    mx[l] = splat8(link[l].midpoint.x());
+    my[l] = splat8(link[l].midpoint.y());
+    mz[l] = splat8(link[l].midpoint.z());
+    g0[l] = splat8(gx[l]);
+    g1[l] = splat8(gy[l]);
+    g2[l] = splat8(gz[l]);
+  }
+  for (const std::int32_t* k = span.begin; k < span.end; ++k) {
+    const std::size_t j = 24 * static_cast<std::size_t>(*k);
+    const V8 px = load8(pos + j), py = load8(pos + j + 8), pz = load8(pos + j + 16);
+    double* f = f4 + j;
+    V8 f0 = load8(f), f1 = load8(f + 8), f2 = load8(f + 16);
+#pragma GCC unroll 4
+    for (int l = 0; l < K; ++l) {
+      const V8 w = weights8(px - mx[l], py - my[l], pz - mz[l], d2max);  // Eq. (16)
+      f0 = fma8(w, g0[l], f0);
+      f1 = fma8(w, g1[l], f1);
+      f2 = fma8(w, g2[l], f2);
+    }
+    store8(f, f0);
+    store8(f + 8, f1);
+    store8(f + 16, f2);
+  }
+}
+
+}  // namespace
+
+// ---- groups and their lists ---------------------------------------------------------------------
+
+void ShellCoupling::build_groups(bool rebuilt) {
+  const std::vector<BoundaryLink>& links = lattice_.boundary_links();
+  const auto L = static_cast<std::int64_t>(links.size());
+  std::swap(old_group_first_, group_first_);
+  std::swap(old_group_offset_, group_offset_);
+  std::swap(old_group_count_, group_count_);
+  // Groups: each fluid node's links (consecutive: the links are ordered by node) in ⌈n/4⌉ runs
+  // of nearly equal size.
+  group_first_.clear();
+  for (std::int64_t a = 0, b = 0; a < L; a = b) {
+    b = a + 1;
+    while (b < L && links[static_cast<std::size_t>(b)].node ==
+                        links[static_cast<std::size_t>(a)].node)
+      ++b;
+    const std::int64_t n = b - a, c = (n + kGroupLinks - 1) / kGroupLinks;
+    for (std::int64_t k = 0; k < c; ++k) group_first_.push_back(a + n * k / c);
+  }
+  group_first_.push_back(L);
+  const auto G = static_cast<std::int64_t>(group_first_.size()) - 1;
+  group_offset_.assign(static_cast<std::size_t>(G), 0);
+  group_count_.assign(static_cast<std::size_t>(G), 0);
+
+  // A group whose links all survived the last geometry update, as the same run of links that
+  // formed one group before, keeps its union (the links kept their lists).
+  std::vector<std::int64_t>& todo = which_;  // scratch (append_lists() is done with it)
+  todo.clear();
+  if (rebuilt || old_group_count_.empty()) {
+    group_blocks_.clear();
+    todo.resize(static_cast<std::size_t>(G));
+    std::iota(todo.begin(), todo.end(), std::int64_t{0});
+  } else {
+    const std::vector<Index>& origins = lattice_.link_origins();
+    LBMLSM_ASSERT(static_cast<std::int64_t>(origins.size()) == L);
+    const std::int64_t old_links = old_group_first_.back();
+    group_at_link_.assign(static_cast<std::size_t>(old_links), -1);
+    for (std::size_t h = 0; h + 1 < old_group_first_.size(); ++h)
+      group_at_link_[static_cast<std::size_t>(old_group_first_[h])] = static_cast<std::int64_t>(h);
+    for (std::int64_t g = 0; g < G; ++g) {
+      const std::int64_t a = group_first_[static_cast<std::size_t>(g)];
+      const std::int64_t size = group_first_[static_cast<std::size_t>(g) + 1] - a;
+      const Index o = origins[static_cast<std::size_t>(a)];
+      std::int64_t h = o >= 0 ? group_at_link_[static_cast<std::size_t>(o)] : -1;
+      if (h >= 0 && old_group_first_[static_cast<std::size_t>(h) + 1] - o != size) h = -1;
+      for (std::int64_t k = 1; k < size && h >= 0; ++k)
+        if (origins[static_cast<std::size_t>(a + k)] != o + k) h = -1;
+      if (h >= 0) {
+        group_offset_[static_cast<std::size_t>(g)] = old_group_offset_[static_cast<std::size_t>(h)];
+        group_count_[static_cast<std::size_t>(g)] = old_group_count_[static_cast<std::size_t>(h)];
+      } else {
+        todo.push_back(g);
+      }
+    }
+  }
+
+  // The unions of the other groups, appended to group_blocks_; threads take contiguous runs of
+  // `todo` and their results are appended in thread order.
+  const auto T = static_cast<std::int64_t>(todo.size());
+  const int threads = T > 64 ? std::max(1, omp_get_max_threads()) : 1;
+  if (static_cast<int>(thread_blocks_.size()) < threads)
+    thread_blocks_.resize(static_cast<std::size_t>(threads));
+  const std::size_t start = group_blocks_.size();
+#pragma omp parallel num_threads(threads)
+  {
+    const int t = omp_get_thread_num(), nt = omp_get_num_threads();
+    const std::int64_t k0 = T * t / nt, k1 = T * (t + 1) / nt;
+    std::vector<I32>& out = thread_blocks_[static_cast<std::size_t>(t)];
+    out.clear();
+    std::vector<I32> a, b;
+    for (std::int64_t k = k0; k < k1; ++k) {
+      const auto g = static_cast<std::size_t>(todo[static_cast<std::size_t>(k)]);
+      a.clear();
+      for (std::int64_t u = group_first_[g]; u < group_first_[g + 1]; ++u) {
+        const I32* list = blocks_.data() + block_offset_[static_cast<std::size_t>(u)];
+        b.clear();
+        std::set_union(a.begin(), a.end(), list, list + block_count_[static_cast<std::size_t>(u)],
+                       std::back_inserter(b));
+        a.swap(b);
+      }
+      group_offset_[g] = static_cast<std::int64_t>(out.size());
+      group_count_[g] = static_cast<I32>(a.size());
+      out.insert(out.end(), a.begin(), a.end());
+    }
+#pragma omp barrier
+#pragma omp single
+    {
+      std::size_t total = start;
+      for (int q = 0; q < nt; ++q) total += thread_blocks_[static_cast<std::size_t>(q)].size();
+      group_blocks_.resize(total);
+    }
+    std::size_t base = start;
+    for (int q = 0; q < t; ++q) base += thread_blocks_[static_cast<std::size_t>(q)].size();
+    std::copy(out.begin(), out.end(), group_blocks_.begin() + static_cast<std::ptrdiff_t>(base));
+    for (std::int64_t k = k0; k < k1; ++k)
+      group_offset_[static_cast<std::size_t>(todo[static_cast<std::size_t>(k)])] +=
+          static_cast<std::int64_t>(base);
+  }
+  live_group_blocks_ = std::accumulate(group_count_.begin(), group_count_.end(), std::int64_t{0});
+  // Unions of dropped groups are garbage in group_blocks_: compact when they are the majority.
+  if (static_cast<std::int64_t>(group_blocks_.size()) > 2 * live_group_blocks_ + 4096) {
+    std::vector<I32>& next = query_;  // scratch
+    next.clear();
+    next.reserve(static_cast<std::size_t>(live_group_blocks_));
+    for (std::size_t g = 0; g < group_offset_.size(); ++g) {
+      const std::int64_t o = group_offset_[g];
+      group_offset_[g] = static_cast<std::int64_t>(next.size());
+      next.insert(next.end(), group_blocks_.begin() + o, group_blocks_.begin() + o + group_count_[g]);
+    }
+    group_blocks_.swap(next);
+  }
+}
+
+std::int64_t ShellCoupling::evaluated_blocks() const {
+  if (path_ != MappingPath::PerNode) return live_blocks_;
+  std::int64_t total = 0;
+  for (std::size_t g = 0; g < group_count_.size(); ++g)
+    total += (group_first_[g + 1] - group_first_[g]) * group_count_[g];
+  return total;
+}
+
+// ---- Eq. (13) -----------------------------------------------------------------------------------
+
+void ShellCoupling::wall_velocities_per_node() {
+  std::vector<BoundaryLink>& links = lattice_.boundary_links();
+  const auto L = static_cast<std::int64_t>(links.size());
+  const auto G = static_cast<std::int64_t>(group_count_.size());
+  LBMLSM_ASSERT(group_first_.back() == L);
+  const double* pos = pos4_.data();
+  const double* vel = vel4_.data();
+  const V8 d2max = splat8(cutoff2_);
+#pragma omp parallel for schedule(static) if (L > kParallelLinks)
+  for (std::int64_t g = 0; g < G; ++g) {
+    const auto u = static_cast<std::size_t>(g);
+    const auto first = static_cast<std::size_t>(group_first_[u]);
+    BoundaryLink* link = links.data() + first;
+    double* sums = weight_sum_.data() + first;
+    const I32* list = group_blocks_.data() + group_offset_[u];
+    const I32 count = group_count_[u];
+    switch (group_first_[u + 1] - group_first_[u]) {
+      case 1: eq13_group<1>(link, sums, list, count, pos, vel, d2max); break;
+      case 2: eq13_group<2>(link, sums, list, count, pos, vel, d2max); break;
+      case 3: eq13_group<3>(link, sums, list, count, pos, vel, d2max); break;
+      default: eq13_group<4>(link, sums, list, count, pos, vel, d2max); break;
+    }
+  }
+}
+
+// ---- Eq. (16) -----------------------------------------------------------------------------------
+
+void ShellCoupling::scatter_per_node() const {
+  // As scatter_fast(): thread t adds only to its blocks [lo, hi), groups in ascending order.
+  const std::vector<BoundaryLink>& links = lattice_.boundary_links();
+  const auto L = static_cast<std::int64_t>(links.size());
+  const auto G = static_cast<std::int64_t>(group_count_.size());
+  const double* pos = pos4_.data();
+  double* f4 = force4_.data();
+  const V8 d2max = splat8(cutoff2_);
+  const int threads = static_cast<int>(node_split_.size()) - 1;
+  const bool parallel = threads > 1 && n_ > kParallelNodes && L > kParallelLinks;
+#pragma omp parallel num_threads(parallel ? threads : 1)
+  {
+    I32 lo = 0, hi = 0;
+    thread_blocks_range(omp_get_thread_num(), parallel, lo, hi);
+    std::fill(f4 + 24 * static_cast<std::size_t>(lo), f4 + 24 * static_cast<std::size_t>(hi), 0.0);
+    for (std::int64_t g = 0; g < G; ++g) {
+      const auto u = static_cast<std::size_t>(g);
+      const BlockSpan span =
+          blocks_within(group_blocks_.data() + group_offset_[u], group_count_[u], lo, hi);
+      if (span.empty()) continue;
+      const auto first = static_cast<std::size_t>(group_first_[u]);
+      const BoundaryLink* link = links.data() + first;
+      const double *gx = gx_.data() + first, *gy = gy_.data() + first, *gz = gz_.data() + first;
+      switch (group_first_[u + 1] - group_first_[u]) {
+        case 1: eq16_group<1>(link, gx, gy, gz, span, pos, f4, d2max); break;
+        case 2: eq16_group<2>(link, gx, gy, gz, span, pos, f4, d2max); break;
+        case 3: eq16_group<3>(link, gx, gy, gz, span, pos, f4, d2max); break;
+        default: eq16_group<4>(link, gx, gy, gz, span, pos, f4, d2max); break;
+      }
+    }
+  }
+}
+
+}  // namespace lbmlsm::fluid
