@@ -3,7 +3,7 @@
 // shell_coupling_node_groups.cpp): the 4- and 8-lane double vectors, the one weight expression
 // of Eqs. (13) and (16) that every 8-lane pass uses, and the part of a block list that one
 // Eq. (16) thread owns. Both including files are compiled with -ffp-contract=off.
-#if defined(__AVX512F__)
+#if defined(__AVX512F__) || defined(__FMA__)
 #include <immintrin.h>
 #endif
 
@@ -60,6 +60,19 @@ inline void store8(double* p, V8 v) {
 inline V8 fma8(V8 a, V8 b, V8 c) {
 #if defined(__AVX512F__)
   return _mm512_fmadd_pd(a, b, c);
+#elif defined(__FMA__)  // e.g. -march=x86-64-v3 (valgrind): two 4-lane halves, same bits
+  V4 a0, a1, b0, b1, c0, c1;
+  __builtin_memcpy(&a0, &a, 32);
+  __builtin_memcpy(&a1, reinterpret_cast<const char*>(&a) + 32, 32);
+  __builtin_memcpy(&b0, &b, 32);
+  __builtin_memcpy(&b1, reinterpret_cast<const char*>(&b) + 32, 32);
+  __builtin_memcpy(&c0, &c, 32);
+  __builtin_memcpy(&c1, reinterpret_cast<const char*>(&c) + 32, 32);
+  const V4 r0 = _mm256_fmadd_pd(a0, b0, c0), r1 = _mm256_fmadd_pd(a1, b1, c1);
+  V8 r;
+  __builtin_memcpy(&r, &r0, 32);
+  __builtin_memcpy(reinterpret_cast<char*>(&r) + 32, &r1, 32);
+  return r;
 #else
   V8 r;
   for (int l = 0; l < 8; ++l) r[l] = __builtin_fma(a[l], b[l], c[l]);

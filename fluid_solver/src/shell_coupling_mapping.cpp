@@ -119,9 +119,15 @@ void ShellCoupling::link_pass(CouplingStepReport& report) {
   const auto L = static_cast<std::int64_t>(links.size());
   weight_sum_.resize(static_cast<std::size_t>(L));
   switch (path_) {
-    case MappingPath::Reference: wall_velocities_reference(); break;
-    case MappingPath::Fast: wall_velocities_fast(); break;
-    case MappingPath::PerNode: wall_velocities_per_node(); break;
+    case MappingPath::Reference:
+      wall_velocities_reference();
+      break;
+    case MappingPath::Fast:
+      wall_velocities_fast();
+      break;
+    case MappingPath::PerNode:
+      wall_velocities_per_node();
+      break;
   }
   // Serial, fixed order: the balance terms of the coming step and the unmapped links.
   unmapped_.clear();
@@ -180,9 +186,9 @@ void ShellCoupling::wall_velocities_reference() {
     }
     const double total = reduce(sum);
     weight_sum_[u] = total;
-    links[u].wall_velocity = total > 0.0 ? Eigen::Vector3d(reduce(sx) / total, reduce(sy) / total,
-                                                           reduce(sz) / total)
-                                         : Eigen::Vector3d::Zero();
+    links[u].wall_velocity =
+        total > 0.0 ? Eigen::Vector3d(reduce(sx) / total, reduce(sy) / total, reduce(sz) / total)
+                    : Eigen::Vector3d::Zero();
   }
 }
 
@@ -214,9 +220,9 @@ void ShellCoupling::wall_velocities_fast() {
     }
     const double total = reduce(sum);
     weight_sum_[u] = total;
-    links[u].wall_velocity = total > 0.0 ? Eigen::Vector3d(reduce(sx) / total, reduce(sy) / total,
-                                                           reduce(sz) / total)
-                                         : Eigen::Vector3d::Zero();
+    links[u].wall_velocity =
+        total > 0.0 ? Eigen::Vector3d(reduce(sx) / total, reduce(sy) / total, reduce(sz) / total)
+                    : Eigen::Vector3d::Zero();
   }
 }
 
@@ -247,9 +253,15 @@ void ShellCoupling::spread_forces(double* forces) const {
   if (static_cast<int>(node_split_.size()) - 1 != std::max(1, omp_get_max_threads()))
     partition_nodes();
   switch (path_) {
-    case MappingPath::Reference: scatter_reference(); break;
-    case MappingPath::Fast: scatter_fast(); break;
-    case MappingPath::PerNode: scatter_per_node(); break;
+    case MappingPath::Reference:
+      scatter_reference();
+      break;
+    case MappingPath::Fast:
+      scatter_fast();
+      break;
+    case MappingPath::PerNode:
+      scatter_per_node();
+      break;
   }
   // Back to the caller's order.
   const double* f4 = force4_.data();
@@ -291,7 +303,8 @@ void ShellCoupling::scatter_reference() const {
     std::fill(f4 + 12 * static_cast<std::size_t>(lo), f4 + 12 * static_cast<std::size_t>(hi), 0.0);
     for (std::int64_t b = 0; b < L; ++b) {
       const auto u = static_cast<std::size_t>(b);
-      const BlockSpan span = blocks_within(blocks_.data() + block_offset_[u], block_count_[u], lo, hi);
+      const BlockSpan span =
+          blocks_within(blocks_.data() + block_offset_[u], block_count_[u], lo, hi);
       if (span.empty()) continue;
       const Eigen::Vector3d& m = links[u].midpoint;
       const V4 mx = splat(m.x()), my = splat(m.y()), mz = splat(m.z());
@@ -337,7 +350,8 @@ void ShellCoupling::scatter_fast() const {
     std::fill(f4 + 24 * static_cast<std::size_t>(lo), f4 + 24 * static_cast<std::size_t>(hi), 0.0);
     for (std::int64_t b = 0; b < L; ++b) {
       const auto u = static_cast<std::size_t>(b);
-      const BlockSpan span = blocks_within(blocks_.data() + block_offset_[u], block_count_[u], lo, hi);
+      const BlockSpan span =
+          blocks_within(blocks_.data() + block_offset_[u], block_count_[u], lo, hi);
       if (span.empty()) continue;
       const Eigen::Vector3d& m = links[u].midpoint;
       const V8 mx = splat8(m.x()), my = splat8(m.y()), mz = splat8(m.z());

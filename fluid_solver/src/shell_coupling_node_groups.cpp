@@ -57,8 +57,10 @@ void eq13_group(BoundaryLink* link, double* weight_sum, const std::int32_t* list
   }
   for (std::int32_t k = 0; k < count; ++k) {
     const std::size_t j = 24 * static_cast<std::size_t>(list[k]);
-    const V8 px = load8(pos + j), py = load8(pos + j + 8), pz = load8(pos + j + 16);
-    const V8 vx = load8(vel + j), vy = load8(vel + j + 8), vz = load8(vel + j + 16);
+    const double* p = pos + j;
+    const double* v = vel + j;
+    const V8 px = load8(p), py = load8(p + 8), pz = load8(p + 16);
+    const V8 vx = load8(v), vy = load8(v + 8), vz = load8(v + 16);
 #pragma GCC unroll 4
     for (int l = 0; l < K; ++l) {
       const V8 w = weights8(px - mx[l], py - my[l], pz - mz[l], d2max);  // Eq. (13)
@@ -71,10 +73,10 @@ void eq13_group(BoundaryLink* link, double* weight_sum, const std::int32_t* list
   for (int l = 0; l < K; ++l) {
     const double total = reduce(s[l]);
     weight_sum[l] = total;
-    link[l].wall_velocity = total > 0.0 ? Eigen::Vector3d(reduce(sx[l]) / total,
-                                                          reduce(sy[l]) / total,
-                                                          reduce(sz[l]) / total)
-                                        : Eigen::Vector3d::Zero();
+    link[l].wall_velocity =
+        total > 0.0
+            ? Eigen::Vector3d(reduce(sx[l]) / total, reduce(sy[l]) / total, reduce(sz[l]) / total)
+            : Eigen::Vector3d::Zero();
   }
 }
 
@@ -95,7 +97,8 @@ void eq16_group(const BoundaryLink* link, const double* gx, const double* gy, co
   }
   for (const std::int32_t* k = span.begin; k < span.end; ++k) {
     const std::size_t j = 24 * static_cast<std::size_t>(*k);
-    const V8 px = load8(pos + j), py = load8(pos + j + 8), pz = load8(pos + j + 16);
+    const double* p = pos + j;
+    const V8 px = load8(p), py = load8(p + 8), pz = load8(p + 16);
     double* f = f4 + j;
     V8 f0 = load8(f), f1 = load8(f + 8), f2 = load8(f + 16);
 #pragma GCC unroll 4
@@ -126,8 +129,8 @@ void ShellCoupling::build_groups(bool rebuilt) {
   group_first_.clear();
   for (std::int64_t a = 0, b = 0; a < L; a = b) {
     b = a + 1;
-    while (b < L && links[static_cast<std::size_t>(b)].node ==
-                        links[static_cast<std::size_t>(a)].node)
+    while (b < L &&
+           links[static_cast<std::size_t>(b)].node == links[static_cast<std::size_t>(a)].node)
       ++b;
     const std::int64_t n = b - a, c = (n + kGroupLinks - 1) / kGroupLinks;
     for (std::int64_t k = 0; k < c; ++k) group_first_.push_back(a + n * k / c);
@@ -220,7 +223,8 @@ void ShellCoupling::build_groups(bool rebuilt) {
     for (std::size_t g = 0; g < group_offset_.size(); ++g) {
       const std::int64_t o = group_offset_[g];
       group_offset_[g] = static_cast<std::int64_t>(next.size());
-      next.insert(next.end(), group_blocks_.begin() + o, group_blocks_.begin() + o + group_count_[g]);
+      next.insert(next.end(), group_blocks_.begin() + o,
+                  group_blocks_.begin() + o + group_count_[g]);
     }
     group_blocks_.swap(next);
   }
@@ -253,10 +257,18 @@ void ShellCoupling::wall_velocities_per_node() {
     const I32* list = group_blocks_.data() + group_offset_[u];
     const I32 count = group_count_[u];
     switch (group_first_[u + 1] - group_first_[u]) {
-      case 1: eq13_group<1>(link, sums, list, count, pos, vel, d2max); break;
-      case 2: eq13_group<2>(link, sums, list, count, pos, vel, d2max); break;
-      case 3: eq13_group<3>(link, sums, list, count, pos, vel, d2max); break;
-      default: eq13_group<4>(link, sums, list, count, pos, vel, d2max); break;
+      case 1:
+        eq13_group<1>(link, sums, list, count, pos, vel, d2max);
+        break;
+      case 2:
+        eq13_group<2>(link, sums, list, count, pos, vel, d2max);
+        break;
+      case 3:
+        eq13_group<3>(link, sums, list, count, pos, vel, d2max);
+        break;
+      default:
+        eq13_group<4>(link, sums, list, count, pos, vel, d2max);
+        break;
     }
   }
 }
@@ -287,10 +299,18 @@ void ShellCoupling::scatter_per_node() const {
       const BoundaryLink* link = links.data() + first;
       const double *gx = gx_.data() + first, *gy = gy_.data() + first, *gz = gz_.data() + first;
       switch (group_first_[u + 1] - group_first_[u]) {
-        case 1: eq16_group<1>(link, gx, gy, gz, span, pos, f4, d2max); break;
-        case 2: eq16_group<2>(link, gx, gy, gz, span, pos, f4, d2max); break;
-        case 3: eq16_group<3>(link, gx, gy, gz, span, pos, f4, d2max); break;
-        default: eq16_group<4>(link, gx, gy, gz, span, pos, f4, d2max); break;
+        case 1:
+          eq16_group<1>(link, gx, gy, gz, span, pos, f4, d2max);
+          break;
+        case 2:
+          eq16_group<2>(link, gx, gy, gz, span, pos, f4, d2max);
+          break;
+        case 3:
+          eq16_group<3>(link, gx, gy, gz, span, pos, f4, d2max);
+          break;
+        default:
+          eq16_group<4>(link, gx, gy, gz, span, pos, f4, d2max);
+          break;
       }
     }
   }

@@ -7,6 +7,7 @@ lbmlsm_add_gtest(fluid_tests
     test_fluid_moments.cpp
     test_couette.cpp
     test_kernels.cpp
+    test_mapping_paths.cpp
     test_moving_capsule.cpp
     test_node_conversion.cpp
     test_relaxation.cpp

@@ -117,21 +117,23 @@ struct CacheLineAllocator {
 /// than skin/2 since the build and was within D + skin/2). The LSM nodes are kept in a spatial
 /// order internally, so a list is stored as the aligned vector blocks that hold a candidate
 /// (MappingPath::Reference: 4 consecutive nodes along x; Fast and PerNode: one 2×2×2 brick of
-/// the reference lattice in 8 slots) and evaluated with contiguous vector loads (the other nodes of a block
-/// are beyond D and contribute +0). The lists are reused until some LSM node moved more than
-/// skin/2 since the build; when the link set changes, surviving links keep their lists and only new
-/// links are searched. The weights 1/d² are computed from the current positions every step.
+/// the reference lattice in 8 slots) and evaluated with contiguous vector loads (the other nodes
+/// of a block are beyond D and contribute +0). The lists are reused until some LSM node moved
+/// more than skin/2 since the build; when the link set changes, surviving links keep their lists
+/// and only new links are searched. The weights 1/d² are computed from the current positions
+/// every step.
 ///
 /// Eq. (13) is a link-parallel pass. Eq. (16) is a scatter in ascending link order, parallel
 /// over disjoint ranges of LSM nodes (each thread adds the contributions of every link to its
 /// own nodes only), so no transposed list is needed and each node's force is summed in
-/// ascending link (node, direction) order.
+/// ascending link (node, direction) order. MappingPath::PerNode runs both passes over groups of
+/// up to 4 links of one fluid node and the union of their lists (same results as Fast).
 ///
 /// Determinism: every sum runs over its terms in a canonical order: Eq. (13) in B = 4 or 8 lanes
 /// by (slot mod B), each ascending, combined in a fixed order (slots depend only on the reference
 /// positions); Eq. (16) per node in ascending link order. Terms beyond D contribute exactly +0.
 /// Results are therefore bit-identical for any number of OpenMP threads and with or without
-/// list reuse (hence after a restart). Both paths use IEEE division and, in the Fast path,
+/// list reuse (hence after a restart). All paths use IEEE division and, in Fast and PerNode,
 /// explicit fused multiply-adds only: the same bits on any x86-64 CPU.
 ///
 /// Not thread-safe (one object is used by one thread; OpenMP is used inside).
@@ -191,7 +193,7 @@ class ShellCoupling {
   /// as of the last prepare_step().
   double link_weight_sum(Index link) const;
 
-  /// The implementation of Eqs. (13) and (16) (default MappingPath::Fast). Call before
+  /// The implementation of Eqs. (13) and (16) (default MappingPath::PerNode). Call before
   /// initialize(). @throws lbmlsm::Error if initialize() was already called.
   void set_mapping(MappingPath path);
   MappingPath mapping() const { return path_; }
@@ -269,7 +271,7 @@ class ShellCoupling {
   bool prepared_ = false;
   bool rebuild_every_step_ = false;
   std::int64_t list_rebuilds_ = 0;
-  MappingPath path_ = MappingPath::Fast;
+  MappingPath path_ = MappingPath::PerNode;
   std::size_t lanes_ = 8;  // LSM nodes per block of the link lists: 4 (Reference) or 8 (Fast)
 
   // LSM nodes are kept internally in a spatial order of the reference positions, so that the
