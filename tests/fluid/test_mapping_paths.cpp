@@ -11,6 +11,8 @@
 #include <cstring>
 #include <vector>
 
+#include <Eigen/Geometry>
+
 #include "fluid_test_support.hpp"
 #include "lbmlsm/fluid/shell_coupling.hpp"
 
@@ -52,7 +54,7 @@ void shell_state(double t, const std::vector<Eigen::Vector3d>& offsets, std::vec
   }
 }
 
-struct Run {
+struct PathRun {
   std::vector<std::vector<double>> wall_velocities;  // 3 per link, per step
   std::vector<std::vector<double>> weight_sums;      // per link, per step
   std::vector<std::vector<double>> forces;           // 3 per LSM node, per step
@@ -66,7 +68,7 @@ struct Run {
 /// `check` (optional) is called after each step with the lattice, the coupling, the positions,
 /// velocities and the node forces.
 template <class Check>
-Run run(MappingPath path, int threads, bool rebuild_every_step, int steps, Check check) {
+PathRun run_path(MappingPath path, int threads, bool rebuild_every_step, int steps, Check check) {
   const int saved = omp_get_max_threads();
   omp_set_num_threads(threads);
   const Grid grid(40, 40, 40);
@@ -79,7 +81,7 @@ Run run(MappingPath path, int threads, bool rebuild_every_step, int steps, Check
   coupling.set_rebuild_every_step(rebuild_every_step);
   coupling.initialize(x.data());
   test::randomise(*lattice, 17);
-  Run out;
+  PathRun out;
   for (int s = 0; s < steps; ++s) {
     shell_state(s + 1.0, offsets, x, v);
     const CouplingStepReport report = coupling.prepare_step(x.data(), v.data());
@@ -113,14 +115,14 @@ Run run(MappingPath path, int threads, bool rebuild_every_step, int steps, Check
   return out;
 }
 
-Run run(MappingPath path, int threads, bool rebuild_every_step, int steps) {
-  return run(path, threads, rebuild_every_step, steps,
-             [](const FluidLattice&, const ShellCoupling&, const std::vector<double>&,
-                const std::vector<double>&, const std::vector<double>&) {});
+PathRun run_path(MappingPath path, int threads, bool rebuild_every_step, int steps) {
+  return run_path(path, threads, rebuild_every_step, steps,
+                  [](const FluidLattice&, const ShellCoupling&, const std::vector<double>&,
+                     const std::vector<double>&, const std::vector<double>&) {});
 }
 
 /// Bit-for-bit equality of every step's wall velocities, weight sums and node forces.
-void expect_identical(const Run& a, const Run& b, const char* what) {
+void expect_identical(const PathRun& a, const PathRun& b, const char* what) {
   ASSERT_EQ(a.forces.size(), b.forces.size()) << what;
   for (std::size_t s = 0; s < a.forces.size(); ++s) {
     ASSERT_EQ(a.wall_velocities[s].size(), b.wall_velocities[s].size()) << what << ", step " << s;
@@ -145,11 +147,11 @@ TEST(MappingPaths, PerNodeEqualsFastBitForBitForAnyThreadCountAndListReuse) {
   // (groups carried across geometry changes) and rebuilt every step. A group missing one brick
   // of one of its links, or a link in the wrong group, changes some v_b or F_j by ≥ 1e-3.
   const int steps = 8;
-  const Run fast = run(MappingPath::Fast, 2, false, steps);
-  const Run one = run(MappingPath::PerNode, 1, false, steps);
-  const Run two = run(MappingPath::PerNode, 2, false, steps);
-  const Run three = run(MappingPath::PerNode, 3, false, steps);
-  const Run fresh = run(MappingPath::PerNode, 2, true, steps);
+  const PathRun fast = run_path(MappingPath::Fast, 2, false, steps);
+  const PathRun one = run_path(MappingPath::PerNode, 1, false, steps);
+  const PathRun two = run_path(MappingPath::PerNode, 2, false, steps);
+  const PathRun three = run_path(MappingPath::PerNode, 3, false, steps);
+  const PathRun fresh = run_path(MappingPath::PerNode, 2, true, steps);
   expect_identical(fast, one, "PerNode, 1 thread");
   expect_identical(fast, two, "PerNode, 2 threads");
   expect_identical(fast, three, "PerNode, 3 threads");
@@ -229,7 +231,7 @@ TEST(MappingPaths, PerNodeEqualsReferenceAndBruteForceToRoundOff) {
     // Σ_j F_j = Σ_b F̄_b: the weights of each link sum to one.
     dsum = std::max(dsum, (nodes - lattice.total_boundary_force()).norm() / scale.norm());
   };
-  run(MappingPath::PerNode, 1, false, 2, brute);
+  run_path(MappingPath::PerNode, 1, false, 2, brute);
   std::printf(
       "[ per-node vs brute force ] max |dv_b| / max |v_b| = %.2e, max relative "
       "d(sum 1/d^2) = %.2e, max |dF_j| / max |F_b| = %.2e, |sum_j F_j - sum_b F_b| / "
@@ -240,8 +242,8 @@ TEST(MappingPaths, PerNodeEqualsReferenceAndBruteForceToRoundOff) {
   EXPECT_LT(df_brute, 1e-14);
   EXPECT_LT(dsum, 1e-13);
 
-  const Run a = run(MappingPath::PerNode, 2, false, steps);
-  const Run r = run(MappingPath::Reference, 2, false, steps);
+  const PathRun a = run_path(MappingPath::PerNode, 2, false, steps);
+  const PathRun r = run_path(MappingPath::Reference, 2, false, steps);
   double dv = 0, vmax = 0, df = 0, fmax = 0, dw = 0;
   for (int s = 0; s < steps; ++s) {
     const auto u = static_cast<std::size_t>(s);
