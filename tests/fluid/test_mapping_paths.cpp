@@ -184,9 +184,10 @@ TEST(MappingPaths, PerNodeEqualsReferenceAndBruteForceToRoundOff) {
   // Eq. (13): v_b = Σ_j v_j d_jb⁻² / Σ_j d_jb⁻², and Eq. (16): F_j = Σ_b F̄_b d_jb⁻² / Σ_k d_kb⁻²,
   // both over the LSM nodes within D of r_b, summed by brute force over all nodes in index order
   // at 1 thread; and Reference's 4-lane sums at 2 threads. All differ by round-off only
-  // (another order of the same sums of ~300 positive terms). Measured: brute force 4e-16 of max
-  // |v_b| and of max |F̄_b|; Reference ≤ 1e-15 of max |v_b| and max |F_j| over 4 steps. Bounds
-  // 1e-14 (a wrong node set or weight moves them by > 1e-6).
+  // (another order of the same sums of ~300 positive terms). Measured: brute force 2.3e-15 of max
+  // |v_b|, 2.2e-15 relative in Σ 1/d², 3.8e-16 of max |F̄_b| in F_j, Σ_j F_j − Σ_b F̄_b 3.1e-15
+  // of Σ |F̄_b|; Reference 1.1e-15 of max |v_b|, 5.4e-16 of max |F_j|. Bounds 1e-14 (1e-13 for
+  // the sum; a wrong node set or weight moves them by > 1e-6).
   const int steps = 4;
   double dv_brute = 0.0, dw_brute = 0.0, df_brute = 0.0, dsum = 0.0;
   const auto brute = [&](const FluidLattice& lattice, const ShellCoupling& coupling,
