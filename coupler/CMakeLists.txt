@@ -39,7 +39,11 @@ if(TARGET lbmlsm_analysis)
   add_executable(coupler
     app/main.cpp
     app/co_simulation.cpp
+    app/co_simulation_checkpoint.cpp
+    app/co_simulation_handshake.cpp
     app/co_simulation_implicit.cpp
+    app/co_simulation_outputs.cpp
+    app/co_simulation_step.cpp
     app/implicit_coupling_statistics.cpp
     app/observables_recorder.cpp
     app/breathing_report.cpp

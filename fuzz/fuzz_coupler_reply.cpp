@@ -2,7 +2,7 @@
 // frames (decode_coupling_message), Ready's interface node set and initial observables, the
 // solid's SolidState arrays (check_solid_arrays) and the fluid's FluidForces (check_fluid_forces)
 // with their size, step and NaN checks, and observables (check_finite_message), as
-// coupler/app/co_simulation.cpp calls them.
+// coupler/app/co_simulation_handshake.cpp and co_simulation_step.cpp call them.
 //
 // Input: one selector byte (bit 0: a fluid is present; bit 1: observables requested; bit 2:
 // expect the step the reply carries), then the frames (fuzz_frames.hpp). The interface is 4
