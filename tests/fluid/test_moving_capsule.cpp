@@ -27,6 +27,7 @@
 #include "fluid_test_support.hpp"
 #include "lbmlsm/fluid/collision.hpp"
 #include "lbmlsm/fluid/shell_coupling.hpp"
+#include "shell_test_support.hpp"
 
 namespace lbmlsm::fluid {
 namespace {
@@ -41,22 +42,9 @@ struct OneThread {
   ~OneThread() { omp_set_num_threads(saved); }
 };
 
-
 using test::Kernel;
 using test::make_lattice;
-
-/// Integer offsets X with r_in ≤ |X| < r_out: a spherical shell of LSM nodes (paper Sec. III A).
-std::vector<Eigen::Vector3d> shell_offsets(double r_in, double r_out) {
-  std::vector<Eigen::Vector3d> out;
-  const int m = static_cast<int>(std::ceil(r_out));
-  for (int z = -m; z <= m; ++z)
-    for (int y = -m; y <= m; ++y)
-      for (int x = -m; x <= m; ++x) {
-        const double r = std::sqrt(double(x * x + y * y + z * z));
-        if (r >= r_in && r < r_out) out.emplace_back(x, y, z);
-      }
-  return out;
-}
+using test::shell_offsets;
 
 struct Rigid {
   std::vector<double> x, v;
