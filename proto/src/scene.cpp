@@ -475,6 +475,11 @@ void validate_scene(const LoadedScene& scene) {
                     "with an unmapped link; the paper uses D = 5");
   if (s.has_fluid()) check_fluid(check, s);
   if (s.coupling().has_implicit()) check_implicit_coupling(check, s);
+  check.require(s.has_fluid() || s.coupling().wall_velocity() == proto::Coupling::END_OF_STEP,
+                {"coupling", "wall_velocity"}, proto::Coupling::WallVelocity_Name(s.coupling().wall_velocity()),
+                "END_OF_STEP without a fluid block",
+                "the wall velocity is what the fluid's moving bounce-back (Eqs. 12-13) reads; without a "
+                "fluid nothing reads it");
 
   // ---- wall { ... } -----------------------------------------------------------------------------
   // Paper Eqs. (18)–(19); the wall (yz plane) lies on the −x side of the shell and pushes +x.

@@ -27,6 +27,10 @@ std::vector<CapabilityUse> required_capabilities(const proto::Scenario& scenario
       uses.push_back({"substeps", "shell.substeps", "take this many LSM steps per coupling step"});
     if (scenario.has_wall())
       uses.push_back({"wall", "wall", "apply the wall forces of Eqs. (18)-(19) to the LSM nodes"});
+    if (scenario.coupling().wall_velocity() == proto::Coupling::STEP_MEAN)
+      uses.push_back({"wall_velocity_step_mean", "coupling.wall_velocity",
+                      "report (x(t+1) - x(t))/dt, the mean velocity of each interface node over the "
+                      "coupling step, instead of v(t+1)"});
     // Only a spring model has spring constants to correct; a prescribed solid has none.
     if (shell.model() == proto::LATTICE_SPRING && shell.surface_correction() != proto::Shell::NONE)
       uses.push_back({"surface_correction", "shell.surface_correction",

@@ -69,6 +69,8 @@ def guard_of(text):
 
 IQN = "coupling { implicit { acceleration: IQN_ILS } }"
 AITKEN = "coupling { implicit { acceleration: AITKEN } }"
+MEAN = "coupling { wall_velocity: STEP_MEAN }"
+IQN_MEAN = "coupling { wall_velocity: STEP_MEAN implicit { acceleration: IQN_ILS } }"
 
 
 def cases(R, h):
@@ -117,6 +119,17 @@ def cases(R, h):
          "light shell, rho_s/rho_f = 0.5, implicit coupling (Aitken)"),
         ("light_rho0.1_iqn", "breathing_filled", [filled, "shell { density: 0.1 }", IQN],
          "light shell, rho_s/rho_f = 0.1, implicit coupling (IQN-ILS)"),
+        # The converged implicit step is still unstable at 0.1 with the paper's end-of-step wall
+        # velocity: the fluid's damping of the wall, evaluated at v(t+1) while the force is held
+        # over the step, pumps the shell's modes above the coupling Nyquist frequency (omega_max
+        # = 8.56 > pi at rho_s = 0.1). The step-mean wall velocity makes that damping dissipative.
+        ("light_rho0.1_mean", "breathing_filled", [filled, "shell { density: 0.1 }", MEAN],
+         "light shell, rho_s/rho_f = 0.1, explicit, step-mean wall velocity"),
+        ("light_rho0.1_iqn_mean", "breathing_filled", [filled, "shell { density: 0.1 }", IQN_MEAN],
+         "light shell, rho_s/rho_f = 0.1, IQN-ILS, step-mean wall velocity"),
+        ("light_rho0.1_soft_iqn", "breathing_filled",
+         [filled, "shell { density: 0.1 young_modulus: 0.2 }", IQN],
+         "light shell, rho_s/rho_f = 0.1, IQN-ILS, E = 0.2 (omega_max = 3.06 < pi per step)"),
         ("stiff_E100_iqn", "breathing_filled", [filled, "shell { young_modulus: 100 }", IQN],
          "stiff shell, E = 100, implicit coupling (IQN-ILS): is the stop the lagged force?"),
         ("low_viscosity", "breathing_filled", [filled, "fluid { shear_viscosity: 0.0016666666666667 }"],

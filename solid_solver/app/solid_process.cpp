@@ -149,12 +149,38 @@ namespace {
 
 /// The interface nodes' positions and velocities, the reply's two array frames.
 /// Gathered straight into the channel's frames (its shared segment over ipc: no copy to send).
-void fill_interface_state(const SolidModelSetup& model, std::vector<ArrayFrame>& arrays, Channel& channel) {
+/// The velocity is the LSM's v(t + 1) (coupling.wall_velocity END_OF_STEP, the paper), or with
+/// `start` (STEP_MEAN: the interface positions x(t) at the step's start, 3n node-major) the
+/// mean over the step, (x(t + 1) - x(t)) / dt: the velocity with which the fluid's damping of
+/// the wall (the -2 rho_0 a_i e_i.u_b / c_s^2 of Eqs. 12 and 14) does the work F.dx <= 0 on
+/// the solid that the constant force of the step does (docs/stability.md, "Light shells").
+void fill_interface_state(const SolidModelSetup& model, const std::vector<double>* start,
+                          std::vector<ArrayFrame>& arrays, Channel& channel) {
   const NodeArrays& x = model.solver->positions();
   const NodeArrays& v = model.solver->velocities();
   const std::size_t values = 3 * model.interface_nodes.size();
   arrays.push_back(gather_xyz(x.x, x.y, x.z, model.interface_nodes, channel.new_array(values)));
-  arrays.push_back(gather_xyz(v.x, v.y, v.z, model.interface_nodes, channel.new_array(values)));
+  if (!start) {
+    arrays.push_back(gather_xyz(v.x, v.y, v.z, model.interface_nodes, channel.new_array(values)));
+    return;
+  }
+  LBMLSM_ASSERT(start->size() == values);
+  const double* end = arrays[0].data();
+  ArrayFrame mean = channel.new_array(values);
+  const double inverse_dt = 1.0 / model.solver->coupling_time_step();
+  for (std::size_t i = 0; i < values; ++i) mean.data()[i] = (end[i] - (*start)[i]) * inverse_dt;
+  arrays.push_back(std::move(mean));
+}
+
+/// The interface nodes' positions, 3n node-major (x(t) at a step's start, for STEP_MEAN).
+void gather_interface_positions(const SolidModelSetup& model, std::vector<double>& out) {
+  const NodeArrays& x = model.solver->positions();
+  out.resize(3 * model.interface_nodes.size());
+  std::size_t at = 0;
+  for (auto id : model.interface_nodes) {
+    const auto i = static_cast<std::size_t>(id);
+    out[at++] = x.x[i], out[at++] = x.y[i], out[at++] = x.z[i];
+  }
 }
 
 /// One snapshot of the shell for ParaView: node positions, velocities, displacements and the
@@ -245,7 +271,7 @@ void restore_solid_checkpoint(SolidModelSetup& model, const std::string& path, s
 const std::vector<std::string>& solid_capabilities() {
   static const std::vector<std::string> capabilities{
       "lattice_spring", "initial_radial_strain", "initial_velocity", "substeps", "wall", "surface_correction", "checkpoint",
-      "implicit_coupling"};
+      "implicit_coupling", "wall_velocity_step_mean"};
   return capabilities;
 }
 
@@ -297,6 +323,8 @@ int run_solid_participant(const CouplerAddress& coupler, double connect_timeout_
         SolidStepSnapshot snapshot;
         StepPosition position{step, 0, implicit};
         bool fields_pending = false;
+        const bool step_mean = setup.scenario().coupling().wall_velocity() == proto::Coupling::STEP_MEAN;
+        std::vector<double> start_positions;
         while (auto request = link.next_step(proto::Envelope::kSolidStep, position)) {
           const proto::SolidStep& request_step = request->envelope.solid_step();
           Stopwatch compute;
@@ -319,13 +347,15 @@ int run_solid_participant(const CouplerAddress& coupler, double connect_timeout_
             // Copies the forces into `external` (and accumulates their work, checks the wall speed).
             guards.load_forces(request_step.step(), forces.data(), external);
           }
+          if (step_mean) gather_interface_positions(model, start_positions);  // x(t)
           model.solver->advance();  // Eq. (11), `substeps` times
           step = request_step.step();
           guards.after_step(step, step == setup.scenario().steps());
           CouplingMessage reply;
           proto::SolidState* state = reply.envelope.mutable_solid_state();
           state->set_step(step);
-          fill_interface_state(model, reply.arrays, link.channel());  // empty frames without interface nodes
+          // Empty frames without interface nodes.
+          fill_interface_state(model, step_mean ? &start_positions : nullptr, reply.arrays, link.channel());
           if (request_step.want_observables()) *state->mutable_observables() = solid_observables(model);
           // The state is written before the reply: when the coupler has the reply, the file is
           // complete.
