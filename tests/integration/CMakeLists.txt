@@ -30,6 +30,7 @@ foreach(script
     test_stability_study.py
     test_bench_sphere.py
     test_implicit_coupling.py
+    test_light_shell_step_mean.py
     )
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME integration.${name}
