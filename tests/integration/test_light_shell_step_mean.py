@@ -7,9 +7,9 @@ stopped by the wall-speed guard within a few tens of steps. The converged step i
 fluid's damping of the wall (the -2 rho_0 a_i e_i.u_b / c_s^2 of Eqs. 12 and 14) is evaluated at
 the end-of-step velocity v(t+1) while its force is held constant over the step, so on a mode of
 frequency omega its work over the step is -c V^2 sin(omega dt)/omega, positive for
-pi < omega dt < 2 pi; the shell's lattice modes reach omega_max = 8.56 at this density. With the
-step-mean wall velocity (x(t+1) - x(t))/dt the same term's work is -c |dx|^2/dt <= 0, and the run
-is stable.
+pi < omega dt < 2 pi; the shell's lattice modes reach omega_max = 8.35 here (solid_solver
+--check). With the step-mean wall velocity (x(t+1) - x(t))/dt the same term's work is
+-c |dx|^2/dt <= 0, and the run is stable.
 
 The physics check: the breathing frequency against Eq. (B27) at that density (the report's
 continuum root, 0.33522, from build/bin/breathing_table). Tolerance 5 %, as for rho_s/rho_f =
