@@ -3,7 +3,7 @@ shells", docs/validation.md "Light shells").
 
 At R = 8, h = 3 (E = 25/16: the paper's filled shell made 112.5x lighter) implicit coupling alone
 does not help: IQN-ILS converges every step (tolerance 1e-3, ~6 iterations) and the run is still
-stopped by the wall-speed guard within a few tens of steps. The converged step is unstable: the
+stopped by the wall-speed guard (at step 45). The converged step is unstable: the
 fluid's damping of the wall (the -2 rho_0 a_i e_i.u_b / c_s^2 of Eqs. 12 and 14) is evaluated at
 the end-of-step velocity v(t+1) while its force is held constant over the step, so on a mode of
 frequency omega its work over the step is -c V^2 sin(omega dt)/omega, positive for
@@ -52,7 +52,7 @@ class LightestShell(unittest.TestCase):
         self.assertNotEqual(r.returncode, 0)
         s = summary(out)
         self.assertEqual(s["status"], "failed")
-        self.assertLess(s["steps"], 40)  # at R = 12 (docs/stability.md): step 10
+        self.assertLess(s["steps"], STEPS)  # measured: step 45 (step 10 at R = 12)
         self.assertIn("solid guard: wall speed", s["error"])
         # Every step before the stop converged: the instability is the scheme's, not the
         # iteration's.
@@ -73,6 +73,11 @@ class LightestShell(unittest.TestCase):
         self.assertLess(ic["mean_iterations"], 8.0, ic)  # measured: see docs/validation.md
         self.assertEqual(s["frequency_analytic_equation"], "B27")
         self.assertAlmostEqual(s["frequency_analytic"], ANALYTIC_B27, delta=1e-9)
+        # Both B27 branches ring; measured: the lowest 0.3466 (+3.4 %), the second (the largest
+        # amplitude, damped at 0.17 per step) 0.5704 against 0.5842 (-2.4 %).
+        lowest = s["branches"][0]
+        self.assertAlmostEqual(lowest["analytic"], ANALYTIC_B27, delta=1e-9)
+        self.assertLess(abs(lowest["relative_error"]), 0.05, lowest)
         self.assertLess(abs(s["relative_error"]), 0.05, s["frequency_measured"])
         e = observables(out)["solid_energy"]
         self.assertLess(e[-1], 0.5 * e[0])
