@@ -11,3 +11,9 @@ target_link_libraries(bench_moments PRIVATE lbmlsm::fluid)
 # process on the paper-scale shell (see bench_mapping.cpp --help).
 add_executable(bench_mapping bench_mapping.cpp)
 target_link_libraries(bench_mapping PRIVATE lbmlsm::fluid)
+
+# bench_classify: the classification parts of ShellCoupling::prepare_step() (coverage, node
+# creation/destruction, update_geometry, list maintenance) on the filled breathing shell at
+# paper scale (see bench_classify.cpp --help).
+add_executable(bench_classify bench_classify.cpp)
+target_link_libraries(bench_classify PRIVATE lbmlsm::fluid)

@@ -394,9 +394,8 @@ int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_
       [](Participant& link, const proto::Setup& setup, std::int64_t& step) {
         FluidModel model(setup.scenario(), setup.interface());
         const int n3 = setup.interface().reference_positions_size();
-        std::vector<double> forces(static_cast<std::size_t>(n3));
         if (!setup.restart_file().empty()) {
-          forces = model.restore_checkpoint(setup.restart_file(), setup.restart_step());
+          model.restore_checkpoint(setup.restart_file(), setup.restart_step());
           step = setup.restart_step();
         }
         FluidGuards guards(model.lattice());  // docs/stability.md
@@ -428,6 +427,11 @@ int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_
                        "protocol error: " << positions.size() << " positions and " << velocities.size()
                                           << " velocities for " << n3 / 3 << " interface nodes");
           Stopwatch compute;
+          // Eq. (16) writes the forces straight into the reply's frame (its shared segment over
+          // ipc): no 5 MB copy at paper scale.
+          CouplingMessage reply;
+          reply.arrays.push_back(link.channel().new_array(static_cast<std::size_t>(n3)));
+          double* forces = reply.arrays.back().data();
           if (implicit) {
             if (s.iteration() == 0) {
               if (fields_pending) model.write_fields(step, *fields);
@@ -440,7 +444,7 @@ int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_
             }
           }
           try {
-            model.step(positions.data(), velocities.data(), forces.data());
+            model.step(positions.data(), velocities.data(), forces);
           } catch (const Error& e) {
             throw Error(guards.diagnose(s.step(), e.what()));  // names Mach, density, node
           }
@@ -453,16 +457,12 @@ int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_
           const std::string warning = guards.after_step(step, model.last_report(), last,
                                                         moments ? &*moments : nullptr);
           if (!warning.empty()) std::fprintf(stderr, "fluid_solver: %s\n", warning.c_str());
-          CouplingMessage reply;
           proto::FluidForces* out = reply.envelope.mutable_fluid_forces();
           out->set_step(step);
-          // Into the channel's frame (its shared segment over ipc: no copy to send).
-          reply.arrays.push_back(link.channel().new_array(forces.size()));
-          std::copy(forces.begin(), forces.end(), reply.arrays.back().data());
           if (s.want_observables()) *out->mutable_observables() = model.observables(*moments);
           if (!s.checkpoint_file().empty())
             model.write_checkpoint(step, s.checkpoint_file(), positions.data(), velocities.data(),
-                                   forces.data());
+                                   forces);
           model.add_compute_parts(out->mutable_timing());
           out->set_iteration(s.iteration());
           position = StepPosition{step, s.iteration(), implicit};

@@ -27,7 +27,6 @@ constexpr double kCover2 = 0.75;
 // Largest |e_i / 2| of D3Q19: a link midpoint lies within this distance of its fluid node.
 constexpr double kHalfDiagonal = 0.70710678118654757;
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr int kNoBase = std::numeric_limits<int>::min();
 
 // Blocks of kMaxLanes LSM nodes pad the node arrays (the widest block of any mapping path).
 constexpr std::size_t kMaxLanes = 8;
@@ -63,11 +62,11 @@ ShellCoupling::ShellCoupling(FluidLattice& lattice, std::vector<double> referenc
   n_ = static_cast<Index>(reference_.size() / 3);
   const auto n = static_cast<std::size_t>(n_);
   const std::size_t padded = (n + kMaxLanes - 1) / kMaxLanes * kMaxLanes;
-  for (auto* v : {&px_, &py_, &pz_, &bx_, &by_, &bz_}) v->assign(padded, kInf);
-  for (auto* v : {&vx_, &vy_, &vz_, &fx_, &fy_, &fz_}) v->assign(padded, 0.0);
+  for (auto* v : {&bx_, &by_, &bz_}) v->assign(padded, kInf);
+  for (auto* v : {&fx_, &fy_, &fz_}) v->assign(padded, 0.0);
+  built_.assign(3 * n, 0.0);
   arrange_nodes();  // internal order and vector slots of the default MappingPath
-  cover_base_.assign(3 * n, kNoBase);
-  cover_mask_.assign(n, 0);
+  cover_key_.assign(n, 0);
   cover_count_.assign(static_cast<std::size_t>(grid_.size()), 0);
   thread_blocks_.resize(static_cast<std::size_t>(std::max(1, omp_get_max_threads())));
 }
@@ -76,109 +75,134 @@ void ShellCoupling::load(const double* positions, const double* velocities) {
   LBMLSM_CHECK(positions != nullptr, "ShellCoupling: null positions");
   const std::int64_t n = n_;
   const std::size_t lanes = lanes_;
+  double* pos = pos4_.data();
+  double* vel = vel4_.data();
   std::int64_t bad = 0;
 #pragma omp parallel for schedule(static) reduction(+ : bad) if (n > kParallelNodes)
   for (std::int64_t j = 0; j < n; ++j) {
     const auto u = static_cast<std::size_t>(j);
     const std::int64_t c = order_[u];  // the caller's index
-    px_[u] = positions[3 * c];
-    py_[u] = positions[3 * c + 1];
-    pz_[u] = positions[3 * c + 2];
-    if (!(std::isfinite(px_[u]) && std::isfinite(py_[u]) && std::isfinite(pz_[u]))) ++bad;
-    if (velocities != nullptr) {
-      vx_[u] = velocities[3 * c];
-      vy_[u] = velocities[3 * c + 1];
-      vz_[u] = velocities[3 * c + 2];
-      if (!(std::isfinite(vx_[u]) && std::isfinite(vy_[u]) && std::isfinite(vz_[u]))) ++bad;
-    } else {
-      vx_[u] = vy_[u] = vz_[u] = 0.0;
-    }
     const std::size_t slot = static_cast<std::size_t>(slot_[u]);
     const std::size_t q = 3 * lanes * (slot / lanes) + slot % lanes;
-    pos4_[q] = px_[u];
-    pos4_[q + lanes] = py_[u];
-    pos4_[q + 2 * lanes] = pz_[u];
-    vel4_[q] = vx_[u];
-    vel4_[q + lanes] = vy_[u];
-    vel4_[q + 2 * lanes] = vz_[u];
+    pos[q] = positions[3 * c];
+    pos[q + lanes] = positions[3 * c + 1];
+    pos[q + 2 * lanes] = positions[3 * c + 2];
+    if (velocities != nullptr) {
+      const double vx = velocities[3 * c], vy = velocities[3 * c + 1], vz = velocities[3 * c + 2];
+      if (!(std::isfinite(vx) && std::isfinite(vy) && std::isfinite(vz))) ++bad;
+      vel[q] = vx;
+      vel[q + lanes] = vy;
+      vel[q + 2 * lanes] = vz;
+    } else {
+      vel[q] = vel[q + lanes] = vel[q + 2 * lanes] = 0.0;
+    }
   }
-  LBMLSM_CHECK(bad == 0, "ShellCoupling: " << bad
-                                           << " interface nodes have non-finite positions or "
-                                              "velocities");
+  LBMLSM_CHECK(bad == 0, "ShellCoupling: " << bad << " interface nodes have non-finite velocities");
 }
 
-// ---- coverage (√3/2 test) ----------------------------------------------------------------------
+// ---- coverage (√3/2 test) and the Verlet displacement ------------------------------------------
 
-void ShellCoupling::update_coverage() {
+double ShellCoupling::scan_positions(const double* positions) {
+  LBMLSM_CHECK(positions != nullptr, "ShellCoupling: null positions");
   const std::int64_t n = n_;
-  const Eigen::Vector3d o = grid_.origin();
-  const int nx = grid_.nx(), ny = grid_.ny(), nz = grid_.nz();
+  const double ox = grid_.origin().x(), oy = grid_.origin().y(), oz = grid_.origin().z();
+  const double nx = grid_.nx(), ny = grid_.ny(), nz = grid_.nz();
   const int threads = n > kParallelNodes ? std::max(1, omp_get_max_threads()) : 1;
   if (static_cast<int>(cover_changes_.size()) < threads)
     cover_changes_.resize(static_cast<std::size_t>(threads));
-  // Each thread computes the covered corners of its contiguous range of LSM nodes and keeps only
-  // the nodes whose covered set changed (a few hundred per step out of 2e5): no second pass over
-  // all nodes. The lists, taken in thread order, are in ascending node order for any thread
-  // count.
-#pragma omp parallel num_threads(threads)
+  const double* built = built_.data();
+  const std::uint64_t* keys = cover_key_.data();
+  double max_d2 = 0.0;
+  std::int64_t bad = 0;
+  // Each thread takes a contiguous range of LSM nodes in the caller's order (contiguous reads of
+  // the positions, vectorised in chunks) and keeps only the nodes whose covered set changed (a
+  // few hundred per step out of 2e5). The counts the changes update commute, so neither the
+  // thread count nor the order of the nodes changes the result.
+#pragma omp parallel num_threads(threads) reduction(max : max_d2) reduction(+ : bad)
   {
     const int t = omp_get_thread_num(), nt = omp_get_num_threads();
     std::vector<CoverChange>& changes = cover_changes_[static_cast<std::size_t>(t)];
     changes.clear();
     const std::int64_t j0 = n * t / nt, j1 = n * (t + 1) / nt;
-    for (std::int64_t j = j0; j < j1; ++j) {
-      const auto u = static_cast<std::size_t>(j);
-      // The lattice nodes within √3/2 of a point p are among the 8 corners of the unit cell
-      // that contains p: per axis, |x − p| ≤ √3/2 < 1 allows only floor(p) and floor(p) + 1.
-      const double p[3] = {px_[u] - o.x(), py_[u] - o.y(), pz_[u] - o.z()};
-      const int dims[3] = {nx, ny, nz};
-      int base[3];
-      bool outside = false;
-      for (int a = 0; a < 3; ++a) {
-        const double f = std::floor(p[a]);
-        if (!(f >= -1.0 && f <= dims[a])) outside = true;  // no corner in the box
-        base[a] = outside ? 0 : static_cast<int>(f);
+    constexpr std::int64_t kChunk = 512;
+    alignas(64) std::uint64_t key[kChunk];
+    for (std::int64_t b = j0; b < j1; b += kChunk) {
+      const int m = static_cast<int>(std::min(kChunk, j1 - b));
+      const double* p = positions + 3 * b;
+      const double* q = built + 3 * b;
+#pragma omp simd reduction(max : max_d2) reduction(+ : bad)
+      for (int k = 0; k < m; ++k) {
+        const double x = p[3 * k], y = p[3 * k + 1], z = p[3 * k + 2];
+        // x − x is 0 for a finite x and NaN for NaN or ±inf.
+        bad += !((x - x == 0.0) & (y - y == 0.0) & (z - z == 0.0));
+        // Verlet criterion: displacement since the last list build.
+        const double ex = x - q[3 * k], ey = y - q[3 * k + 1], ez = z - q[3 * k + 2];
+        const double e2 = ex * ex + ey * ey + ez * ez;
+        max_d2 = e2 > max_d2 ? e2 : max_d2;
+        // The lattice nodes within √3/2 of a point p are among the 8 corners of the unit cell
+        // that contains p: per axis, |x − p| ≤ √3/2 < 1 allows only floor(p) and floor(p) + 1.
+        const double X = x - ox, Y = y - oy, Z = z - oz;
+        const double fx = std::floor(X), fy = std::floor(Y), fz = std::floor(Z);
+        const bool inside = (fx >= -1.0) & (fx <= nx) & (fy >= -1.0) & (fy <= ny) &
+                            (fz >= -1.0) & (fz <= nz);  // some corner in the box
+        const double ax0 = X - fx, ax1 = X - (fx + 1.0), ay0 = Y - fy, ay1 = Y - (fy + 1.0);
+        const double az0 = Z - fz, az1 = Z - (fz + 1.0);
+        const double sx0 = ax0 * ax0, sx1 = ax1 * ax1, sy0 = ay0 * ay0, sy1 = ay1 * ay1;
+        const double sz0 = az0 * az0, sz1 = az1 * az1;
+        // Corners inside the box, per axis and side.
+        const bool x0 = (fx >= 0.0) & (fx <= nx - 1.0), x1 = (fx >= -1.0) & (fx <= nx - 2.0);
+        const bool y0 = (fy >= 0.0) & (fy <= ny - 1.0), y1 = (fy >= -1.0) & (fy <= ny - 2.0);
+        const bool z0 = (fz >= 0.0) & (fz <= nz - 1.0), z1 = (fz >= -1.0) & (fz <= nz - 2.0);
+        // d² = dx² + dy² + dz², summed in that order, as the coverage has always been tested.
+        const std::uint64_t mask =
+            static_cast<std::uint64_t>(x0 & y0 & z0 & (sx0 + sy0 + sz0 <= kCover2)) |
+            static_cast<std::uint64_t>(x1 & y0 & z0 & (sx1 + sy0 + sz0 <= kCover2)) << 1 |
+            static_cast<std::uint64_t>(x0 & y1 & z0 & (sx0 + sy1 + sz0 <= kCover2)) << 2 |
+            static_cast<std::uint64_t>(x1 & y1 & z0 & (sx1 + sy1 + sz0 <= kCover2)) << 3 |
+            static_cast<std::uint64_t>(x0 & y0 & z1 & (sx0 + sy0 + sz1 <= kCover2)) << 4 |
+            static_cast<std::uint64_t>(x1 & y0 & z1 & (sx1 + sy0 + sz1 <= kCover2)) << 5 |
+            static_cast<std::uint64_t>(x0 & y1 & z1 & (sx0 + sy1 + sz1 <= kCover2)) << 6 |
+            static_cast<std::uint64_t>(x1 & y1 & z1 & (sx1 + sy1 + sz1 <= kCover2)) << 7;
+        // Linear index of the cell's lower corner in the box grown by one node per side (exact:
+        // small integers in double).
+        const double cell = inside ? (fx + 1.0) + (nx + 2.0) * ((fy + 1.0) + (ny + 2.0) * (fz + 1.0))
+                                   : 0.0;
+        const auto c = static_cast<std::uint64_t>(static_cast<std::int64_t>(cell));
+        key[k] = inside && mask != 0 ? (c << 8) | mask : 0;
       }
-      std::uint8_t mask = 0;
-      if (!outside) {
-        for (int c = 0; c < 8; ++c) {
-          const int x = base[0] + (c & 1), y = base[1] + ((c >> 1) & 1), z = base[2] + (c >> 2);
-          if (x < 0 || x >= nx || y < 0 || y >= ny || z < 0 || z >= nz) continue;
-          const double dx = p[0] - x, dy = p[1] - y, dz = p[2] - z;
-          if (dx * dx + dy * dy + dz * dz <= kCover2)
-            mask = static_cast<std::uint8_t>(mask | (1u << c));
-        }
-      }
-      const int* ob = &cover_base_[3 * u];
-      if (mask == cover_mask_[u] &&
-          (mask == 0 || (ob[0] == base[0] && ob[1] == base[1] && ob[2] == base[2])))
-        continue;
-      CoverChange change{static_cast<I32>(j), mask, {kNoBase, kNoBase, kNoBase}};
-      if (mask != 0)
-        for (int a = 0; a < 3; ++a) change.base[a] = base[a];
-      changes.push_back(change);
+      for (int k = 0; k < m; ++k)
+        if (key[k] != keys[b + k]) changes.push_back(CoverChange{static_cast<I32>(b + k), key[k]});
     }
   }
-  // Serial: apply the changed masks to the counts; counts commute, so the result does not depend
-  // on the order.
-  const auto corner = [&](const int* base, int c) {
-    return grid_.index(base[0] + (c & 1), base[1] + ((c >> 1) & 1), base[2] + (c >> 2));
+  LBMLSM_CHECK(bad == 0, "ShellCoupling: " << bad << " interface nodes have non-finite positions");
+  return max_d2;
+}
+
+void ShellCoupling::apply_coverage_changes() {
+  // Serial: the old corners of each changed LSM node lose its count, the new ones gain it; the
+  // counts commute, so the result does not depend on the order.
+  const std::uint64_t gx = static_cast<std::uint64_t>(grid_.nx()) + 2;
+  const std::uint64_t gy = static_cast<std::uint64_t>(grid_.ny()) + 2;
+  const auto corner = [&](std::uint64_t key, int k) {
+    const std::uint64_t c = key >> 8;
+    const auto x = static_cast<int>(c % gx) - 1, y = static_cast<int>((c / gx) % gy) - 1;
+    const auto z = static_cast<int>(c / (gx * gy)) - 1;
+    return grid_.index(x + (k & 1), y + ((k >> 1) & 1), z + (k >> 2));
   };
-  for (int t = 0; t < threads; ++t) {
-    for (const CoverChange& change : cover_changes_[static_cast<std::size_t>(t)]) {
-      const auto u = static_cast<std::size_t>(change.node);
-      const int* ob = &cover_base_[3 * u];
-      for (int c = 0; c < 8; ++c) {
-        if (cover_mask_[u] & (1u << c)) {
-          const Index node = corner(ob, c);
+  for (const std::vector<CoverChange>& changes : cover_changes_) {
+    for (const CoverChange& change : changes) {
+      std::uint64_t& key = cover_key_[static_cast<std::size_t>(change.node)];
+      for (int k = 0; k < 8; ++k) {
+        if (key & (std::uint64_t{1} << k)) {
+          const Index node = corner(key, k);
           auto& count = cover_count_[static_cast<std::size_t>(node)];
           LBMLSM_ASSERT(count > 0);
           if (--count == 0) touched_.push_back(node);
         }
       }
-      for (int c = 0; c < 8; ++c) {
-        if (change.mask & (1u << c)) {
-          const Index node = corner(change.base, c);
+      for (int k = 0; k < 8; ++k) {
+        if (change.key & (std::uint64_t{1} << k)) {
+          const Index node = corner(change.key, k);
           auto& count = cover_count_[static_cast<std::size_t>(node)];
           LBMLSM_CHECK(count < std::numeric_limits<std::uint16_t>::max(),
                        "ShellCoupling: more than 65534 LSM nodes within sqrt(3)/2 of LBM node "
@@ -186,10 +210,23 @@ void ShellCoupling::update_coverage() {
           if (count++ == 0) touched_.push_back(node);
         }
       }
-      cover_mask_[u] = change.mask;
-      for (int a = 0; a < 3; ++a) cover_base_[3 * u + a] = change.base[a];
+      key = change.key;
     }
   }
+}
+
+void ShellCoupling::set_build_positions(const double* positions) {
+  const std::int64_t n = n_;
+  std::copy(positions, positions + 3 * n, built_.begin());
+#pragma omp parallel for schedule(static) if (n > kParallelNodes)
+  for (std::int64_t j = 0; j < n; ++j) {
+    const auto u = static_cast<std::size_t>(j);
+    const std::int64_t c = order_[u];
+    bx_[u] = positions[3 * c];
+    by_[u] = positions[3 * c + 1];
+    bz_[u] = positions[3 * c + 2];
+  }
+  build_cell_list();
 }
 
 // ---- cell list and point queries -------------------------------------------------------------
@@ -269,7 +306,36 @@ void ShellCoupling::query_candidates(double x, double y, double z, double radius
       }
     }
   }
-  std::sort(out.begin(), out.end());
+  sort_candidates(out);
+}
+
+void ShellCoupling::sort_candidates(std::vector<I32>& v) {
+  // The candidates of one ball are distinct indices in a range a few times their number (the
+  // internal order is spatial): a bitmap of that range gives the ascending order in O(range/64 +
+  // count), where a comparison sort of ~800 indices took most of a list build.
+  if (v.size() < 32) {
+    std::sort(v.begin(), v.end());
+    return;
+  }
+  const auto [lo_it, hi_it] = std::minmax_element(v.begin(), v.end());
+  const I32 lo = *lo_it;
+  const auto range = static_cast<std::size_t>(*hi_it - lo) + 1;
+  if (range > 64 * v.size()) {
+    std::sort(v.begin(), v.end());
+    return;
+  }
+  thread_local std::vector<std::uint64_t> bits;
+  bits.assign((range + 63) / 64, 0);
+  for (const I32 j : v) {
+    const auto k = static_cast<std::size_t>(j - lo);
+    bits[k / 64] |= std::uint64_t{1} << (k % 64);
+  }
+  std::size_t w = 0;
+  for (std::size_t word = 0; word < bits.size(); ++word) {
+    for (std::uint64_t b = bits[word]; b != 0; b &= b - 1)
+      v[w++] = lo + static_cast<I32>(64 * word + static_cast<std::size_t>(__builtin_ctzll(b)));
+  }
+  LBMLSM_ASSERT(w == v.size());  // distinct indices
 }
 
 Eigen::Vector3d ShellCoupling::eq13_at(double x, double y, double z, bool* found) const {
@@ -278,16 +344,18 @@ Eigen::Vector3d ShellCoupling::eq13_at(double x, double y, double z, bool* found
   thread_local std::vector<I32> candidates;
   query_candidates(x, y, z, cutoff_ + 0.5 * skin_, candidates);
   double s = 0.0, vx = 0.0, vy = 0.0, vz = 0.0;
+  const std::size_t lanes = lanes_;
   for (const I32 jj : candidates) {
-    const auto j = static_cast<std::size_t>(jj);
-    const double dx = px_[j] - x, dy = py_[j] - y, dz = pz_[j] - z;
+    const auto slot = static_cast<std::size_t>(slot_[static_cast<std::size_t>(jj)]);
+    const std::size_t q = 3 * lanes * (slot / lanes) + slot % lanes;  // as load() stores it
+    const double dx = pos4_[q] - x, dy = pos4_[q + lanes] - y, dz = pos4_[q + 2 * lanes] - z;
     const double d2 = dx * dx + dy * dy + dz * dz;
     if (d2 <= cutoff2_) {
       const double w = 1.0 / d2;  // Eq. (13)
       s += w;
-      vx += w * vx_[j];
-      vy += w * vy_[j];
-      vz += w * vz_[j];
+      vx += w * vel4_[q];
+      vy += w * vel4_[q + lanes];
+      vz += w * vel4_[q + 2 * lanes];
     }
   }
   if (found != nullptr) *found = s > 0.0;
@@ -303,12 +371,12 @@ Eigen::Vector3d ShellCoupling::wall_velocity_at(const Eigen::Vector3d& point, bo
 // ---- initial classification ----------------------------------------------------------------------
 
 void ShellCoupling::initialize(const double* positions) {
-  load(positions, nullptr);
   std::fill(cover_count_.begin(), cover_count_.end(), std::uint16_t{0});
-  std::fill(cover_mask_.begin(), cover_mask_.end(), std::uint8_t{0});
-  std::fill(cover_base_.begin(), cover_base_.end(), kNoBase);
+  std::fill(cover_key_.begin(), cover_key_.end(), std::uint64_t{0});
+  scan_positions(positions);
+  load(positions, nullptr);
   touched_.clear();
-  update_coverage();
+  apply_coverage_changes();
   touched_.clear();
 
   // Flood fill of the uncovered nodes from the interior point, 18-connected (D3Q19 streaming),
@@ -355,10 +423,7 @@ void ShellCoupling::initialize(const double* positions) {
   }
   lattice_.update_geometry(FluidLattice::GeometryUpdate::Full);
 
-  std::copy(px_.begin(), px_.end(), bx_.begin());
-  std::copy(py_.begin(), py_.end(), by_.begin());
-  std::copy(pz_.begin(), pz_.end(), bz_.begin());
-  build_cell_list();
+  set_build_positions(positions);
   rebuild_lists();
   initialized_ = true;
   CouplingStepReport unused;
@@ -367,21 +432,6 @@ void ShellCoupling::initialize(const double* positions) {
 }
 
 // ---- Verlet lists ------------------------------------------------------------------------------
-
-ShellCoupling::I32 ShellCoupling::append_blocks(const std::vector<I32>& candidates,
-                                                std::vector<I32>& blocks) const {
-  // The aligned blocks of lanes_ internal indices that hold a candidate, ascending. The other nodes
-  // of a block are more than D + skin/2 from the midpoint at the build, hence more than D now:
-  // they contribute +0, exactly like the candidates beyond D.
-  I32 count = 0;
-  for (const I32 j : candidates) {
-    const I32 block = slot_[static_cast<std::size_t>(j)] / static_cast<I32>(lanes_);
-    if (count > 0 && blocks.back() == block) continue;
-    blocks.push_back(block);
-    ++count;
-  }
-  return count;
-}
 
 void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
   // Lists for the links `which` (ascending), appended to blocks_. Consecutive links of one fluid
@@ -409,25 +459,49 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
     const std::int64_t g0 = groups * t / nt, g1 = groups * (t + 1) / nt;
     std::vector<I32>& blocks = thread_blocks_[static_cast<std::size_t>(t)];
     blocks.clear();
-    std::vector<I32> candidates, kept;
+    std::vector<I32> candidates, block_of;
+    std::vector<double> cx, cy, cz;
+    std::vector<std::uint8_t> keep;
+    const auto lanes = static_cast<I32>(lanes_);
     for (std::int64_t g = g0; g < g1; ++g) {
       const std::int64_t k0 = group_begin_[static_cast<std::size_t>(g)];
       const std::int64_t k1 = group_begin_[static_cast<std::size_t>(g + 1)];
       const Eigen::Vector3d r =
           grid_.position(links[static_cast<std::size_t>(which[static_cast<std::size_t>(k0)])].node);
       query_candidates(r.x(), r.y(), r.z(), radius + kHalfDiagonal, candidates);
+      // The group's candidates gathered once (build positions, vector block), so that each
+      // link's filter is a contiguous vector loop.
+      const std::size_t m = candidates.size();
+      cx.resize(m), cy.resize(m), cz.resize(m), block_of.resize(m), keep.resize(m);
+      for (std::size_t c = 0; c < m; ++c) {
+        const auto j = static_cast<std::size_t>(candidates[c]);
+        cx[c] = bx_[j], cy[c] = by_[j], cz[c] = bz_[j];
+        block_of[c] = slot_[j] / lanes;
+      }
       for (std::int64_t k = k0; k < k1; ++k) {
         const auto u = static_cast<std::size_t>(which[static_cast<std::size_t>(k)]);
-        const Eigen::Vector3d& m = links[u].midpoint;
-        kept.clear();
-        for (const I32 jj : candidates) {
-          const auto j = static_cast<std::size_t>(jj);
-          const double dx = bx_[j] - m.x(), dy = by_[j] - m.y(), dz = bz_[j] - m.z();
-          if (dx * dx + dy * dy + dz * dz <= r2) kept.push_back(jj);
+        const Eigen::Vector3d& mid = links[u].midpoint;
+        const double mx = mid.x(), my = mid.y(), mz = mid.z();
+        I32 kept = 0;
+#pragma omp simd reduction(+ : kept)
+        for (std::size_t c = 0; c < m; ++c) {
+          const double dx = cx[c] - mx, dy = cy[c] - my, dz = cz[c] - mz;
+          const bool in = dx * dx + dy * dy + dz * dz <= r2;
+          keep[c] = in;
+          kept += in;
         }
+        // The aligned blocks of lanes_ internal indices that hold a kept candidate, ascending.
+        // The other nodes of a block are more than D + skin/2 from the midpoint at the build,
+        // hence more than D now: they contribute +0, exactly like the candidates beyond D.
         block_offset_[u] = static_cast<std::int64_t>(blocks.size());
-        block_count_[u] = append_blocks(kept, blocks);
-        candidate_count_[u] = static_cast<I32>(kept.size());
+        I32 count = 0;
+        for (std::size_t c = 0; c < m; ++c) {
+          if (!keep[c] || (count > 0 && blocks.back() == block_of[c])) continue;
+          blocks.push_back(block_of[c]);
+          ++count;
+        }
+        block_count_[u] = count;
+        candidate_count_[u] = kept;
       }
     }
 #pragma omp barrier
@@ -553,31 +627,19 @@ CouplingStepReport ShellCoupling::prepare_step(const double* positions, const do
     into = now - clock;
     clock = now;
   };
+  // Non-finite input is refused before anything changes: positions (with the coverage and the
+  // Verlet criterion, one pass), then velocities.
+  const double max_d2 = scan_positions(positions);
   load(positions, velocities);
-
-  // Verlet criterion: largest displacement since the build.
-  const std::int64_t n = n_;
-  double max_d2 = 0.0;
-#pragma omp parallel for schedule(static) reduction(max : max_d2) if (n > kParallelNodes)
-  for (std::int64_t j = 0; j < n; ++j) {
-    const auto u = static_cast<std::size_t>(j);
-    const double dx = px_[u] - bx_[u], dy = py_[u] - by_[u], dz = pz_[u] - bz_[u];
-    max_d2 = std::max(max_d2, dx * dx + dy * dy + dz * dz);
-  }
   const bool rebuild = rebuild_every_step_ || max_d2 > 0.25 * skin_ * skin_;
-  if (rebuild) {
-    // The creation velocities below query the cell list: rebuild it first.
-    std::copy(px_.begin(), px_.end(), bx_.begin());
-    std::copy(py_.begin(), py_.end(), by_.begin());
-    std::copy(pz_.begin(), pz_.end(), bz_.begin());
-    build_cell_list();
-  }
+  // The creation velocities below query the cell list: rebuild it first.
+  if (rebuild) set_build_positions(positions);
 
   lap(report.seconds_input);
 
   // Reclassification (Sec. II C).
   touched_.clear();
-  update_coverage();
+  apply_coverage_changes();
   std::sort(touched_.begin(), touched_.end());
   touched_.erase(std::unique(touched_.begin(), touched_.end()), touched_.end());
   freed_.clear();

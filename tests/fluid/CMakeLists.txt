@@ -2,6 +2,7 @@
 lbmlsm_add_gtest(fluid_tests
   SOURCES
     test_boundary_force.cpp
+    test_classification_scan.cpp
     test_collision.cpp
     test_fluid_guards.cpp
     test_fluid_moments.cpp

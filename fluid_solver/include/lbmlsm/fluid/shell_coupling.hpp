@@ -49,9 +49,9 @@ struct CouplingStepReport {
   /// zero (every interior pair r, r + e_i is counted once with e_i and once with −e_i), so it is
   /// round-off only; it is reported for the balance.
   Eigen::Vector3d rest_momentum = Eigen::Vector3d::Zero();
-  /// Wall-clock seconds of the parts of prepare_step(): reading the input and the Verlet
-  /// criterion; coverage and node creation/destruction; update_geometry(); list maintenance
-  /// (rebuild or new links); Eq. (13).
+  /// Wall-clock seconds of the parts of prepare_step(): reading the input with the coverage
+  /// test and the Verlet criterion (one pass); the coverage counts and node creation/destruction;
+  /// update_geometry(); list maintenance (rebuild or new links); Eq. (13).
   double seconds_input = 0.0, seconds_classify = 0.0, seconds_geometry = 0.0,
          seconds_lists = 0.0, seconds_wall_velocity = 0.0;
 };
@@ -205,19 +205,28 @@ class ShellCoupling {
  private:
   using I32 = std::int32_t;
 
+  /// The positions and velocities into the blocked arrays of the link passes (pos4_, vel4_),
+  /// in internal order; refuses non-finite velocities (positions: scan_positions()).
   void load(const double* positions, const double* velocities);
   bool covered(Index node) const { return cover_count_[static_cast<std::size_t>(node)] > 0; }
-  /// Recomputes the ≤ 8 covered lattice nodes of every LSM node and updates the coverage
-  /// counts; appends lattice nodes whose count became or left zero to touched_.
-  void update_coverage();
+  /// One pass over the caller's positions (3n, caller order, contiguous): refuses non-finite
+  /// values, returns the largest squared displacement since the last list build (built_), and
+  /// collects in cover_changes_ the LSM nodes whose covered set (√3/2 test) changed.
+  double scan_positions(const double* positions);
+  /// Applies cover_changes_ to the coverage counts; appends lattice nodes whose count became or
+  /// left zero to touched_.
+  void apply_coverage_changes();
+  /// Build positions = `positions` (built_ in caller order, bx_/by_/bz_ in internal order), then
+  /// the cell list.
+  void set_build_positions(const double* positions);
   /// Eq. (13) at a point over the cell list (current positions; build positions for the search).
   Eigen::Vector3d eq13_at(double x, double y, double z, bool* found) const;
   void build_cell_list();
   /// Candidate LSM nodes (internal indices) within `radius` of (x, y, z) at the build
   /// positions, ascending.
   void query_candidates(double x, double y, double z, double radius, std::vector<I32>& out) const;
-  /// Appends the aligned 4-node blocks of a sorted candidate list; returns their number.
-  I32 append_blocks(const std::vector<I32>& candidates, std::vector<I32>& blocks) const;
+  /// Sorts distinct indices ascending (a bitmap over their range when it is dense).
+  static void sort_candidates(std::vector<I32>& v);
   /// Candidate lists of the links `which` (ascending indices), appended to blocks_.
   void append_lists(const std::vector<std::int64_t>& which);
   /// Full rebuild of the link candidate lists (build positions = current).
@@ -261,9 +270,10 @@ class ShellCoupling {
   Index slots_ = 0;
   /// Computes order_, slot_, slots_ for path_ and sizes pos4_, vel4_, force4_.
   void arrange_nodes();
-  // Structure of arrays in internal order, padded to a multiple of 4 with nodes at +inf, at rest:
-  // current positions / velocities, build positions.
-  std::vector<double> px_, py_, pz_, vx_, vy_, vz_, bx_, by_, bz_;
+  // Build positions of the Verlet lists, in internal order (structure of arrays, padded to a
+  // multiple of 8 with nodes at +inf) for the cell list, and in the caller's order (3n) for the
+  // displacement test.
+  std::vector<double> bx_, by_, bz_, built_;
   // The same current positions and velocities blocked by lanes_ (B) for the link passes
   // (Eqs. 13, 16): block k holds x, y, z (then vx, vy, vz) of nodes Bk..Bk+B-1, so one
   // candidate block is 3B contiguous doubles (for B = 8 three aligned cache lines) instead of
@@ -271,16 +281,17 @@ class ShellCoupling {
   using AlignedDoubles = std::vector<double, detail::CacheLineAllocator<double>>;
   AlignedDoubles pos4_, vel4_;
 
-  // Coverage (√3/2 test): per LSM node, the lattice cell corner (x, y, z) and the 8-bit mask of
-  // covered corners; per lattice node, the number of LSM nodes covering it.
-  std::vector<int> cover_base_;  // 3 per LSM node
-  std::vector<std::uint8_t> cover_mask_;
-  struct CoverChange {  // an LSM node whose covered set changed in update_coverage()
-    I32 node;
-    std::uint8_t mask;
-    int base[3];
+  // Coverage (√3/2 test): per LSM node (caller's order) a key of its covered lattice nodes:
+  // 0 if none, else (c << 8) | mask, where c is the linear index of the lower corner of its unit
+  // cell in the box grown by one node on each side and bit k of the mask says whether corner k
+  // (x + (k & 1), y + (k >> 1 & 1), z + (k >> 2)) is within √3/2. Per lattice node, the number
+  // of LSM nodes covering it.
+  std::vector<std::uint64_t> cover_key_;
+  struct CoverChange {  // an LSM node whose covered set changed in scan_positions()
+    I32 node;           // caller's index
+    std::uint64_t key;  // its new key
   };
-  std::vector<std::vector<CoverChange>> cover_changes_;  // per thread, ascending nodes
+  std::vector<std::vector<CoverChange>> cover_changes_;  // per thread
   std::vector<std::uint16_t> cover_count_;
   std::vector<Index> touched_;
   std::vector<Index> freed_, layer_;
