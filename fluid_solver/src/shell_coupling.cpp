@@ -110,6 +110,9 @@ double ShellCoupling::scan_positions(const double* positions) {
   const int threads = n > kParallelNodes ? std::max(1, omp_get_max_threads()) : 1;
   if (static_cast<int>(cover_changes_.size()) < threads)
     cover_changes_.resize(static_cast<std::size_t>(threads));
+  // All lists, also those of threads a larger team used before: apply_coverage_changes() reads
+  // every list.
+  for (std::vector<CoverChange>& changes : cover_changes_) changes.clear();
   const double* built = built_.data();
   const std::uint64_t* keys = cover_key_.data();
   double max_d2 = 0.0;
@@ -122,7 +125,6 @@ double ShellCoupling::scan_positions(const double* positions) {
   {
     const int t = omp_get_thread_num(), nt = omp_get_num_threads();
     std::vector<CoverChange>& changes = cover_changes_[static_cast<std::size_t>(t)];
-    changes.clear();
     const std::int64_t j0 = n * t / nt, j1 = n * (t + 1) / nt;
     constexpr std::int64_t kChunk = 512;
     alignas(64) std::uint64_t key[kChunk];

@@ -139,7 +139,7 @@ TEST(ClassificationScan, ListsHoldExactlyTheNodesWithinTheSearchRadius) {
   EXPECT_EQ(coupling.candidate_pairs(), brute_candidate_pairs(*lattice, built, D + 0.5 * skin));
   Index new_links = 0;
   for (int s = 1; s <= 6; ++s) {
-    breathe(c, offsets, 0.006 * s, 0.006, Eigen::Vector3d::Zero(), x, v);  // ≤ 0.43 at r = 12
+    breathe(c, offsets, 0.005 * s, 0.005, Eigen::Vector3d::Zero(), x, v);  // ≤ 0.42 at r = 14
     const CouplingStepReport r = coupling.prepare_step(x.data(), v.data());
     ASSERT_FALSE(r.neighbour_lists_rebuilt) << "step " << s;
     new_links += r.new_links;
