@@ -3,6 +3,7 @@
 set(fluid_test_sources
   shell_test_support.cpp
   test_boundary_force.cpp
+  test_classification_scan.cpp
   test_collision.cpp
   test_couette.cpp
   test_fluid_guards.cpp
