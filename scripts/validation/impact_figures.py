@@ -105,8 +105,11 @@ def E_of(cs_over_cf, rho_s=11.25):
 # Fig. 14 eta = 7/6, 31/6, 127/6. Chosen here (the text gives none): Figs. 8 and 13 E = 25/16,
 # 25/8, 25/4, 25/2 (c_s/c_f = 0.71, 1, 1.41, 2: the two walls' defaults and a factor 2 either
 # way), Fig. 9 eta = 1/6 and Fig. 14's 7/6, 31/6, 127/6 (tau = 1, 4, 16, 64), eps = 0.2 ... 1 in
-# steps of 0.2. Figs. 13 and 14 use the adhesive scene's eps = 1.
+# steps of 0.2. Figs. 13 and 14 use the adhesive scene's eps = 1. Fig. 13 takes E = 25/8, 25/4
+# (the scene's), 25/2: at E = 25/16 the eps = 1 wall strains a rim spring past the 50 % guard at
+# paper scale (docs/validation.md, Fig. 13), so that run cannot complete.
 E_SET = [25 / 16, 25 / 8, 25 / 4, 25 / 2]
+E13_SET = [25 / 8, 25 / 4, 25 / 2]
 ETA_SET = [1 / 6, 7 / 6, 31 / 6, 127 / 6]
 FIGURES = {
     7: {"title": "fluid-filled shell on a hard wall: snapshots at t = 200, 600, 1000",
@@ -130,7 +133,7 @@ FIGURES = {
                       for v in (0.01, 0.02, 0.03)],
          "norm": "cf", "vary": "v0"},
     13: {"title": "fluid-filled shell on an adhesive wall (ε = 1), several E",
-         "variants": [Variant("adhesive_filled", f"E = {frac(E)}", E=E, default=E == 6.25) for E in E_SET],
+         "variants": [Variant("adhesive_filled", f"E = {frac(E)}", E=E, default=E == 6.25) for E in E13_SET],
          "norm": "v0", "vary": "E"},
     14: {"title": "fluid-filled shell on an adhesive wall (ε = 1), several η",
          "variants": [Variant("adhesive_filled", f"η = {frac(e)}", eta=e) for e in ETA_SET[1:]],
