@@ -130,6 +130,12 @@ int main(int argc, char** argv) {
     int repetitions = 9;
     for (int i = 1; i < argc; ++i) {
       const std::string arg = argv[i];
+      if (arg == "--help" || arg == "-h") {
+        std::printf("usage: bench_solid_node_centric [--repetitions N]\n\n"
+                    "Times a prototype gather-free node-centric spring-force kernel against the\nlibrary's plane sweep on the paper's shell (R = 50, h = 10), 1 thread, CPU time,\nalternating (docs/performance.md, \"Solid kernel: where the time goes\").\n"
+                    "  --repetitions N  timed repetitions per variant (default 9)\n");
+        return 0;
+      }
       LBMLSM_CHECK(arg == "--repetitions" && i + 1 < argc,
                    "usage: bench_solid_node_centric [--repetitions N]  (got '" << arg << "')");
       repetitions = std::atoi(argv[++i]);

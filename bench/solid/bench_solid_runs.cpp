@@ -74,6 +74,12 @@ int main(int argc, char** argv) {
     int repetitions = 9;
     for (int i = 1; i < argc; ++i) {
       const std::string arg = argv[i];
+      if (arg == "--help" || arg == "-h") {
+        std::printf("usage: bench_solid_runs [--repetitions N]\n\n"
+                    "Times the library sweep's spring forces on the paper's shell against a full\n68^3 box of about the same node count (the cost of short bond runs), 1 thread\n(docs/performance.md, \"Solid kernel: where the time goes\").\n"
+                    "  --repetitions N  timed repetitions per variant (default 9)\n");
+        return 0;
+      }
       LBMLSM_CHECK(arg == "--repetitions" && i + 1 < argc,
                    "usage: bench_solid_runs [--repetitions N]  (got '" << arg << "')");
       repetitions = std::atoi(argv[++i]);
