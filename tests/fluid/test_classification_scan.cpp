@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "fluid_test_support.hpp"
+#include "shell_test_support.hpp"
 #include "lbmlsm/fluid/shell_coupling.hpp"
 
 namespace lbmlsm::fluid {
@@ -23,18 +24,6 @@ using test::make_lattice;
 
 const RelaxationParameters kRelax{-1.0, -1.0};
 
-/// Integer offsets X with r_in ≤ |X| < r_out: a spherical shell of LSM nodes.
-std::vector<Eigen::Vector3d> shell(double r_in, double r_out) {
-  std::vector<Eigen::Vector3d> out;
-  const int m = static_cast<int>(std::ceil(r_out));
-  for (int z = -m; z <= m; ++z)
-    for (int y = -m; y <= m; ++y)
-      for (int x = -m; x <= m; ++x) {
-        const double r = std::sqrt(double(x * x + y * y + z * z));
-        if (r >= r_in && r < r_out) out.emplace_back(x, y, z);
-      }
-  return out;
-}
 
 /// x = c + X (1 + ε), v = X ε̇ + u (packed 3n).
 void breathe(const Eigen::Vector3d& c, const std::vector<Eigen::Vector3d>& offsets, double strain,
@@ -84,7 +73,7 @@ TEST(ClassificationScan, CoverageAtTheBoxFacesMatchesBruteForce) {
   const Grid grid(26, 27, 30, Eigen::Vector3d(-3.0, 2.0, 0.5));
   auto lattice = make_lattice(Kernel::Fast, grid, 1.0, kRelax);
   const Eigen::Vector3d c(-3.0 + 10.6, 2.0 + 16.3, 0.5 + 14.8);  // 10.6 from x = low, 10.7 to y = high
-  const auto offsets = shell(7.0, 13.0);
+  const auto offsets = test::shell_offsets(7.0, 13.0);
   std::vector<double> x, v;
   breathe(c, offsets, 0.0, 0.0, Eigen::Vector3d::Zero(), x, v);
   Index outside = 0;  // LSM nodes with no lattice corner in the box along x or y
@@ -130,7 +119,7 @@ TEST(ClassificationScan, ListsHoldExactlyTheNodesWithinTheSearchRadius) {
   auto lattice = make_lattice(Kernel::Fast, grid, 1.0, kRelax);
   const double D = 3.0, skin = 1.0;
   const Eigen::Vector3d c(15.6, 16.2, 15.9);
-  const auto offsets = shell(9.0, 9.0 + D + 2.0);
+  const auto offsets = test::shell_offsets(9.0, 9.0 + D + 2.0);
   std::vector<double> x, v, built;
   breathe(c, offsets, 0.0, 0.0, Eigen::Vector3d::Zero(), x, v);
   ShellCoupling coupling(*lattice, x, D, c, skin);
@@ -153,7 +142,7 @@ TEST(ClassificationScan, NonFiniteInputIsRefusedBeforeAnyStateChanges) {
   const Grid grid(30, 30, 30);
   const double D = 3.0;
   const Eigen::Vector3d c(14.6, 15.2, 14.9);
-  const auto offsets = shell(8.0, 8.0 + D + 2.0);
+  const auto offsets = test::shell_offsets(8.0, 8.0 + D + 2.0);
   std::vector<double> x0, v0, x, v;
   breathe(c, offsets, 0.0, 0.0, Eigen::Vector3d::Zero(), x0, v0);
   auto lattice = make_lattice(Kernel::Fast, grid, 1.0, kRelax);
@@ -204,7 +193,7 @@ TEST(ClassificationScan, SameTypesListsAndWallVelocitiesForAnyThreadCount) {
   const Grid grid(34, 34, 34);
   const double D = 3.0;
   const Eigen::Vector3d c(16.6, 17.2, 16.9);
-  const auto offsets = shell(9.0, 9.0 + D + 2.0);
+  const auto offsets = test::shell_offsets(9.0, 9.0 + D + 2.0);
   ASSERT_GT(offsets.size(), 4096u);
   struct Run {
     std::vector<std::vector<NodeType>> types;

@@ -14,6 +14,7 @@
 #include <Eigen/Geometry>
 
 #include "fluid_test_support.hpp"
+#include "shell_test_support.hpp"
 #include "lbmlsm/fluid/shell_coupling.hpp"
 
 namespace lbmlsm::fluid {
@@ -22,18 +23,8 @@ namespace {
 const RelaxationParameters kRelax{-1.0, -1.0};
 constexpr double kD = 5.0;  // the paper's cutoff D of Eqs. (13), (16)
 
-/// Integer offsets X with r_in ≤ |X| < r_out: a spherical shell of LSM nodes (paper Sec. III A).
-std::vector<Eigen::Vector3d> shell_offsets(double r_in, double r_out) {
-  std::vector<Eigen::Vector3d> out;
-  const int m = static_cast<int>(std::ceil(r_out));
-  for (int z = -m; z <= m; ++z)
-    for (int y = -m; y <= m; ++y)
-      for (int x = -m; x <= m; ++x) {
-        const double r = std::sqrt(double(x * x + y * y + z * z));
-        if (r >= r_in && r < r_out) out.emplace_back(x, y, z);
-      }
-  return out;
-}
+// Integer offsets X with r_in ≤ |X| < r_out (paper Sec. III A): shell_test_support.hpp.
+using test::shell_offsets;
 
 /// Breathing, drifting and rotating: x = c + d(t) + X (1 + ε(t)), v = ḋ + X ε̇ + ω × X. The
 /// drift of 0.1 Δx per step forces list rebuilds every few steps and creates and destroys fluid
