@@ -57,8 +57,10 @@ void add_breathing_report(const proto::Scenario& scenario, const std::vector<dou
   try {
     const analysis::FrequencyEstimate estimate =
         analysis::estimate_modes(time, mean_radial_displacement, 4);
-    const double measured = analysis::dominant_angular_frequency(estimate);
+    const analysis::OscillationMode& dominant = analysis::dominant_mode(estimate);
+    const double measured = dominant.angular_frequency;
     summary.set("frequency_measured", measured);
+    summary.set("damping_rate_measured", dominant.damping_rate);
     // Compare with the analytic branch nearest to the dominant mode: at large c_s/c_f the
     // second branch carries most of the amplitude (paper Fig. 6 discussion).
     std::size_t branch = 0;
@@ -101,6 +103,7 @@ void add_breathing_report(const proto::Scenario& scenario, const std::vector<dou
     summary.set("frequency_fit", fit);
   } catch (const std::exception& e) {
     summary.set_null("frequency_measured");
+    summary.set_null("damping_rate_measured");
     summary.set_null("relative_error");
     summary.set_null("relative_error_lowest_branch");
     summary.set("frequency_error", std::string(e.what()));

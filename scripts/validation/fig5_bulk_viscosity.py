@@ -47,8 +47,7 @@ def main():
         with h5py.File(os.path.join(out, "observables.h5"), "r") as f:
             t = f["observables/time"][:]
             u = f["observables/mean_radial_displacement"][:]
-        mode = s["frequency_fit"]["modes"][0]
-        rows.append((text, eta_b, s["frequency_measured"], mode["damping_rate"], s["frequency_analytic"],
+        rows.append((text, eta_b, s["frequency_measured"], s["damping_rate_measured"], s["frequency_analytic"],
                      100 * s["relative_error"], s["wall_seconds"]))
         curves.append((text, t, u / args.radius, s["lamb_frequency"]))
 

@@ -180,6 +180,57 @@ TEST(FrequencyEstimator, StrongDampingAndOffset) {
   EXPECT_NEAR(e.offset, 0.3, 1e-4);
 }
 
+TEST(FrequencyEstimator, DominantModeCarriesMostOfTheRecordNotTheLargestStartAmplitude) {
+  // The light shell's record (rho_s/rho_f = 0.1, R = 12, 480 steps; docs/validation.md "Light
+  // shells"): a start-up transient at omega = 0.49 damped at 0.21 per step, amplitude 0.030,
+  // beside the breathing mode at 0.221, damped at 0.017, amplitude 0.026. By amplitude the
+  // transient would be "dominant"; by its mean square over the record (0.030^2 / (2 * 0.21 *
+  // 480) against 0.026^2 * 0.061) it carries 35x less of the signal, so the breathing mode is.
+  const Mode breathing{0.221, 0.017, 0.026, 0.2};
+  const Mode transient{0.486, 0.21, 0.030, 0.1};
+  const Signal s = synthesize(481, 1.0, 0.0, {breathing, transient}, 1e-6);
+  const auto e = la::estimate_modes(s.t, s.y);
+  ASSERT_GE(e.modes.size(), 2u);
+  EXPECT_NEAR(closest(e, transient.omega).amplitude, transient.amplitude, 1e-3);
+  EXPECT_GT(closest(e, transient.omega).amplitude, closest(e, breathing.omega).amplitude);
+  EXPECT_NEAR(la::dominant_angular_frequency(e), breathing.omega, 1e-4 * breathing.omega);
+
+  // With a slow drift of the mean radius as well (0.6 periods in the record; the R = 8 light
+  // shell's fit had one at omega = 0.007): its mean square exceeds the breathing mode's, but
+  // less than one period is a trend, not the oscillation, so the breathing mode stays dominant.
+  const Mode trend{2 * kPi * 0.6 / 480.0, 0.0, 0.01, 0.3};
+  const Signal d = synthesize(481, 1.0, 0.0, {breathing, transient, trend}, 1e-6);
+  const auto f = la::estimate_modes(d.t, d.y);
+  const auto& slow = closest(f, trend.omega);
+  std::printf("with trend: %zu modes; slowest omega %.5f, amplitude %.4f\n", f.modes.size(),
+              slow.angular_frequency, slow.amplitude);
+  EXPECT_NEAR(slow.angular_frequency, trend.omega, 0.1 * trend.omega);  // fitted as oscillating
+  EXPECT_GT(la::record_mean_square(slow, f.duration),
+            la::record_mean_square(closest(f, breathing.omega), f.duration));
+  EXPECT_NEAR(la::dominant_angular_frequency(f), breathing.omega, 1e-4 * breathing.omega);
+}
+
+TEST(FrequencyEstimator, RecordMeanSquareIsTheEnvelopesMeanSquare) {
+  // (1/T) int_0^T (A e^{-gamma t})^2 dt against the trapezoidal rule on 1e6 intervals (relative
+  // error h^2/12 with h = 2 gamma T / 1e6, at most 3.4e-9 here; bound 1e-8), for decaying,
+  // undamped and growing modes.
+  for (double gamma : {0.21, 1e-3, 1e-15, 0.0, -2e-3}) {
+    la::OscillationMode m{};
+    m.angular_frequency = 0.3;
+    m.damping_rate = gamma;
+    m.amplitude = 0.7;
+    const double T = 480.0;
+    const int n = 1000000;
+    double sum = 0.0;
+    for (int k = 0; k <= n; ++k) {
+      const double v = m.amplitude * std::exp(-gamma * T * k / n);
+      sum += (k == 0 || k == n ? 0.5 : 1.0) * v * v;
+    }
+    const double reference = sum / n;
+    EXPECT_NEAR(la::record_mean_square(m, T), reference, 1e-8 * reference) << gamma;
+  }
+}
+
 TEST(FrequencyEstimator, UnitSamplingOverFewPeriods) {
   // dt = 1 over 5, 10 and 25 periods (period 20 samples), mild damping, noise 1e-3, offset:
   // omega and gamma within 3 sigma_CRB (measured omega 0.75, 1.09, 0.05 and gamma 0.15, 0.36,

@@ -76,5 +76,31 @@ TEST(BreathingReport, ReportsTheErrorAgainstTheLowestBranchToo) {
   EXPECT_NEAR(field(json, "relative_error"), 1.4 / 1.4225819522568872 - 1, 1e-7) << json;
 }
 
+TEST(BreathingReport, AStartUpTransientOfLargerAmplitudeIsNotTheMeasuredFrequency) {
+  // The rho_s/rho_f = 0.1 shell's record at R = 12 (docs/validation.md, "Light shells"): the
+  // breathing mode (omega 0.221, gamma 0.017, amplitude 0.026) beside a start-up transient
+  // (0.486, 0.21, 0.030). Reported: the breathing mode's frequency and damping against B27's
+  // lowest branch (0.21611 at rho_s = 0.1), not the transient against the second (0.379).
+  proto::Scenario scene;
+  scene.mutable_shell()->set_middle_radius(12);
+  scene.mutable_shell()->set_thickness(4);
+  scene.mutable_shell()->set_young_modulus(25.0 / 16.0);
+  scene.mutable_shell()->set_density(0.1);
+  scene.mutable_shell()->set_initial_radial_strain(0.01);
+  scene.mutable_fluid()->set_density(1.0);
+  const std::vector<double> t = steps(481);
+  std::vector<double> u(t.size());
+  for (std::size_t i = 0; i < t.size(); ++i)
+    u[i] = 0.026 * std::exp(-0.017 * t[i]) * std::cos(0.221 * t[i]) +
+           0.030 * std::exp(-0.21 * t[i]) * std::cos(0.486 * t[i]);
+  JsonObject summary;
+  add_breathing_report(scene, t, u, summary);
+  const std::string json = summary.dump();
+  EXPECT_NEAR(field(json, "frequency_measured"), 0.221, 1e-6) << json;
+  EXPECT_NEAR(field(json, "damping_rate_measured"), 0.017, 1e-6) << json;
+  EXPECT_EQ(field(json, "frequency_analytic_branch"), 0) << json;
+  EXPECT_NEAR(field(json, "relative_error"), 0.221 / 0.2161082235540317 - 1, 1e-5) << json;
+}
+
 }  // namespace
 }  // namespace lbmlsm::coupler

@@ -119,10 +119,6 @@ class BreathingFilled(unittest.TestCase):
         self.assertEqual(self.result_bulk.returncode, 0, self.result_bulk.stderr)
         low, high = summary(self.out), summary(self.out_bulk)
 
-        def dominant(s):
-            return max((m for m in s["frequency_fit"]["modes"] if m["angular_frequency"] > 0),
-                       key=lambda m: m["amplitude"])
-
         def effective_bulk_viscosity(eta_b, omega):
             tau = 3 * eta_b / (2 * RHO_F * C_F**2)
             return eta_b / (1 + (omega * tau) ** 2)
@@ -133,7 +129,7 @@ class BreathingFilled(unittest.TestCase):
         omega = breathing_table(softening * c_s / C_F)["filled_1"] * C_F / R
         slope = elastic_sphere_modes.bulk_damping_slope(omega, R, H, softening * c_s, RHO_S,
                                                         RHO_F, C_F)
-        measured = dominant(high)["damping_rate"] - dominant(low)["damping_rate"]
+        measured = high["damping_rate_measured"] - low["damping_rate_measured"]
         expected = slope * (
             effective_bulk_viscosity(BULK_VISCOSITY_HIGH, high["frequency_measured"])
             - effective_bulk_viscosity(BULK_VISCOSITY, low["frequency_measured"]))

@@ -553,8 +553,10 @@ FrequencyEstimate estimate_modes(const std::vector<double>& time, const std::vec
               return x.amplitude > y.amplitude;
             });
 
-  for (const OscillationMode& mode : estimate.modes) {
-    if (mode.angular_frequency > 0.0) {  // the dominant oscillation
+  if (std::any_of(estimate.modes.begin(), estimate.modes.end(),
+                  [](const OscillationMode& m) { return m.angular_frequency > 0.0; })) {
+    const OscillationMode& mode = dominant_mode(estimate);
+    {
       const double periods = mode.angular_frequency * estimate.duration / (2.0 * kPi);
       LBMLSM_CHECK(periods >= options.minimum_periods,
                    "estimate_modes: the record (" << N << " samples over " << estimate.duration
@@ -562,15 +564,40 @@ FrequencyEstimate estimate_modes(const std::vector<double>& time, const std::vec
                        << " periods of its dominant oscillation (omega = "
                        << mode.angular_frequency << "); at least " << options.minimum_periods
                        << " are needed: record longer");
-      break;
     }
   }
   return estimate;
 }
 
+double record_mean_square(const OscillationMode& mode, double duration) {
+  // (1/T) int_0^T (A e^{-gamma t})^2 dt = A^2 (1 - e^{-2 gamma T}) / (2 gamma T), -> A^2 as
+  // gamma T -> 0; expm1 keeps it exact for small |gamma T| and it is right for growing modes too.
+  const double x = 2.0 * mode.damping_rate * duration;
+  const double factor = std::abs(x) < 1e-12 ? 1.0 : -std::expm1(-x) / x;
+  return mode.amplitude * mode.amplitude * factor;
+}
+
 const OscillationMode& dominant_mode(const FrequencyEstimate& estimate) {
-  for (const OscillationMode& mode : estimate.modes) {
-    if (mode.angular_frequency > 0.0) return mode;
+  // By the mode's share of the record, not its amplitude at t0: a start-up transient can have
+  // the largest amplitude and decay within a few steps (the rho_s/rho_f = 0.1 shell's
+  // omega = 0.49 mode, damped at 0.21 per step, against its breathing mode at 0.017 per step).
+  // A fitted "oscillation" of less than one period in the record is a slow trend (a drift of
+  // the mean radius), which the mean square would favour: it is passed over when another
+  // oscillating mode exists. If it is the only one it is returned, and estimate_modes refuses
+  // the record as too short, as it does for any dominant mode of fewer than 3 periods.
+  const OscillationMode* best = nullptr;
+  for (const bool skip_trends : {true, false}) {
+    double best_energy = -1.0;
+    for (const OscillationMode& mode : estimate.modes) {
+      if (!(mode.angular_frequency > 0.0)) continue;
+      if (skip_trends && mode.angular_frequency * estimate.duration < 2.0 * kPi) continue;
+      const double e = record_mean_square(mode, estimate.duration);
+      if (best == nullptr || e > best_energy) {
+        best = &mode;
+        best_energy = e;
+      }
+    }
+    if (best != nullptr) return *best;
   }
   LBMLSM_CHECK(false, "dominant_mode: the estimate has no oscillating mode ("
                           << estimate.modes.size() << " modes, all non-oscillating)");

@@ -66,8 +66,8 @@ struct EstimatorOptions {
 
 /// Estimates the damped oscillation modes of a uniformly sampled signal (see the file comment).
 /// Throws lbmlsm::Error (LBMLSM_CHECK) if the sizes differ, N < 16, a value is not finite, the
-/// sampling is not uniform (to 1e-6 dt), or the dominant oscillating mode spans fewer than 3
-/// periods of the record. A constant signal gives no modes.
+/// sampling is not uniform (to 1e-6 dt), or the dominant oscillating mode (dominant_mode())
+/// spans fewer than 3 periods of the record. A constant signal gives no modes.
 FrequencyEstimate estimate_modes(const std::vector<double>& time, const std::vector<double>& signal,
                                  int max_modes = 4);
 
@@ -75,8 +75,15 @@ FrequencyEstimate estimate_modes(const std::vector<double>& time, const std::vec
 FrequencyEstimate estimate_modes(const std::vector<double>& time, const std::vector<double>& signal,
                                  const EstimatorOptions& options);
 
-/// The oscillating mode (angular_frequency > 0) of largest amplitude; zero-frequency modes and
-/// the offset are ignored. Throws lbmlsm::Error if there is none.
+/// The mean square of a mode's envelope over the record, (1/T) int_0^T (A e^{-gamma t})^2 dt
+/// with T = duration: A^2 for an undamped mode, less for one that decays within the record.
+double record_mean_square(const OscillationMode& mode, double duration);
+
+/// The oscillating mode (angular_frequency > 0) of largest record_mean_square(), i.e. the one
+/// that carries most of the signal; with equal damping that is the largest amplitude.
+/// Zero-frequency modes and the offset are ignored, and so are oscillations of less than one
+/// period in the record (slow trends) unless no other mode oscillates. Throws lbmlsm::Error if
+/// no mode oscillates.
 const OscillationMode& dominant_mode(const FrequencyEstimate& estimate);
 
 /// dominant_mode(estimate).angular_frequency.
