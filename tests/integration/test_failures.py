@@ -34,14 +34,29 @@ LONG_COUPLED = ("steps: 1000000 shell { middle_radius: 10 thickness: 4 } "
                 "output { progress_every_seconds: 0 observables_every: 1 }")
 
 
+def running_steps(out):
+    """Steps counted by the coupler's running summary.json (0 while there is none yet)."""
+    try:
+        with open(os.path.join(out, "summary.json")) as f:
+            s = json.load(f)
+    except (OSError, ValueError):  # not written yet, or caught mid-rewrite
+        return 0
+    return s.get("steps", 0) if s.get("status") == "running" else 0
+
+
 def start_long_coupled_run(name, *extra):
     out = scratch(name)
     process = subprocess.Popen([sys.executable, LAUNCHER, "run", FILLED, "--out", out, "--set",
                                 LONG_COUPLED, "--heartbeat-timeout", "2", *extra],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 90
+    # Until the coupler's running summary counts steps (set-up can take minutes on a loaded
+    # machine: a fixed wait for observables.h5 alone raced the first summary there).
+    deadline = time.monotonic() + 300
     observables = os.path.join(out, "observables.h5")
-    while time.monotonic() < deadline and not os.path.exists(observables):
+    while time.monotonic() < deadline and not (os.path.exists(observables)
+                                               and running_steps(out) >= 2):
+        if process.poll() is not None:
+            raise AssertionError(f"the run ended before it started stepping: {process.communicate()}")
         time.sleep(0.1)
     time.sleep(2.0)  # run a while, flush at least once
     with open(os.path.join(out, "processes.json")) as f:
