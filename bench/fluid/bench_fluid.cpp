@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
@@ -75,7 +76,10 @@ void print_help() {
       "  sphere R=<R> in <N>^3: <nodes> fluid nodes, <links> links: <ms> ms per step, <MLUPS>\n"
       "  MLUPS (fluid nodes); 19-array bandwidth <GB/s> GB/s; roofline <ms> ms; fraction <x>\n"
       "(fraction = roofline time / step time, the roofline being 304 B per fluid node over the\n"
-      "19-array bandwidth; medians of the R repetitions), then the CPU time of an incremental\n"
+      "19-array bandwidth; medians of the R repetitions), the same ratio in CPU time (summed over\n"
+      "threads) of a step and of a 19-array sweep, a fingerprint of the state after the timed\n"
+      "steps (FNV-1a of the fluid nodes' distributions and the link forces: equal fingerprints\n"
+      "mean bit-identical kernels), then the CPU time of an incremental\n"
       "update_geometry() after 256 surface nodes were destroyed or re-created (median of 2R).\n"
       "Threads: OpenMP (OMP_NUM_THREADS; set OMP_PROC_BIND=close OMP_PLACES=cores to pin).\n");
 }
@@ -203,13 +207,15 @@ class Stream19 {
   }
   /// One timed pass of enough sweeps to move ≥ 0.5 GB (a single sweep of a small lattice is
   /// too short to time on a shared machine); returns GB/s, counting 19 × 2 × 8 = 304 bytes per
-  /// node and sweep.
-  double pass() {
+  /// node and sweep. If cpu_ms_per_sweep is given, it receives the CPU time of one sweep summed
+  /// over the threads (on a shared machine a steadier comparison than the wall time).
+  double pass(double* cpu_ms_per_sweep = nullptr) {
     double* p = a_.get();
     const std::int64_t n = n_, stride = stride_;
     constexpr std::int64_t kBlock = 1024;  // nodes per block: all 19 streams advance together
     const double s = 0.999999, t = 1e-6;
     const int sweeps = std::max(1, static_cast<int>(5e8 / (kBytesPerUpdate * static_cast<double>(n))));
+    const double cpu0 = process_cpu_seconds();
     const auto start = Clock::now();
     for (int sweep = 0; sweep < sweeps; ++sweep) {
 #pragma omp parallel for schedule(static)
@@ -222,6 +228,7 @@ class Stream19 {
       }
     }
     const double dt = seconds_since(start);
+    if (cpu_ms_per_sweep != nullptr) *cpu_ms_per_sweep = 1e3 * (process_cpu_seconds() - cpu0) / sweeps;
     return kBytesPerUpdate * static_cast<double>(n) * sweeps / dt / 1e9;
   }
 
@@ -266,15 +273,35 @@ void bench_sphere(const Options& options) {
   lattice.step();
   // Steps per repetition: ~0.1 s of work at ~100 MLUPS, and even (one AA pair).
   const int steps = std::max(2, static_cast<int>(1e7 / static_cast<double>(fluid)) / 2 * 2);
-  std::vector<double> bandwidths, step_ms, cpu_ms;
+  std::vector<double> bandwidths, step_ms, cpu_ms, stream_cpu_ms;
   for (int r = 0; r < options.repetitions; ++r) {
-    bandwidths.push_back(stream.pass());
+    double sweep_cpu_ms = 0.0;
+    bandwidths.push_back(stream.pass(&sweep_cpu_ms));
+    stream_cpu_ms.push_back(sweep_cpu_ms);
     const double cpu0 = process_cpu_seconds();
     const auto start = Clock::now();
     for (int s = 0; s < steps; ++s) lattice.step();
     step_ms.push_back(1e3 * seconds_since(start) / steps);
     cpu_ms.push_back(1e3 * (process_cpu_seconds() - cpu0) / steps);
   }
+  // Fingerprint of the state after the timed steps (a deterministic number of them): FNV-1a over
+  // the bytes of every fluid node's 19 distributions and every link's force. Two builds of the
+  // kernel compute the same thing bit for bit if, and only if (up to hash collisions), they
+  // print the same fingerprint.
+  std::uint64_t fingerprint = 1469598103934665603ull;
+  const auto hash = [&fingerprint](const double* v, int count) {
+    const auto* bytes = reinterpret_cast<const unsigned char*>(v);
+    for (std::size_t k = 0; k < sizeof(double) * static_cast<std::size_t>(count); ++k)
+      fingerprint = (fingerprint ^ bytes[k]) * 1099511628211ull;
+  };
+  for (Index node = 0; node < grid.size(); ++node) {
+    if (lattice.node_type(node) != lbmlsm::fluid::NodeType::FLUID) continue;
+    double f[19];
+    lattice.get_distributions(node, f);
+    hash(f, 19);
+  }
+  for (const auto& link : lattice.boundary_links()) hash(link.force.data(), 3);
+  const std::int64_t steps_done = 2 + static_cast<std::int64_t>(steps) * options.repetitions;
   // Node creation and destruction of a breathing shell: 2 × 256 surface nodes change type, then
   // the incremental update_geometry() (serial); CPU time of the update alone, median.
   std::vector<Index> surface;
@@ -308,6 +335,13 @@ void bench_sphere(const Options& options) {
       *std::min_element(bandwidths.begin(), bandwidths.end()),
       *std::max_element(bandwidths.begin(), bandwidths.end()), options.repetitions, steps,
       omp_get_max_threads());
+  // The same comparison in CPU time (summed over threads) of one step and one sweep of the
+  // 19-array stream over as many nodes: less sensitive to other jobs than the wall times.
+  const double stream_cpu = median(stream_cpu_ms), step_cpu = median(cpu_ms);
+  std::printf("sphere CPU: %.3f ms per step, 19-array sweep %.3f ms; CPU fraction %.2f\n", step_cpu,
+              stream_cpu, stream_cpu / step_cpu);
+  std::printf("sphere state fingerprint %016llx after %lld steps\n",
+              static_cast<unsigned long long>(fingerprint), static_cast<long long>(steps_done));
   std::printf("sphere update_geometry (incremental, 256 nodes changed): %.3f ms CPU (median of %zu)\n",
               median(update_ms), update_ms.size());
 }
