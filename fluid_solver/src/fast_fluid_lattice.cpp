@@ -21,51 +21,59 @@ constexpr auto opp(int i) {
 
 constexpr Index kParallelThreshold = FastFluidLattice::parallel_threshold;
 
-// Ladd's collision, Eqs. (5)–(6), in moment space on `count` consecutive nodes. rd[k][n] is the
-// incoming f_k of node n, wr[i][n] receives f_i*(n). Exactly the formulas of collide() in
-// collision.cpp, expanded for D3Q19 with c_f² = 1/3:
+// Ladd's collision, Eqs. (5)–(6), in moment space on `count` consecutive nodes. Exactly the
+// formulas of collide() in collision.cpp, expanded for D3Q19 with c_f² = 1/3:
 //   f_i* = a_i [A + 3 j·e_i + (9/2) S:e_i e_i],  A = ρ − (3/2) tr S,  S = ρvv + Π^neq*.
-// The AA pattern guarantees that different n touch disjoint memory, which `omp simd` asserts.
-void collide_block(const double* const* rd, double* const* wr, Index begin, Index end, double omega,
-                   double omega_bulk) {
-  const double* r0 = rd[0];
-  const double* r1 = rd[1];
-  const double* r2 = rd[2];
-  const double* r3 = rd[3];
-  const double* r4 = rd[4];
-  const double* r5 = rd[5];
-  const double* r6 = rd[6];
-  const double* r7 = rd[7];
-  const double* r8 = rd[8];
-  const double* r9 = rd[9];
-  const double* r10 = rd[10];
-  const double* r11 = rd[11];
-  const double* r12 = rd[12];
-  const double* r13 = rd[13];
-  const double* r14 = rd[14];
-  const double* r15 = rd[15];
-  const double* r16 = rd[16];
-  const double* r17 = rd[17];
-  const double* r18 = rd[18];
-  double* w0 = wr[0];
-  double* w1 = wr[1];
-  double* w2 = wr[2];
-  double* w3 = wr[3];
-  double* w4 = wr[4];
-  double* w5 = wr[5];
-  double* w6 = wr[6];
-  double* w7 = wr[7];
-  double* w8 = wr[8];
-  double* w9 = wr[9];
-  double* w10 = wr[10];
-  double* w11 = wr[11];
-  double* w12 = wr[12];
-  double* w13 = wr[13];
-  double* w14 = wr[14];
-  double* w15 = wr[15];
-  double* w16 = wr[16];
-  double* w17 = wr[17];
-  double* w18 = wr[18];
+// In place: p[k][n] holds the incoming f_k of node n and receives f_opposite(k)*(n). In both AA
+// layouts an update writes f_i* exactly where f_opposite(i) was read (even steps: slot opp(i) of
+// r; odd steps: slot i of r + e_i, where f_opposite(i) came from), so one set of 19 pointers
+// serves both directions. That halves the pointers the loop keeps live (38 → 19), most of which
+// the compiler had to reload from the stack at every vector iteration. Different n touch
+// disjoint memory, which `omp simd` asserts; each iteration reads all 19 values before writing.
+void collide_block(double* const* p, Index begin, Index end, double omega, double omega_bulk) {
+  double* const r0 = p[0];
+  double* const r1 = p[1];
+  double* const r2 = p[2];
+  double* const r3 = p[3];
+  double* const r4 = p[4];
+  double* const r5 = p[5];
+  double* const r6 = p[6];
+  double* const r7 = p[7];
+  double* const r8 = p[8];
+  double* const r9 = p[9];
+  double* const r10 = p[10];
+  double* const r11 = p[11];
+  double* const r12 = p[12];
+  double* const r13 = p[13];
+  double* const r14 = p[14];
+  double* const r15 = p[15];
+  double* const r16 = p[16];
+  double* const r17 = p[17];
+  double* const r18 = p[18];
+  // f_i* goes to the slot of f_opposite(i) (D3Q19::opposite pairs 2m−1 with 2m).
+  static_assert(D3Q19::opposite[0] == 0 && D3Q19::opposite[1] == 2 && D3Q19::opposite[3] == 4 &&
+                D3Q19::opposite[5] == 6 && D3Q19::opposite[7] == 8 && D3Q19::opposite[9] == 10 &&
+                D3Q19::opposite[11] == 12 && D3Q19::opposite[13] == 14 &&
+                D3Q19::opposite[15] == 16 && D3Q19::opposite[17] == 18);
+  double* const w0 = r0;
+  double* const w1 = r2;
+  double* const w2 = r1;
+  double* const w3 = r4;
+  double* const w4 = r3;
+  double* const w5 = r6;
+  double* const w6 = r5;
+  double* const w7 = r8;
+  double* const w8 = r7;
+  double* const w9 = r10;
+  double* const w10 = r9;
+  double* const w11 = r12;
+  double* const w12 = r11;
+  double* const w13 = r14;
+  double* const w14 = r13;
+  double* const w15 = r16;
+  double* const w16 = r15;
+  double* const w17 = r18;
+  double* const w18 = r17;
   const double third = 1.0 / 3.0;
   const double w_rest = 1.0 / 3.0, w_axis = 1.0 / 18.0, w_diag = 1.0 / 36.0;
 #pragma omp simd
@@ -334,15 +342,12 @@ void FastFluidLattice::partition_threads(int threads) {
 void FastFluidLattice::step_segments(std::size_t first, std::size_t last, bool odd) {
   const double omega = 1.0 + relaxation_.lambda, omega_bulk = 1.0 + relaxation_.lambda_bulk;
   double* data = data_.get();
-  std::array<const double*, Q> rd{};
-  std::array<double*, Q> wr{};
+  // p[k]: where the collision reads f_k and writes f_opposite(k)* (collide_block). Even steps,
+  // natural layout in, swapped out: slot k of r.
+  std::array<double*, Q> p{};
   if (!odd) {
-    // Natural layout in, swapped layout out: read slot i of r, write f_i*(r) to slot
-    // opposite(i) of r.
-    for (int i = 0; i < Q; ++i) {
-      rd[static_cast<std::size_t>(i)] = data + static_cast<std::size_t>(i) * stride_;
-      wr[static_cast<std::size_t>(i)] = data + static_cast<std::size_t>(opp(i)) * stride_;
-    }
+    for (int k = 0; k < Q; ++k)
+      p[static_cast<std::size_t>(k)] = data + static_cast<std::size_t>(k) * stride_;
   }
   StreamPrefetcher<Segment> prefetch(segments_.data(), first, last, data, stride_, odd);
   prefetch.advance(kPrefetchAhead);
@@ -362,18 +367,16 @@ void FastFluidLattice::step_segments(std::size_t first, std::size_t last, bool o
     if (odd) {
       // Swapped layout in, natural layout out: f_k(r) is gathered from slot opposite(k) of
       // r − e_k = r + e_opposite(k); f_i*(r) is scattered to slot i of r + e_i (streaming,
-      // Eq. 1).
-      for (int i = 0; i < Q; ++i) {
-        const auto ui = static_cast<std::size_t>(i);
-        const auto k = static_cast<std::size_t>(opp(i));
-        rd[ui] = data + k * stride_ + seg.offset[k];
-        wr[ui] = data + ui * stride_ + seg.offset[ui];
+      // Eq. 1), which is where f_opposite(i) was gathered from.
+      for (int k = 0; k < Q; ++k) {
+        const auto o = static_cast<std::size_t>(opp(k));
+        p[static_cast<std::size_t>(k)] = data + o * stride_ + seg.offset[o];
       }
     }
     for (Index b = seg.begin; b < seg.end; b += kPrefetchBlock) {
       const Index e = std::min(seg.end, b + kPrefetchBlock);
       prefetch.advance(e - b);
-      collide_block(rd.data(), wr.data(), b, e, omega, omega_bulk);
+      collide_block(p.data(), b, e, omega, omega_bulk);
     }
     std::size_t link_end = link;
     while (link_end < links_.size() && links_[link_end].node < seg.end) ++link_end;
