@@ -150,17 +150,26 @@ constexpr Index kPrefetchBlock = 64;   // nodes per prefetch burst (8 cache line
 constexpr Index kPrefetchAhead = 384;  // fluid nodes ahead, = 48 cache lines per stream
 
 /// Walks a thread's segments ahead of the collision and prefetches the cache lines of the 19
-/// streams the collision will read (and, in place, write) there. Prefetches never fault, so
-/// the exact line coverage at segment ends does not matter for correctness.
+/// streams the collision will read (and, in place, write) there, and the slot each of those
+/// segments' links will write (Eq. 12): slot i of the wall node r + e_i after an even step, slot
+/// opposite(i) of r after an odd one. That slot lies outside the lines the collision of the same
+/// step touches around r, so without the prefetch its line is a demand miss of the link pass
+/// (measured: prefetching it took the sphere's step from 7.77 to 7.02 and from 6.93 to 6.41 ms
+/// CPU, alternated in one process on a loaded machine). Prefetches never fault, so the exact
+/// line coverage at segment ends does not matter for correctness.
 template <class Segment>
 class StreamPrefetcher {
  public:
+  /// Segments [first, last) of `segments`; `links`, sorted by node, from the first link of
+  /// segment `first` on (`link_count` of them up to the end of the list).
   StreamPrefetcher(const Segment* segments, std::size_t first, std::size_t last,
-                   const double* data, std::size_t stride, bool odd)
-      : segments_(segments), s_(first), last_(last), data_(data), stride_(stride), odd_(odd) {
+                   const double* data, std::size_t stride, bool odd, const BoundaryLink* links,
+                   std::size_t link_count)
+      : segments_(segments), s_(first), last_(last), data_(data), stride_(stride), odd_(odd),
+        links_(links), link_count_(link_count) {
     if (s_ < last_) p_ = segments_[s_].begin;
   }
-  /// Prefetches the next `count` fluid nodes of the sequence.
+  /// Prefetches the next `count` fluid nodes of the sequence and the links of those nodes.
   void advance(Index count) {
     while (count > 0 && s_ < last_) {
       const auto& seg = segments_[s_];
@@ -173,6 +182,14 @@ class StreamPrefetcher {
         const auto last_byte = reinterpret_cast<std::uintptr_t>(base + end) - 1;
         for (std::uintptr_t line = first_line; line <= last_byte; line += 64)
           __builtin_prefetch(reinterpret_cast<const void*>(line), 0, 1);
+      }
+      // The links of these nodes: write prefetch (prefetchw) of the slot the link pass writes.
+      for (; link_ < link_count_ && links_[link_].node < end; ++link_) {
+        const BoundaryLink& l = links_[link_];
+        const double* target =
+            odd_ ? data_ + static_cast<std::size_t>(opp(l.direction)) * stride_ + l.node
+                 : data_ + static_cast<std::size_t>(l.direction) * stride_ + l.wall_node;
+        __builtin_prefetch(target, 1, 1);
       }
       count -= end - p_;
       p_ = end;
@@ -187,6 +204,9 @@ class StreamPrefetcher {
   const double* data_;
   std::size_t stride_;
   bool odd_;
+  const BoundaryLink* links_;
+  std::size_t link_count_;
+  std::size_t link_ = 0;
 };
 
 }  // namespace
@@ -349,8 +369,6 @@ void FastFluidLattice::step_segments(std::size_t first, std::size_t last, bool o
     for (int k = 0; k < Q; ++k)
       p[static_cast<std::size_t>(k)] = data + static_cast<std::size_t>(k) * stride_;
   }
-  StreamPrefetcher<Segment> prefetch(segments_.data(), first, last, data, stride_, odd);
-  prefetch.advance(kPrefetchAhead);
   // links_ is sorted by node and every link's node lies in one segment: the links of segment s
   // are the next ones with node < end. The first link of this thread's range by bisection (no
   // per-segment link index to maintain when the geometry changes).
@@ -362,6 +380,9 @@ void FastFluidLattice::step_segments(std::size_t first, std::size_t last, bool o
                              [begin](const BoundaryLink& l) { return l.node < begin; }) -
         links_.begin());
   }
+  StreamPrefetcher<Segment> prefetch(segments_.data(), first, last, data, stride_, odd,
+                                     links_.data() + link, links_.size() - link);
+  prefetch.advance(kPrefetchAhead);
   for (std::size_t s = first; s < last; ++s) {
     const Segment& seg = segments_[s];
     if (odd) {
