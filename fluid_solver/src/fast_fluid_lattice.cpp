@@ -235,6 +235,18 @@ FastFluidLattice::FastFluidLattice(const Grid& grid, double reference_density,
 
   for (int i = 0; i < Q; ++i)
     rest_[static_cast<std::size_t>(i)] = reference_density * D3Q19::a[static_cast<std::size_t>(i)];
+  // The link passes' per-direction constants, each rounded exactly as the expressions of
+  // Eqs. (12), (15) it replaces: 6 ρ_0 a_i is (6 ρ_0) a_i, and so on (left to right).
+  for (int i = 0; i < Q; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    LinkDirection& d = link_directions_[u];
+    for (int c = 0; c < 3; ++c) d.e[c] = D3Q19::e[u][static_cast<std::size_t>(c)];
+    d.bounce = 6.0 * reference_density * D3Q19::a[u];
+    d.half_bounce = 3.0 * reference_density * D3Q19::a[u];
+    d.twice_rest = 2.0 * rest_[u];
+    d.row = u * stride_;
+    d.row_opposite = static_cast<std::size_t>(opp(i)) * stride_;
+  }
   // First touch: the static node partition matches the partition used by the steps on a fully
   // fluid lattice, so each thread's pages are local to it on a multi-socket machine.
   const double* rest = rest_.data();
@@ -414,20 +426,19 @@ void FastFluidLattice::links_after_even(std::size_t link_begin, std::size_t link
   // f_i*(r) sits in slot opposite(i) of r. Bounce it back (Eq. 12) into slot i of the wall node,
   // where the odd step gathers the incoming f_opposite(i)(r) from. The wall node is not fluid,
   // so no collision of this step touches that slot, and it belongs to this link alone.
-  const double rho0 = reference_density_;
+  double* const data = data_.get();
+  const LinkDirection* const table = link_directions_.data();
   for (std::size_t l = link_begin; l < link_end; ++l) {
     BoundaryLink& link = links_[l];
-    const auto i = static_cast<std::size_t>(link.direction);
-    const auto& e = D3Q19::e[i];
-    const double e_dot_v = e[0] * link.wall_velocity.x() + e[1] * link.wall_velocity.y() +
-                           e[2] * link.wall_velocity.z();
-    const double a = D3Q19::a[i];
-    const double f_star = slot(opp(link.direction), link.node);
-    slot(link.direction, link.wall_node) =
-        f_star - 6.0 * rho0 * a * e_dot_v;  // Eq. (12), 1/c_f² = 3
+    const LinkDirection& d = table[link.direction];
+    const double e_dot_v = d.e[0] * link.wall_velocity.x() + d.e[1] * link.wall_velocity.y() +
+                           d.e[2] * link.wall_velocity.z();
+    const double f_star = data[d.row_opposite + static_cast<std::size_t>(link.node)];
+    data[d.row + static_cast<std::size_t>(link.wall_node)] =
+        f_star - d.bounce * e_dot_v;  // Eq. (12), 1/c_f² = 3
     // Eqs. (14)–(15).
-    const double magnitude = 2.0 * (f_star - 3.0 * rho0 * a * e_dot_v) - 2.0 * rest_[i];
-    link.force = magnitude * Eigen::Vector3d(e[0], e[1], e[2]);
+    const double magnitude = 2.0 * (f_star - d.half_bounce * e_dot_v) - d.twice_rest;
+    link.force = magnitude * Eigen::Vector3d(d.e[0], d.e[1], d.e[2]);
   }
 }
 
@@ -436,18 +447,18 @@ void FastFluidLattice::links_after_odd(std::size_t link_begin, std::size_t link_
   // before); bounce it back (Eq. 12) into slot opposite(i) of r, the natural place of
   // f_opposite(i)(r, t+1). Only the wall node r + e_i would gather from or scatter to that slot,
   // and it is not fluid: no collision of this step touches it.
-  const double rho0 = reference_density_;
+  double* const data = data_.get();
+  const LinkDirection* const table = link_directions_.data();
   for (std::size_t l = link_begin; l < link_end; ++l) {
     BoundaryLink& link = links_[l];
-    const auto i = static_cast<std::size_t>(link.direction);
-    const auto& e = D3Q19::e[i];
-    const double e_dot_v = e[0] * link.wall_velocity.x() + e[1] * link.wall_velocity.y() +
-                           e[2] * link.wall_velocity.z();
-    const double a = D3Q19::a[i];
-    const double f_star = slot(link.direction, link.wall_node);
-    slot(opp(link.direction), link.node) = f_star - 6.0 * rho0 * a * e_dot_v;  // Eq. (12)
-    const double magnitude = 2.0 * (f_star - 3.0 * rho0 * a * e_dot_v) - 2.0 * rest_[i];
-    link.force = magnitude * Eigen::Vector3d(e[0], e[1], e[2]);  // Eqs. (14)–(15)
+    const LinkDirection& d = table[link.direction];
+    const double e_dot_v = d.e[0] * link.wall_velocity.x() + d.e[1] * link.wall_velocity.y() +
+                           d.e[2] * link.wall_velocity.z();
+    const double f_star = data[d.row + static_cast<std::size_t>(link.wall_node)];
+    data[d.row_opposite + static_cast<std::size_t>(link.node)] =
+        f_star - d.bounce * e_dot_v;  // Eq. (12)
+    const double magnitude = 2.0 * (f_star - d.half_bounce * e_dot_v) - d.twice_rest;
+    link.force = magnitude * Eigen::Vector3d(d.e[0], d.e[1], d.e[2]);  // Eqs. (14)–(15)
   }
 }
 

@@ -110,6 +110,15 @@ class FastFluidLattice final : public FluidLattice {
       thread_begin_;  ///< thread t owns segments [thread_begin_[t], thread_begin_[t+1])
   int partition_threads_ = 0;
   std::array<double, D3Q19::Q> rest_;  ///< ρ_0 a_i, for the force subtraction of Eq. (15)
+  /// What the link passes need of a link's direction i, in one 64-byte record: e_i, 2ρ_0 a_i/c_f²
+  /// (Eq. 12), ρ_0 a_i/c_f², 2ρ_0 a_i (Eq. 15), and the offsets of the rows of slot i and slot
+  /// opposite(i) in the distribution array.
+  struct alignas(64) LinkDirection {
+    double e[3];
+    double bounce, half_bounce, twice_rest;
+    std::size_t row, row_opposite;
+  };
+  std::array<LinkDirection, D3Q19::Q> link_directions_;
 };
 
 }  // namespace lbmlsm::fluid
