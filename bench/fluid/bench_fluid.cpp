@@ -48,13 +48,15 @@ struct Options {
   bool sphere = false;              // the paper's spherical fluid region instead of the boxes
   int sphere_radius = 45;
   int sphere_box = 110;
+  double sphere_evict_mb = 0.0;  // > 0: a pass over this many MB before each timed step
 };
 
 void print_help() {
   std::printf(
       "Usage: bench_fluid [--sizes N,N,...] [--repetitions R] [--reference-size N]\n"
       "                   [--stream-gib G] [--stream19 NODES]\n"
-      "                   [--sphere [--sphere-radius R] [--sphere-box N]] [--help]\n\n"
+      "                   [--sphere [--sphere-radius R] [--sphere-box N] [--sphere-evict MB]]\n"
+      "                   [--help]\n\n"
       "Measures the fast D3Q19 kernel (lbmlsm::fluid::FastFluidLattice) on a fully fluid\n"
       "periodic N^3 box (default N = 128 and 256), lambda = lambda_B = -1, after a warm-up, as\n"
       "the median of R timed repetitions (default 7). Each repetition is preceded by one pass of\n"
@@ -75,6 +77,8 @@ void print_help() {
       "of the 19-array in-place stream over as many nodes as there are fluid nodes, and prints\n"
       "  sphere R=<R> in <N>^3: <nodes> fluid nodes, <links> links: <ms> ms per step, <MLUPS>\n"
       "  MLUPS (fluid nodes); 19-array bandwidth <GB/s> GB/s; roofline <ms> ms; fraction <x>\n"
+      "(--sphere-evict MB: a pass over an MB-sized buffer before each timed step, as the coupled\n"
+      "step's mapping does between two lattice steps, so that every step starts cold)\n"
       "(fraction = roofline time / step time, the roofline being 304 B per fluid node over the\n"
       "19-array bandwidth; medians of the R repetitions), the same ratio in CPU time (summed over\n"
       "threads) of a step and of a 19-array sweep, a fingerprint of the state after the timed\n"
@@ -127,6 +131,9 @@ Options parse(int argc, char** argv) {
     } else if (arg == "--sphere-box") {
       o.sphere_box = std::atoi(value().c_str());
       LBMLSM_CHECK(o.sphere_box >= 4, "--sphere-box must be an integer >= 4");
+    } else if (arg == "--sphere-evict") {
+      o.sphere_evict_mb = std::atof(value().c_str());
+      LBMLSM_CHECK(o.sphere_evict_mb >= 0.0, "--sphere-evict must be >= 0 (MB)");
     } else if (arg == "--stream-gib") {
       o.stream_gib = std::atof(value().c_str());
       LBMLSM_CHECK(o.stream_gib > 0.0, "--stream-gib must be positive");
@@ -273,16 +280,40 @@ void bench_sphere(const Options& options) {
   lattice.step();
   // Steps per repetition: ~0.1 s of work at ~100 MLUPS, and even (one AA pair).
   const int steps = std::max(2, static_cast<int>(1e7 / static_cast<double>(fluid)) / 2 * 2);
+  // --sphere-evict: the coupled step runs the Eq. 13 mapping (over 100 MB of lists and weights)
+  // between two lattice steps, so each step starts with none of its data in the caches. A
+  // read-modify-write pass over a buffer of that size before each step (not timed) does the same.
+  std::vector<double> evict(static_cast<std::size_t>(options.sphere_evict_mb * 1e6 / sizeof(double)), 1.0);
+  const auto evict_caches = [&evict]() {
+    double* e = evict.data();
+    const auto n = static_cast<std::int64_t>(evict.size());
+#pragma omp parallel for schedule(static)
+    for (std::int64_t i = 0; i < n; ++i) e[i] = 0.5 * e[i] + 0.5;
+  };
   std::vector<double> bandwidths, step_ms, cpu_ms, stream_cpu_ms;
   for (int r = 0; r < options.repetitions; ++r) {
     double sweep_cpu_ms = 0.0;
     bandwidths.push_back(stream.pass(&sweep_cpu_ms));
     stream_cpu_ms.push_back(sweep_cpu_ms);
-    const double cpu0 = process_cpu_seconds();
-    const auto start = Clock::now();
-    for (int s = 0; s < steps; ++s) lattice.step();
-    step_ms.push_back(1e3 * seconds_since(start) / steps);
-    cpu_ms.push_back(1e3 * (process_cpu_seconds() - cpu0) / steps);
+    if (evict.empty()) {
+      const double cpu0 = process_cpu_seconds();
+      const auto start = Clock::now();
+      for (int s = 0; s < steps; ++s) lattice.step();
+      step_ms.push_back(1e3 * seconds_since(start) / steps);
+      cpu_ms.push_back(1e3 * (process_cpu_seconds() - cpu0) / steps);
+    } else {
+      double wall = 0.0, cpu = 0.0;
+      for (int s = 0; s < steps; ++s) {
+        evict_caches();
+        const double cpu0 = process_cpu_seconds();
+        const auto start = Clock::now();
+        lattice.step();
+        wall += seconds_since(start);
+        cpu += process_cpu_seconds() - cpu0;
+      }
+      step_ms.push_back(1e3 * wall / steps);
+      cpu_ms.push_back(1e3 * cpu / steps);
+    }
   }
   // Fingerprint of the state after the timed steps (a deterministic number of them): FNV-1a over
   // the bytes of every fluid node's 19 distributions and every link's force. Two builds of the
