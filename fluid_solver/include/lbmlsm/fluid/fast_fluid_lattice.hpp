@@ -37,10 +37,12 @@ namespace lbmlsm::fluid {
 /// the periodic x faces into segments of constant neighbour offsets, and balances them over the
 /// OpenMP threads (static partition by node count plus mean links per segment). An incremental update
 /// rebuilds only the x-rows that contain a changed node. The inner loop is branch-free,
-/// vectorised (`omp simd`), and software-prefetches the 19 streams ahead into L2 along the
-/// thread's sequence of fluid nodes (not the box index, which would fetch the non-fluid nodes
-/// beyond the end of short runs). Each segment's links are bounced back right after its
-/// collision, in the same parallel region (one fork/join per step).
+/// vectorised (`omp simd`), works in place on one set of 19 pointers (f_i* goes where
+/// f_opposite(i) was read, in both layouts), and software-prefetches the 19 streams ahead into L2
+/// along the thread's sequence of fluid nodes (not the box index, which would fetch the non-fluid
+/// nodes beyond the end of short runs), together with the slot each of those nodes' links writes.
+/// Each segment's links are bounced back right after its collision, in the same parallel region
+/// (one fork/join per step).
 class FastFluidLattice final : public FluidLattice {
  public:
   FastFluidLattice(const Grid& grid, double reference_density,
