@@ -37,10 +37,12 @@ namespace lbmlsm::fluid {
 /// the periodic x faces into segments of constant neighbour offsets, and balances them over the
 /// OpenMP threads (static partition by node count plus mean links per segment). An incremental update
 /// rebuilds only the x-rows that contain a changed node. The inner loop is branch-free,
-/// vectorised (`omp simd`), and software-prefetches the 19 streams ahead into L2 along the
-/// thread's sequence of fluid nodes (not the box index, which would fetch the non-fluid nodes
-/// beyond the end of short runs). Each segment's links are bounced back right after its
-/// collision, in the same parallel region (one fork/join per step).
+/// vectorised (`omp simd`), works in place on one set of 19 pointers (f_i* goes where
+/// f_opposite(i) was read, in both layouts), and software-prefetches the 19 streams ahead into L2
+/// along the thread's sequence of fluid nodes (not the box index, which would fetch the non-fluid
+/// nodes beyond the end of short runs), together with the slot each of those nodes' links writes.
+/// Each segment's links are bounced back right after its collision, in the same parallel region
+/// (one fork/join per step).
 class FastFluidLattice final : public FluidLattice {
  public:
   FastFluidLattice(const Grid& grid, double reference_density,
@@ -110,6 +112,15 @@ class FastFluidLattice final : public FluidLattice {
       thread_begin_;  ///< thread t owns segments [thread_begin_[t], thread_begin_[t+1])
   int partition_threads_ = 0;
   std::array<double, D3Q19::Q> rest_;  ///< ρ_0 a_i, for the force subtraction of Eq. (15)
+  /// What the link passes need of a link's direction i, in one 64-byte record: e_i, 2ρ_0 a_i/c_f²
+  /// (Eq. 12), ρ_0 a_i/c_f², 2ρ_0 a_i (Eq. 15), and the offsets of the rows of slot i and slot
+  /// opposite(i) in the distribution array.
+  struct alignas(64) LinkDirection {
+    double e[3];
+    double bounce, half_bounce, twice_rest;
+    std::size_t row, row_opposite;
+  };
+  std::array<LinkDirection, D3Q19::Q> link_directions_;
 };
 
 }  // namespace lbmlsm::fluid
