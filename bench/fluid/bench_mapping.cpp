@@ -53,12 +53,13 @@ struct Setup {
 
 void usage() {
   std::printf(
-      "usage: bench_mapping [--steps N] [--radius R] [--setups LIST]\n"
+      "usage: bench_mapping [--steps N] [--radius R] [--skin S] [--setups LIST]\n"
       "  Times Eq. (13) (prepare_step) and Eq. (16) (spread_forces) of ShellCoupling for each\n"
       "  set-up in alternating order on the paper-scale breathing shell, and prints the largest\n"
       "  differences of the wall velocities and node forces from the reference path.\n"
       "  --steps N    coupling steps (default 20)\n"
       "  --radius R   inner radius of the shell (default 45, the paper's; box 2R + 20)\n"
+      "  --skin S     Verlet skin of the candidate lists (default 1, as the fluid process)\n"
       "  --setups S   comma-separated of reference, fast, pernode (default all three; the first\n"
       "               is the one the others are compared with)\n"
       "  Run with OMP_WAIT_POLICY=passive OMP_NUM_THREADS=2.\n");
@@ -69,6 +70,7 @@ void usage() {
 int main(int argc, char** argv) try {
   int steps = 20;
   double radius = 45.0;
+  double skin = 1.0;
   std::string setups = "reference,fast,pernode";
   for (int a = 1; a < argc; ++a) {
     const std::string arg = argv[a];
@@ -79,6 +81,8 @@ int main(int argc, char** argv) try {
       steps = std::atoi(argv[++a]);
     } else if (arg == "--radius" && a + 1 < argc) {
       radius = std::atof(argv[++a]);
+    } else if (arg == "--skin" && a + 1 < argc) {
+      skin = std::atof(argv[++a]);
     } else if (arg == "--setups" && a + 1 < argc) {
       setups = argv[++a];
     } else {
@@ -86,7 +90,8 @@ int main(int argc, char** argv) try {
       return 2;
     }
   }
-  LBMLSM_CHECK(steps >= 1 && radius >= 8.0, "bench_mapping: need --steps >= 1, --radius >= 8");
+  LBMLSM_CHECK(steps >= 1 && radius >= 8.0 && skin > 0.0,
+               "bench_mapping: need --steps >= 1, --radius >= 8, --skin > 0");
   const double D = 5.0;
   const int box = static_cast<int>(std::ceil(2.0 * radius)) + 20;
   const Eigen::Vector3d centre = Eigen::Vector3d::Constant(0.5 * box);
@@ -132,7 +137,7 @@ int main(int argc, char** argv) try {
     }
     const Grid grid(box, box, box);
     s.lattice = std::make_unique<FastFluidLattice>(grid, 1.0, RelaxationParameters{-1.0, -1.0});
-    s.coupling = std::make_unique<ShellCoupling>(*s.lattice, x, D, centre);
+    s.coupling = std::make_unique<ShellCoupling>(*s.lattice, x, D, centre, skin);
     s.coupling->set_mapping(s.path);
     const double t0 = omp_get_wtime();
     s.coupling->initialize(x.data());
@@ -151,7 +156,8 @@ int main(int argc, char** argv) try {
               static_cast<long long>(all[0].lattice->fluid_node_count()), box, D);
 
   const double amplitude = 0.2 / radius, w = 2 * M_PI / 100.0;
-  std::vector<double> dv(all.size(), 0.0), df(all.size(), 0.0), evaluated(all.size(), 0.0);
+  std::vector<double> dv(all.size(), 0.0), df(all.size(), 0.0), evaluated(all.size(), 0.0),
+      scattered(all.size(), 0.0);
   std::vector<double> lattice_wall;
   long long geometry_changes = 0, rebuilds = 0, new_links = 0;
   for (int step = 0; step < steps; ++step) {
@@ -193,6 +199,8 @@ int main(int argc, char** argv) try {
       s.coupling->spread_forces(s.forces.data());
       s.cpu16.push_back(cpu_seconds() - c0);
       s.wall16.push_back(omp_get_wtime() - w0);
+      scattered[(q + static_cast<std::size_t>(step)) % n] =
+          static_cast<double>(s.coupling->scattered_blocks() * s.coupling->block_lanes());
     }
     // Differences from the first set-up, relative to the largest magnitude.
     double vmax = 0.0, fmax = 0.0;
@@ -212,16 +220,21 @@ int main(int argc, char** argv) try {
   std::printf("median lattice.step %.2f ms (wall); %d steps: %lld with a geometry change, %lld list "
               "rebuilds, %lld new links\n",
               1e3 * median(lattice_wall), steps, geometry_changes, rebuilds, new_links);
-  std::printf("%-9s %12s %12s %12s %12s %12s %12s %10s %12s %12s\n", "set-up", "Eq13 cpu ms",
+  std::printf("%-9s %12s %12s %12s %12s %12s %12s %10s %10s %12s %12s\n", "set-up", "Eq13 cpu ms",
               "Eq13 wall ms", "Eq16 cpu ms", "Eq16 wall ms", "rest cpu ms", "rest wall ms",
-              "eval lanes", "max dv/vmax", "max dF/Fmax");
+              "Eq13 lanes", "Eq16 lanes", "max dv/vmax", "max dF/Fmax");
   for (std::size_t k = 0; k < all.size(); ++k) {
     const Setup& s = all[k];
-    std::printf("%-9s %12.2f %12.2f %12.2f %12.2f %12.2f %12.2f %10.3g %12.2e %12.2e\n",
+    std::printf("%-9s %12.2f %12.2f %12.2f %12.2f %12.2f %12.2f %10.3g %10.3g %12.2e %12.2e\n",
                 s.name.c_str(), 1e3 * median(s.cpu13), 1e3 * median(s.wall13),
                 1e3 * median(s.cpu16), 1e3 * median(s.wall16), 1e3 * median(s.cpu_classify),
-                1e3 * median(s.wall_classify), evaluated[k], dv[k], df[k]);
+                1e3 * median(s.wall_classify), evaluated[k], scattered[k], dv[k], df[k]);
   }
+  for (const Setup& s : all)
+    if (s.path == MappingPath::PerNode)
+      std::printf("%s: Eq. (13) ran over the unions (made the near lists) in %lld of %d passes\n",
+                  s.name.c_str(), static_cast<long long>(s.coupling->near_list_builds()),
+                  steps + 1);
   // Per-step ratios (the set-ups of one step ran within a second of each other).
   for (std::size_t k = 1; k < all.size(); ++k) {
     std::vector<double> r13, r16;

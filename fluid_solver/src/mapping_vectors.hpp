@@ -80,13 +80,41 @@ inline V8 fma8(V8 a, V8 b, V8 c) {
 #endif
 }
 
+/// d² = |x_j − r_b|² of 8 LSM nodes at the offsets (dx, dy, dz) = x_j − r_b (+inf for padding).
+inline V8 distance2_8(V8 dx, V8 dy, V8 dz) {
+  return fma8(dz, dz, fma8(dy, dy, dx * dx));
+}
+/// The lanes of d2 within the cutoff (d2 ≤ d2max = D²) as bits, lane l at bit l.
+inline unsigned within8(V8 d2, V8 d2max) {
+#if defined(__AVX512F__)
+  return _mm512_cmp_pd_mask(d2, d2max, _CMP_LE_OQ);
+#else
+  unsigned m = 0;
+  for (int l = 0; l < 8; ++l) m |= (d2[l] <= d2max[l] ? 1u : 0u) << l;
+  return m;
+#endif
+}
+/// 1/d2 in the lanes of `mask` (IEEE division), +0 in the others.
+inline V8 reciprocals8(unsigned mask, V8 d2) {
+#if defined(__AVX512F__)
+  return _mm512_maskz_div_pd(static_cast<__mmask8>(mask), _mm512_set1_pd(1.0), d2);
+#else
+  const V8 r = 1.0 / d2;
+  V8 w;
+  for (int l = 0; l < 8; ++l) w[l] = (mask >> l) & 1u ? r[l] : 0.0;
+  return w;
+#endif
+}
+
 /// Eq. (13)/(16) weights of 8 LSM nodes at the offsets (dx, dy, dz) = x_j − r_b from a link
 /// midpoint r_b: 1/d² within D (d2max = D²), +0 beyond (and for the +inf padding). The one
 /// expression every 8-lane pass uses, so that Eqs. (13) and (16) agree bit for bit on which
 /// nodes lie within D and on their weights (Σ_j weight_j / Σ_k weight_k = 1 to round-off).
+/// PerNode evaluates it in its parts (distance2_8, within8, reciprocals8), the same operations,
+/// to keep the lane mask: it lists the blocks with a lane within D for Eq. (16).
 inline V8 weights8(V8 dx, V8 dy, V8 dz, V8 d2max) {
-  const V8 d2 = fma8(dz, dz, fma8(dy, dy, dx * dx));
-  return select(d2 <= d2max, 1.0 / d2);
+  const V8 d2 = distance2_8(dx, dy, dz);
+  return reciprocals8(within8(d2, d2max), d2);
 }
 /// The same for the block of 8 LSM nodes at p (x at p, y at p + 8, z at p + 16) seen from the
 /// midpoint (mx, my, mz).

@@ -19,6 +19,21 @@
 // The union therefore changes only the work, never the result: results stay independent of the
 // thread count and of which Verlet build produced the lists.
 //
+// Fewer blocks, by the same argument (a block beyond D of every link of the group adds +0):
+// - Eq. (16) visits only the blocks of the union that hold a node within D of one of the
+//   group's links at this step's positions. Eq. (13) of the same prepare_step() finds them (its
+//   lane masks) and lists them: ≈ 82 % of the union at paper scale.
+// - Eq. (13) visits a group's "near list": the blocks of the union with a node within
+//   D + kNearMargin of one of its links at a snapshot of the positions. While no LSM node has
+//   moved more than kNearCheck < kNearMargin from the snapshot, every node within D now is in a
+//   listed block (the midpoints are fixed, and the union holds every node within D). Otherwise,
+//   or after a rebuild of all unions, Eq. (13) runs over the unions, makes all near lists again
+//   (≈ 85 % of the union at paper scale) and takes a new snapshot. A group that got a new union
+//   between snapshots (new links) makes its near list from the snapshot positions.
+// Both are lists, not branches: a branch per block or per link on its lane mask is taken or not
+// in no predictable pattern (≈ 30 % of (link, block) masks are empty, changing every ≈ 3.5
+// evaluations) and made both passes 2–2.5× slower (docs/performance.md).
+//
 // Compiled with -ffp-contract=off (fluid_solver/CMakeLists.txt), as shell_coupling_mapping.cpp.
 #include <omp.h>
 
@@ -41,13 +56,25 @@ constexpr std::int64_t kParallelNodes = 4096;
 // Links per group: 4 links × 4 accumulators (Σ w, Σ w v) fill half of the 32 AVX-512 registers
 // in Eq. (13). A fluid node with more links is split into ⌈n/4⌉ groups of nearly equal size.
 constexpr std::int64_t kGroupLinks = 4;
+// Near lists (above), in lattice units: blocks within D + kNearMargin; valid while no LSM node
+// moved more than kNearCheck since they were made (the gap covers the rounding of d² and of
+// the displacement, both ~1e-15 relative). At the paper's breathing speeds (≤ 0.015 Δx per
+// step) a list lasts ≥ 6 steps; a larger margin keeps more blocks (0.25: ≈ 90 %).
+constexpr double kNearMargin = 0.1;
+constexpr double kNearCheck = 0.09;
 
-/// Eq. (13) for the K links at `link` (one fluid node's, consecutive) over the ascending union
-/// `list` of their blocks: Σ 1/d² and the weighted velocity of each link, lanes by slot mod 8 in
-/// ascending block order, combined in a fixed order (as ShellCoupling::wall_velocities_fast()).
-template <int K>
-void eq13_group(BoundaryLink* link, double* weight_sum, const std::int32_t* list,
-                std::int32_t count, const double* pos, const double* vel, V8 d2max) {
+/// Eq. (13) for the K links at `link` (one fluid node's, consecutive) over the ascending list
+/// `list` of blocks (their union or near list): Σ 1/d² and the weighted velocity of each link,
+/// lanes by slot mod 8 in ascending block order, combined in a fixed order (as
+/// ShellCoupling::wall_velocities_fast()). Writes to `live` the blocks of `list` with a node
+/// within D of one of the K links (ascending; Eq. (16) of this step visits them) and returns
+/// their number; with `near` (Near), also those within d2near = (D + kNearMargin)², their
+/// number in near_count.
+template <int K, bool Near>
+std::int32_t eq13_group(BoundaryLink* link, double* weight_sum, const std::int32_t* list,
+                        std::int32_t count, const double* pos, const double* vel, V8 d2max,
+                        std::int32_t* live, V8 d2near, std::int32_t* near,
+                        std::int32_t& near_count) {
   V8 mx[K], my[K], mz[K], s[K], sx[K], sy[K], sz[K];
   for (int l = 0; l < K; ++l) {
     mx[l] = splat8(link[l].midpoint.x());
@@ -55,19 +82,33 @@ void eq13_group(BoundaryLink* link, double* weight_sum, const std::int32_t* list
     mz[l] = splat8(link[l].midpoint.z());
     s[l] = sx[l] = sy[l] = sz[l] = splat8(0.0);
   }
+  std::int32_t live_count = 0, nears = 0;
   for (std::int32_t k = 0; k < count; ++k) {
     const std::size_t j = 24 * static_cast<std::size_t>(list[k]);
     const double* p = pos + j;
     const double* v = vel + j;
     const V8 px = load8(p), py = load8(p + 8), pz = load8(p + 16);
     const V8 vx = load8(v), vy = load8(v + 8), vz = load8(v + 16);
+    unsigned any = 0, any_near = 0;
 #pragma GCC unroll 4
     for (int l = 0; l < K; ++l) {
-      const V8 w = weights8(px - mx[l], py - my[l], pz - mz[l], d2max);  // Eq. (13)
+      // weights8() in its parts, to keep the lane mask.
+      const V8 d2 = distance2_8(px - mx[l], py - my[l], pz - mz[l]);
+      const unsigned within = within8(d2, d2max);
+      const V8 w = reciprocals8(within, d2);  // Eq. (13)
+      any |= within;
+      if constexpr (Near) any_near |= within8(d2, d2near);
       s[l] += w;
       sx[l] = fma8(w, vx, sx[l]);
       sy[l] = fma8(w, vy, sy[l]);
       sz[l] = fma8(w, vz, sz[l]);
+    }
+    // Kept only if a lane is within the radius (no branch).
+    live[live_count] = list[k];
+    live_count += any != 0 ? 1 : 0;
+    if constexpr (Near) {
+      near[nears] = list[k];
+      nears += any_near != 0 ? 1 : 0;
     }
   }
   for (int l = 0; l < K; ++l) {
@@ -78,9 +119,53 @@ void eq13_group(BoundaryLink* link, double* weight_sum, const std::int32_t* list
             ? Eigen::Vector3d(reduce(sx[l]) / total, reduce(sy[l]) / total, reduce(sz[l]) / total)
             : Eigen::Vector3d::Zero();
   }
+  if constexpr (Near) near_count = nears;
+  return live_count;
 }
 
-/// Eq. (16) for the K links at `link` over the blocks [begin, end) of their union: each block's
+/// The near list of the K links at `link`: the blocks of `list` with a node within d2near of
+/// one of them at the positions `pos`, ascending, to `near`; returns their number.
+std::int32_t near_list(const BoundaryLink* link, std::int64_t links, const std::int32_t* list,
+                       std::int32_t count, const double* pos, V8 d2near, std::int32_t* near) {
+  std::int32_t nears = 0;
+  for (std::int32_t k = 0; k < count; ++k) {
+    const double* p = pos + 24 * static_cast<std::size_t>(list[k]);
+    const V8 px = load8(p), py = load8(p + 8), pz = load8(p + 16);
+    unsigned any = 0;
+    for (std::int64_t l = 0; l < links; ++l) {
+      const Eigen::Vector3d& m = link[l].midpoint;
+      any |= within8(distance2_8(px - splat8(m.x()), py - splat8(m.y()), pz - splat8(m.z())),
+                     d2near);
+    }
+    near[nears] = list[k];
+    nears += any != 0 ? 1 : 0;
+  }
+  return nears;
+}
+
+/// eq13_group() for a group of `links` links (1 … 4).
+template <bool Near>
+std::int32_t eq13_any(std::int64_t links, BoundaryLink* link, double* weight_sum,
+                      const std::int32_t* list, std::int32_t count, const double* pos,
+                      const double* vel, V8 d2max, std::int32_t* live, V8 d2near,
+                      std::int32_t* near, std::int32_t& near_count) {
+  switch (links) {
+    case 1:
+      return eq13_group<1, Near>(link, weight_sum, list, count, pos, vel, d2max, live, d2near,
+                                 near, near_count);
+    case 2:
+      return eq13_group<2, Near>(link, weight_sum, list, count, pos, vel, d2max, live, d2near,
+                                 near, near_count);
+    case 3:
+      return eq13_group<3, Near>(link, weight_sum, list, count, pos, vel, d2max, live, d2near,
+                                 near, near_count);
+    default:
+      return eq13_group<4, Near>(link, weight_sum, list, count, pos, vel, d2max, live, d2near,
+                                 near, near_count);
+  }
+}
+
+/// Eq. (16) for the K links at `link` over the blocks [begin, end) of their live list: each block's
 /// node forces read once, the links' terms F̄_b w_jb / Σ_k w_kb (g = F̄_b / Σ_k w_kb, per link)
 /// added in ascending link order, written once.
 template <int K>
@@ -124,6 +209,7 @@ void ShellCoupling::build_groups(bool rebuilt) {
   std::swap(old_group_first_, group_first_);
   std::swap(old_group_offset_, group_offset_);
   std::swap(old_group_count_, group_count_);
+  std::swap(old_group_near_count_, group_near_count_);
   // Groups: each fluid node's links (consecutive: the links are ordered by node) in ⌈n/4⌉ runs
   // of nearly equal size.
   group_first_.clear();
@@ -139,6 +225,11 @@ void ShellCoupling::build_groups(bool rebuilt) {
   const auto G = static_cast<std::int64_t>(group_first_.size()) - 1;
   group_offset_.assign(static_cast<std::size_t>(G), 0);
   group_count_.assign(static_cast<std::size_t>(G), 0);
+  // Near lists: a kept union keeps its near list (same offset, same snapshot); a new union
+  // gets one from the snapshot positions in the next pass (count −1); new unions for all
+  // groups make all of them again.
+  group_near_count_.assign(static_cast<std::size_t>(G), -1);
+  if (rebuilt || old_group_count_.empty()) near_valid_ = false;
 
   // A group whose links all survived the last geometry update, as the same run of links that
   // formed one group before, keeps its union (the links kept their lists).
@@ -166,6 +257,9 @@ void ShellCoupling::build_groups(bool rebuilt) {
       if (h >= 0) {
         group_offset_[static_cast<std::size_t>(g)] = old_group_offset_[static_cast<std::size_t>(h)];
         group_count_[static_cast<std::size_t>(g)] = old_group_count_[static_cast<std::size_t>(h)];
+        if (near_valid_)
+          group_near_count_[static_cast<std::size_t>(g)] =
+              old_group_near_count_[static_cast<std::size_t>(h)];
       } else {
         todo.push_back(g);
       }
@@ -227,18 +321,51 @@ void ShellCoupling::build_groups(bool rebuilt) {
                   group_blocks_.begin() + o + group_count_[g]);
     }
     group_blocks_.swap(next);
+    near_valid_ = false;  // the offsets moved
   }
 }
 
 std::int64_t ShellCoupling::evaluated_blocks() const {
   if (path_ != MappingPath::PerNode) return live_blocks_;
   std::int64_t total = 0;
-  for (std::size_t g = 0; g < group_count_.size(); ++g)
-    total += (group_first_[g + 1] - group_first_[g]) * group_count_[g];
+  for (std::size_t g = 0; g < group_count_.size(); ++g) {
+    const I32 near = group_near_count_.empty() ? -1 : group_near_count_[g];
+    total += (group_first_[g + 1] - group_first_[g]) *
+             (near_used_ && near >= 0 ? near : group_count_[g]);
+  }
+  return total;
+}
+
+std::int64_t ShellCoupling::scattered_blocks() const {
+  if (path_ != MappingPath::PerNode) return evaluated_blocks();
+  std::int64_t total = 0;
+  for (std::size_t g = 0; g < group_live_count_.size(); ++g)
+    total += (group_first_[g + 1] - group_first_[g]) * group_live_count_[g];
   return total;
 }
 
 // ---- Eq. (13) -----------------------------------------------------------------------------------
+
+double ShellCoupling::near_displacement2() const {
+  // Largest |x − x_near|² over the slots (padding: +inf − +inf is NaN, which the comparison
+  // skips); the maximum is exact, so it does not depend on the thread count.
+  const std::int64_t blocks = slots_ / 8;
+  const double* p = pos4_.data();
+  const double* q = near_pos4_.data();
+  double max_e2 = 0.0;
+#pragma omp parallel for schedule(static) reduction(max : max_e2) if (blocks > kParallelNodes / 8)
+  for (std::int64_t b = 0; b < blocks; ++b) {
+    const std::size_t j = 24 * static_cast<std::size_t>(b);
+#pragma omp simd reduction(max : max_e2)
+    for (int l = 0; l < 8; ++l) {
+      const double ex = p[j + l] - q[j + l], ey = p[j + 8 + l] - q[j + 8 + l];
+      const double ez = p[j + 16 + l] - q[j + 16 + l];
+      const double e2 = ex * ex + ey * ey + ez * ez;
+      max_e2 = e2 > max_e2 ? e2 : max_e2;
+    }
+  }
+  return max_e2;
+}
 
 void ShellCoupling::wall_velocities_per_node() {
   std::vector<BoundaryLink>& links = lattice_.boundary_links();
@@ -248,35 +375,48 @@ void ShellCoupling::wall_velocities_per_node() {
   const double* pos = pos4_.data();
   const double* vel = vel4_.data();
   const V8 d2max = splat8(cutoff2_);
+  const V8 d2near = splat8((cutoff_ + kNearMargin) * (cutoff_ + kNearMargin));
+  // The live and near lists sit at the offsets of the unions, in arrays of the same size.
+  group_live_.resize(group_blocks_.size());
+  group_live_count_.resize(static_cast<std::size_t>(G));
+  group_near_.resize(group_blocks_.size());
+  near_used_ = near_valid_ && near_displacement2() <= kNearCheck * kNearCheck;
+  if (!near_used_) {  // made again below, at these positions
+    near_pos4_.assign(pos4_.begin(), pos4_.end());
+    ++near_builds_;
+  }
+  const bool near_used = near_used_;
 #pragma omp parallel for schedule(static) if (L > kParallelLinks)
   for (std::int64_t g = 0; g < G; ++g) {
     const auto u = static_cast<std::size_t>(g);
     const auto first = static_cast<std::size_t>(group_first_[u]);
+    const std::int64_t size = group_first_[u + 1] - group_first_[u];
     BoundaryLink* link = links.data() + first;
     double* sums = weight_sum_.data() + first;
-    const I32* list = group_blocks_.data() + group_offset_[u];
-    const I32 count = group_count_[u];
-    switch (group_first_[u + 1] - group_first_[u]) {
-      case 1:
-        eq13_group<1>(link, sums, list, count, pos, vel, d2max);
-        break;
-      case 2:
-        eq13_group<2>(link, sums, list, count, pos, vel, d2max);
-        break;
-      case 3:
-        eq13_group<3>(link, sums, list, count, pos, vel, d2max);
-        break;
-      default:
-        eq13_group<4>(link, sums, list, count, pos, vel, d2max);
-        break;
+    I32* live = group_live_.data() + group_offset_[u];
+    I32* near = group_near_.data() + group_offset_[u];
+    if (near_used) {
+      if (group_near_count_[u] < 0)  // a new union: its near list at the snapshot positions
+        group_near_count_[u] =
+            near_list(link, size, group_blocks_.data() + group_offset_[u], group_count_[u],
+                      near_pos4_.data(), d2near, near);
+      I32 unused = 0;
+      group_live_count_[u] = eq13_any<false>(size, link, sums, near, group_near_count_[u], pos,
+                                             vel, d2max, live, d2near, nullptr, unused);
+    } else {
+      group_live_count_[u] =
+          eq13_any<true>(size, link, sums, group_blocks_.data() + group_offset_[u],
+                         group_count_[u], pos, vel, d2max, live, d2near, near, group_near_count_[u]);
     }
   }
+  near_valid_ = true;
 }
 
 // ---- Eq. (16) -----------------------------------------------------------------------------------
 
 void ShellCoupling::scatter_per_node() const {
-  // As scatter_fast(): thread t adds only to its blocks [lo, hi), groups in ascending order.
+  // As scatter_fast(): thread t adds only to its blocks [lo, hi), groups in ascending order,
+  // each over the blocks its Eq. (13) of this step found within D (the others add +0).
   const std::vector<BoundaryLink>& links = lattice_.boundary_links();
   const auto L = static_cast<std::int64_t>(links.size());
   const auto G = static_cast<std::int64_t>(group_count_.size());
@@ -293,7 +433,7 @@ void ShellCoupling::scatter_per_node() const {
     for (std::int64_t g = 0; g < G; ++g) {
       const auto u = static_cast<std::size_t>(g);
       const BlockSpan span =
-          blocks_within(group_blocks_.data() + group_offset_[u], group_count_[u], lo, hi);
+          blocks_within(group_live_.data() + group_offset_[u], group_live_count_[u], lo, hi);
       if (span.empty()) continue;
       const auto first = static_cast<std::size_t>(group_first_[u]);
       const BoundaryLink* link = links.data() + first;

@@ -1,7 +1,8 @@
 // The implementations of the Eq. (13)/(16) mapping of ShellCoupling (MappingPath, paper
 // Sec. II C) against each other and against brute force: PerNode (the links of one fluid node
-// over the union of their brick lists) must give Fast's results bit for bit, for any thread
-// count and with or without Verlet-list reuse, and Reference's to round-off.
+// over the union of their brick lists, or over its near list, Eq. (16) over the bricks Eq. (13)
+// found within D) must give Fast's results bit for bit, for any thread count and with or without
+// Verlet-list reuse, and Reference's to round-off.
 #include <gtest/gtest.h>
 #include <omp.h>
 
@@ -28,7 +29,8 @@ using test::shell_offsets;
 
 /// Breathing, drifting and rotating: x = c + d(t) + X (1 + ε(t)), v = ḋ + X ε̇ + ω × X. The
 /// drift of 0.1 Δx per step forces list rebuilds every few steps and creates and destroys fluid
-/// nodes (new links between rebuilds) every step.
+/// nodes (new links between rebuilds) every step. (run_path's pace slows the motion, not the
+/// velocities: the mapping uses both as given.)
 void shell_state(double t, const std::vector<Eigen::Vector3d>& offsets, std::vector<double>& x,
                  std::vector<double>& v) {
   const Eigen::Vector3d centre(19.6, 20.3, 19.8), drift(0.09, -0.04, 0.02), omega(0, 0, 0.003);
@@ -50,16 +52,18 @@ struct PathRun {
   std::vector<std::vector<double>> weight_sums;      // per link, per step
   std::vector<std::vector<double>> forces;           // 3 per LSM node, per step
   int rebuilds = 0, steps_with_new_links = 0;
+  int near_steps = 0, near_steps_with_new_links = 0;  // PerNode: Eq. (13) over the near lists
   Index created = 0, destroyed = 0;
   std::int64_t groups = 0, links = 0, candidate_blocks = 0, evaluated_blocks = 0;
   std::int64_t expected_groups = 0;  // Σ over boundary fluid nodes of ⌈links / 4⌉ (last step)
 };
 
-/// `steps` coupling steps of the shell (r = 10 … 17, D = 5) around a fluid in a 40³ box.
-/// `check` (optional) is called after each step with the lattice, the coupling, the positions,
-/// velocities and the node forces.
+/// `steps` coupling steps of the shell (r = 10 … 17, D = 5) around a fluid in a 40³ box, at
+/// times pace·s (pace < 1: slower motion). `check` (optional) is called after each step with
+/// the lattice, the coupling, the positions, velocities and the node forces.
 template <class Check>
-PathRun run_path(MappingPath path, int threads, bool rebuild_every_step, int steps, Check check) {
+PathRun run_path(MappingPath path, int threads, bool rebuild_every_step, int steps, Check check,
+                 double pace = 1.0) {
   const int saved = omp_get_max_threads();
   omp_set_num_threads(threads);
   const Grid grid(40, 40, 40);
@@ -74,10 +78,12 @@ PathRun run_path(MappingPath path, int threads, bool rebuild_every_step, int ste
   test::randomise(*lattice, 17);
   PathRun out;
   for (int s = 0; s < steps; ++s) {
-    shell_state(s + 1.0, offsets, x, v);
+    shell_state(pace * (s + 1.0), offsets, x, v);
     const CouplingStepReport report = coupling.prepare_step(x.data(), v.data());
     out.rebuilds += report.neighbour_lists_rebuilt ? 1 : 0;
     out.steps_with_new_links += report.new_links > 0 ? 1 : 0;
+    out.near_steps += coupling.near_lists_used() ? 1 : 0;
+    out.near_steps_with_new_links += coupling.near_lists_used() && report.new_links > 0 ? 1 : 0;
     out.created += report.created;
     out.destroyed += report.destroyed;
     lattice->step();
@@ -106,10 +112,13 @@ PathRun run_path(MappingPath path, int threads, bool rebuild_every_step, int ste
   return out;
 }
 
-PathRun run_path(MappingPath path, int threads, bool rebuild_every_step, int steps) {
-  return run_path(path, threads, rebuild_every_step, steps,
-                  [](const FluidLattice&, const ShellCoupling&, const std::vector<double>&,
-                     const std::vector<double>&, const std::vector<double>&) {});
+PathRun run_path(MappingPath path, int threads, bool rebuild_every_step, int steps,
+                 double pace = 1.0) {
+  return run_path(
+      path, threads, rebuild_every_step, steps,
+      [](const FluidLattice&, const ShellCoupling&, const std::vector<double>&,
+         const std::vector<double>&, const std::vector<double>&) {},
+      pace);
 }
 
 /// Bit-for-bit equality of every step's wall velocities, weight sums and node forces.
@@ -169,6 +178,34 @@ TEST(MappingPaths, PerNodeEqualsFastBitForBitForAnyThreadCountAndListReuse) {
   EXPECT_LT(two.evaluated_blocks, 3 * two.candidate_blocks / 2);
   EXPECT_EQ(fast.groups, 0);
   EXPECT_EQ(fast.evaluated_blocks, fast.candidate_blocks);
+}
+
+TEST(MappingPaths, PerNodeNearListsEqualFastBitForBitForAnyThreadCount) {
+  // The same shell at a fifth of the pace (drift 0.02 Δx per step): PerNode's Eq. (13) runs over
+  // its near lists (the union's bricks within D + 0.1 of a link at a snapshot) until some node
+  // moved 0.09 from the snapshot, and groups with a new union between snapshots make their near
+  // list from the snapshot positions. Fast's results bit for bit, for 1, 2 and 3 threads. A near
+  // list missing a brick within D of a link, or a stale snapshot, moves some v_b or F_j by ≥ 1e-3.
+  const int steps = 14;
+  const double pace = 0.2;
+  const PathRun fast = run_path(MappingPath::Fast, 2, false, steps, pace);
+  const PathRun one = run_path(MappingPath::PerNode, 1, false, steps, pace);
+  const PathRun two = run_path(MappingPath::PerNode, 2, false, steps, pace);
+  const PathRun three = run_path(MappingPath::PerNode, 3, false, steps, pace);
+  expect_identical(fast, one, "PerNode near lists, 1 thread");
+  expect_identical(fast, two, "PerNode near lists, 2 threads");
+  expect_identical(fast, three, "PerNode near lists, 3 threads");
+  std::printf(
+      "[ near lists ] %d of %d passes over the near lists, %d of them with new links; %d "
+      "rebuilds, %d steps with new links\n",
+      two.near_steps, steps, two.near_steps_with_new_links, two.rebuilds,
+      two.steps_with_new_links);
+  // Both ways through the pass, and new unions between snapshots.
+  EXPECT_GE(two.near_steps, steps / 2);
+  EXPECT_LT(two.near_steps, steps);
+  EXPECT_GE(two.near_steps_with_new_links, 1);
+  EXPECT_EQ(one.near_steps, two.near_steps);
+  EXPECT_EQ(fast.near_steps, 0);
 }
 
 TEST(MappingPaths, PerNodeEqualsReferenceAndBruteForceToRoundOff) {

@@ -209,10 +209,18 @@ class ShellCoupling {
   std::int64_t candidate_blocks() const;
   /// LSM nodes per block (vector lanes): 4 for MappingPath::Reference, 8 for Fast and PerNode.
   int block_lanes() const { return static_cast<int>(lanes_); }
-  /// (link, block) weight evaluations of one Eq. (13) or (16) pass: candidate_blocks() for
-  /// Reference and Fast; for PerNode Σ over groups of (links in the group) × (blocks in the
-  /// union of their lists).
+  /// (link, block) weight evaluations of one Eq. (13) pass: candidate_blocks() for Reference
+  /// and Fast; for PerNode Σ over groups of (links in the group) × (blocks in the union of
+  /// their lists, or in their near lists if the last pass used those).
   std::int64_t evaluated_blocks() const;
+  /// MappingPath::PerNode: how many Eq. (13) passes made the near lists (ran over the unions),
+  /// and whether the last pass ran over the near lists.
+  std::int64_t near_list_builds() const { return near_builds_; }
+  bool near_lists_used() const { return near_used_; }
+  /// (link, block) weight evaluations of the Eq. (16) pass after the last prepare_step():
+  /// evaluated_blocks() for Reference and Fast; for PerNode only the blocks of each union with
+  /// a node within D of one of the group's links.
+  std::int64_t scattered_blocks() const;
   /// Number of link groups of MappingPath::PerNode (0 for the other paths).
   std::int64_t link_groups() const {
     return path_ == MappingPath::PerNode ? static_cast<std::int64_t>(group_count_.size()) : 0;
@@ -266,6 +274,7 @@ class ShellCoupling {
   // `rebuilt`), and the two passes over them.
   void build_groups(bool rebuilt);
   void wall_velocities_per_node();
+  double near_displacement2() const;
   void scatter_per_node() const;
   /// The blocks [lo, hi) whose node forces Eq. (16) thread t adds to (all blocks if !parallel).
   void thread_blocks_range(int t, bool parallel, I32& lo, I32& hi) const;
@@ -343,6 +352,20 @@ class ShellCoupling {
   std::vector<std::int64_t> group_offset_;  // per group, into group_blocks_
   std::vector<I32> group_count_;            // per group
   std::vector<I32> group_blocks_;
+  // Per group, at group_offset_[g] in group_live_ (sized as group_blocks_): the blocks of its
+  // union that held a node within D of one of its links in the last Eq. (13) pass, ascending,
+  // group_live_count_[g] of them; Eq. (16) of the same step visits only these.
+  std::vector<I32> group_live_;
+  std::vector<I32> group_live_count_;
+  // Per group, at group_offset_[g] in group_near_: the blocks of its union with a node within
+  // D + 0.1 of one of its links at near_pos4_ (pos4_ of the pass that made them), ascending;
+  // Eq. (13) runs over them while no node moved more than 0.09 since (node_groups.cpp).
+  std::vector<I32> group_near_;
+  std::vector<I32> group_near_count_;  // per group; −1: not made yet
+  std::vector<I32> old_group_near_count_;
+  AlignedDoubles near_pos4_;
+  bool near_valid_ = false, near_used_ = false;
+  std::int64_t near_builds_ = 0;
   std::int64_t live_group_blocks_ = 0;
   std::vector<std::int64_t> old_group_first_, old_group_offset_;
   std::vector<I32> old_group_count_;
