@@ -404,9 +404,9 @@ void ShellCoupling::wall_velocities_per_node() {
       group_live_count_[u] = eq13_any<false>(size, link, sums, near, group_near_count_[u], pos,
                                              vel, d2max, live, d2near, nullptr, unused);
     } else {
-      group_live_count_[u] =
-          eq13_any<true>(size, link, sums, group_blocks_.data() + group_offset_[u],
-                         group_count_[u], pos, vel, d2max, live, d2near, near, group_near_count_[u]);
+      const I32* list = group_blocks_.data() + group_offset_[u];
+      group_live_count_[u] = eq13_any<true>(size, link, sums, list, group_count_[u], pos, vel,
+                                            d2max, live, d2near, near, group_near_count_[u]);
     }
   }
   near_valid_ = true;

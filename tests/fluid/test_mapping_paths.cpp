@@ -166,6 +166,7 @@ TEST(MappingPaths, PerNodeEqualsFastBitForBitForAnyThreadCountAndListReuse) {
       static_cast<long long>(two.destroyed));
   EXPECT_GE(two.rebuilds, 1);
   EXPECT_LT(two.rebuilds, steps);
+  EXPECT_EQ(two.near_steps, 0);  // at 0.1 Δx per step every snapshot is stale: over the unions
   EXPECT_GE(two.steps_with_new_links, 3);
   EXPECT_GT(two.created, 0);
   EXPECT_GT(two.destroyed, 0);
@@ -184,8 +185,8 @@ TEST(MappingPaths, PerNodeNearListsEqualFastBitForBitForAnyThreadCount) {
   // The same shell at a fifth of the pace (drift 0.02 Δx per step): PerNode's Eq. (13) runs over
   // its near lists (the union's bricks within D + 0.1 of a link at a snapshot) until some node
   // moved 0.09 from the snapshot, and groups with a new union between snapshots make their near
-  // list from the snapshot positions. Fast's results bit for bit, for 1, 2 and 3 threads. A near
-  // list missing a brick within D of a link, or a stale snapshot, moves some v_b or F_j by ≥ 1e-3.
+  // list from the snapshot positions. Fast's results bit for bit, for 1, 2 and 3 threads (a
+  // snapshot never renewed made them differ from step 7).
   const int steps = 14;
   const double pace = 0.2;
   const PathRun fast = run_path(MappingPath::Fast, 2, false, steps, pace);
