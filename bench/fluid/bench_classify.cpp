@@ -170,8 +170,10 @@ int main(int argc, char** argv) try {
     }
   }
   std::printf("%d steps: created %lld, destroyed %lld, %lld with a geometry change, %lld list "
-              "rebuilds, %lld new links\n",
-              steps, created, destroyed, changed, rebuilds, new_links);
+              "rebuilds, %lld new links; Eq. (13) over the unions (near lists made) in %lld "
+              "passes\n",
+              steps, created, destroyed, changed, rebuilds, new_links,
+              static_cast<long long>(coupling.near_list_builds()));
   std::printf("%-32s %10s %10s\n", "part (ms per step)", "median", "mean");
   const auto row = [](const char* name, const std::vector<double>& s) {
     std::printf("%-32s %10.3f %10.3f\n", name, 1e3 * median(s), 1e3 * mean(s));
