@@ -205,8 +205,9 @@ TEST(BoxGuard, StopsAtTheFirstStepAnInterfaceNodeComesWithinOneNodeOfAFace) {
       ASSERT_NO_THROW(model.step(x.data(), u.data(), f.data())) << "step " << step;
       // The centre density follows the capsule (before, the node at the start centre was
       // covered by the back wall after ~8 nodes of travel and the density became NaN).
-      if (step % 10 == 0)  // once covered, the start node would stay SOLID: NaN from then on
+      if (step % 10 == 0) {  // once covered, the start node would stay SOLID: NaN from then on
         ASSERT_TRUE(std::isfinite(model.observables().center_density())) << "step " << step;
+      }
       continue;
     }
     try {

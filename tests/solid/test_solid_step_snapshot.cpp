@@ -79,7 +79,9 @@ TEST(SolidStepSnapshot, RepeatedStepIsBitIdenticalToTheFirst) {
       // The guards' budget counts the accepted step's work once.
       ASSERT_EQ(plain_guards.last_reading().energy_input, repeated_guards.last_reading().energy_input);
     }
-    if (wall) EXPECT_GT(plain.lsm_steps(), 4 * 30);  // the wall did add substeps: its path was taken
+    if (wall) {  // the wall did add substeps: its path was taken
+      EXPECT_GT(plain.lsm_steps(), 4 * 30);
+    }
   }
 }
 

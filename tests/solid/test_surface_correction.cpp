@@ -64,7 +64,9 @@ TEST(SurfaceCorrection, ShellScalesAreOneInTheBulkAndBoundedAtTheSurface) {
     const auto s = membrane_stiffness_scales(net, Eigen::Vector3d(0.5, 0, -2));
     double hi = 0.0;
     for (std::size_t i = 0; i < s.size(); ++i) {
-      if (net.coordination(i) == 18) EXPECT_NEAR(s[i], 1.0, 1e-14) << "node " << i;
+      if (net.coordination(i) == 18) {
+        EXPECT_NEAR(s[i], 1.0, 1e-14) << "node " << i;
+      }
       EXPECT_GE(s[i], 1.0 - 1e-14) << "node " << i;
       hi = std::max(hi, s[i]);
     }
