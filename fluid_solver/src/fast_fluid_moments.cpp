@@ -3,6 +3,9 @@
 // summation order of FluidMoments (so it equals reference_fluid_moments() bit for bit, for any
 // thread count). Compiled with -ffp-contract=off (CMakeLists.txt), like fluid_moments.cpp.
 #include <omp.h>
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 
 #include <algorithm>
 #include <array>
@@ -24,12 +27,145 @@ constexpr Index kChunk = 128;
 /// Nodes per vector (AVX-512: 8 doubles); kChunk is a multiple of it.
 constexpr Index kLanes = 8;
 static_assert(kChunk % kLanes == 0);
-// No software prefetch (unlike the lattice kernel): measured on the loaded development
-// machine (2 threads, paper-scale sphere, bench_moments, alternating), prefetching the 19
-// streams 384 nodes ahead made no difference outside the noise, and it costs ~20 % when the
-// state is in the caches.
+// Software prefetch (AVX-512 pass only): each vector of 8 nodes prefetches the 19 streams
+// kPrefetch nodes ahead. At paper scale the pass is bound by memory (≈ 58 MB of f_i per
+// reading; the fluid's rows are ≈ 60-node pieces of 118-node box rows): a bare sum of the 19
+// loads took 0.85–0.9 of the whole pass's CPU time. Of the distances tried (64 … 1024 nodes,
+// bench_moments, paper scale, 1 thread, alternating on a loaded machine), 128 was the best,
+// ≈ 0.75 of the CPU time without prefetch. What runs past a segment's end lands on the next
+// row's segment, which the pass reads next. (The portable loop, bound by its arithmetic,
+// measured no gain from prefetching 384 nodes ahead.)
+constexpr Index kPrefetch = 128;
 
+/// Sums the chunk's nodes in node order into `block` (a serial chain per sum by definition of
+/// the order), then the chunk's extremes: the first node holding the chunk's extreme, looked up
+/// only if it beats the block's so far (strict, as in add_node: ties keep the lower node).
+/// `c` is the chunk's first node; the arrays hold its per-node quantities.
+void add_chunk(Index c, Index count, const double* rho, const double* jx, const double* jy,
+               const double* jz, const double* ke, const double* u2, double chunk_min,
+               double chunk_max, FluidMoments& block) {
+  double mass = block.mass, mx = block.momentum.x(), my = block.momentum.y(),
+         mz = block.momentum.z(), energy = block.kinetic_energy, abs_mass = block.abs_mass;
+  for (Index k = 0; k < count; ++k) {
+    mass += rho[k];
+    mx += jx[k];
+    my += jy[k];
+    mz += jz[k];
+    energy += ke[k];
+    abs_mass += std::abs(rho[k]);
+  }
+  block.fluid_nodes += count;
+  block.mass = mass;
+  block.momentum = Eigen::Vector3d(mx, my, mz);
+  block.kinetic_energy = energy;
+  block.abs_mass = abs_mass;
+  if (chunk_min < block.min_density) {
+    Index k = 0;
+    while (!(rho[k] == chunk_min)) ++k;
+    block.min_density = rho[k];
+    block.min_density_node = c + k;
+  }
+  if (chunk_max > block.max_u2) {
+    Index k = 0;
+    while (!(u2[k] == chunk_max)) ++k;
+    block.max_u2 = u2[k];
+    block.max_u2_node = c + k;
+  }
+}
+
+#if defined(__AVX512F__) && defined(__AVX512DQ__)
 /// Adds nodes [begin, end) of one piece of a segment to `block`, where f_i(node) = p[i][node].
+/// Per chunk of nodes: Eq. (2) and the per-node quantities in AVX-512 registers, 8 nodes per
+/// vector (each node's arithmetic is exactly that of FluidMoments::add_node and
+/// reference_fluid_moments(): sums in order of i, starting from 0), with the chunk's min ρ,
+/// max |u|² and whether a node is non-finite (min and max are exact in any order); then
+/// add_chunk(). A chunk with a non-finite node (the run is about to stop) takes the
+/// node-by-node path.
+///
+/// Why intrinsics: GCC compiled the portable loop below with 256-bit halves and stack spills.
+/// Half of the 48 adds and subtractions of Eq. (2) are written as fused multiply-adds by ±1:
+/// fma(f, ±1, a) = round(a ± f) exactly (f·1 is exact; one rounding), the same bits as the add,
+/// but issued on the FMA pipes, so that the adds alone do not queue on the two FP add pipes.
+void add_piece(const double* const* p, Index begin, Index end, FluidMoments& block) {
+  alignas(64) double rho[kChunk], jx[kChunk], jy[kChunk], jz[kChunk], j2[kChunk], ke[kChunk],
+      u2[kChunk];
+  const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0), half = _mm512_set1_pd(0.5);
+  const __m512d inf = _mm512_set1_pd(std::numeric_limits<double>::infinity());
+  const __m512d below = _mm512_set1_pd(-1.0);
+  // fpclass categories QNaN | +Inf | −Inf | SNaN: the non-finite values.
+  constexpr int kNonFinite = 0x01 | 0x08 | 0x10 | 0x80;
+  for (Index c = begin; c < end; c += kChunk) {
+    const Index count = std::min(kChunk, end - c);
+    __m512d vmin = inf, vmax = below;
+    __mmask8 bad = 0;
+    for (Index v = 0; v < count; v += kLanes) {
+      const Index n = c + v;
+      // The last vector of a chunk may run past it: its lanes beyond the chunk are not loaded
+      // (masked loads read +0) and are masked out of the extremes; their stored values are
+      // never summed.
+      const auto in = static_cast<__mmask8>(count - v >= kLanes ? 0xFF : (1u << (count - v)) - 1u);
+      const auto f = [&](int i) { return _mm512_maskz_loadu_pd(in, p[i] + n); };
+      for (int i = 0; i < Q; ++i)
+        _mm_prefetch(reinterpret_cast<const char*>(p[i] + n + kPrefetch), _MM_HINT_T0);
+      const auto add = [&](__m512d a, __m512d b) { return _mm512_add_pd(a, b); };
+      const auto sub = [&](__m512d a, __m512d b) { return _mm512_sub_pd(a, b); };
+      const auto fadd = [&](__m512d a, __m512d b) { return _mm512_fmadd_pd(b, one, a); };
+      const auto fsub = [&](__m512d a, __m512d b) { return _mm512_fnmadd_pd(b, one, a); };
+      // ρ: f_0 … f_18 in order. j: the f_i with e_ia = ±1 in order of i (d3q19.hpp):
+      // x: 1 2 7 8 9 10 11 12 13 14; y: 3 4 7 8 9 10 15 16 17 18; z: 5 6 11 12 13 14 15 16 17 18.
+      // ρ and j_y on the add pipes, j_x and j_z as FMAs.
+      __m512d r = add(zero, f(0)), x = zero, y = zero, z = zero, g;
+      g = f(1), r = add(r, g), x = fadd(x, g);
+      g = f(2), r = add(r, g), x = fsub(x, g);
+      g = f(3), r = add(r, g), y = add(y, g);
+      g = f(4), r = add(r, g), y = sub(y, g);
+      g = f(5), r = add(r, g), z = fadd(z, g);
+      g = f(6), r = add(r, g), z = fsub(z, g);
+      g = f(7), r = add(r, g), x = fadd(x, g), y = add(y, g);
+      g = f(8), r = add(r, g), x = fsub(x, g), y = sub(y, g);
+      g = f(9), r = add(r, g), x = fadd(x, g), y = sub(y, g);
+      g = f(10), r = add(r, g), x = fsub(x, g), y = add(y, g);
+      g = f(11), r = add(r, g), x = fadd(x, g), z = fadd(z, g);
+      g = f(12), r = add(r, g), x = fsub(x, g), z = fsub(z, g);
+      g = f(13), r = add(r, g), x = fadd(x, g), z = fsub(z, g);
+      g = f(14), r = add(r, g), x = fsub(x, g), z = fadd(z, g);
+      g = f(15), r = add(r, g), y = add(y, g), z = fadd(z, g);
+      g = f(16), r = add(r, g), y = sub(y, g), z = fsub(z, g);
+      g = f(17), r = add(r, g), y = add(y, g), z = fsub(z, g);
+      g = f(18), r = add(r, g), y = sub(y, g), z = fadd(z, g);
+      // |j|² = (x² + y²) + z², |u|² = |j|²/ρ² where ρ > 0 (else 0), e = (0.5 |j|²)/ρ, as in
+      // FluidMoments::add_node (no contraction: products rounded).
+      const __m512d s = add(add(_mm512_mul_pd(x, x), _mm512_mul_pd(y, y)), _mm512_mul_pd(z, z));
+      const __mmask8 positive = _mm512_cmp_pd_mask(r, zero, _CMP_GT_OQ);
+      const __m512d v2 = _mm512_maskz_div_pd(positive, s, _mm512_mul_pd(r, r));
+      const __m512d e = _mm512_div_pd(_mm512_mul_pd(half, s), r);
+      // Non-finite ρ or |j|², or a NaN |u|² (ρ² underflowing), as in the portable loop.
+      const __mmask8 finite = static_cast<__mmask8>(
+          ~(_mm512_fpclass_pd_mask(r, kNonFinite) | _mm512_fpclass_pd_mask(s, kNonFinite)) &
+          _mm512_cmp_pd_mask(v2, v2, _CMP_ORD_Q));
+      bad = static_cast<__mmask8>(bad | (in & ~finite));
+      vmin = _mm512_mask_min_pd(vmin, in, vmin, r);
+      vmax = _mm512_mask_max_pd(vmax, in, vmax, v2);
+      _mm512_store_pd(rho + v, r);
+      _mm512_store_pd(jx + v, x);
+      _mm512_store_pd(jy + v, y);
+      _mm512_store_pd(jz + v, z);
+      _mm512_store_pd(j2 + v, s);
+      _mm512_store_pd(ke + v, e);
+      _mm512_store_pd(u2 + v, v2);
+    }
+    if (bad != 0) {  // node by node, exactly as FluidMoments::add_node
+      for (Index k = 0; k < count; ++k)
+        block.add_node(c + k, rho[k], jx[k], jy[k], jz[k], j2[k], ke[k], u2[k]);
+      continue;
+    }
+    add_chunk(c, count, rho, jx, jy, jz, ke, u2, _mm512_reduce_min_pd(vmin),
+              _mm512_reduce_max_pd(vmax), block);
+  }
+}
+#else
+/// Adds nodes [begin, end) of one piece of a segment to `block`, where f_i(node) = p[i][node]
+/// (portable, without AVX-512, e.g. -march=x86-64-v3: the same bits as the AVX-512 loop above).
 /// Per chunk of nodes: Eq. (2) and the per-node quantities, vectorised over the nodes (each
 /// node's arithmetic is exactly that of FluidMoments::add_node and reference_fluid_moments():
 /// sums in order of i, starting from 0), with the chunk's min ρ, max |u|² and count of
@@ -116,37 +252,11 @@ void add_piece(const double* const* p, Index begin, Index end, FluidMoments& blo
         block.add_node(c + k, rho[k], jx[k], jy[k], jz[k], j2[k], ke[k], u2[k]);
       continue;
     }
-    double mass = block.mass, mx = block.momentum.x(), my = block.momentum.y(),
-           mz = block.momentum.z(), energy = block.kinetic_energy, abs_mass = block.abs_mass;
-    for (Index k = 0; k < count; ++k) {
-      mass += rho[k];
-      mx += jx[k];
-      my += jy[k];
-      mz += jz[k];
-      energy += ke[k];
-      abs_mass += std::abs(rho[k]);
-    }
-    block.fluid_nodes += count;
-    block.mass = mass;
-    block.momentum = Eigen::Vector3d(mx, my, mz);
-    block.kinetic_energy = energy;
-    block.abs_mass = abs_mass;
-    // The first node holding the chunk's extreme, if it beats the block's so far (strict, as
-    // in add_node: ties keep the lower node).
-    if (chunk_min < block.min_density) {
-      Index k = 0;
-      while (!(rho[k] == chunk_min)) ++k;
-      block.min_density = rho[k];
-      block.min_density_node = c + k;
-    }
-    if (chunk_max > block.max_u2) {
-      Index k = 0;
-      while (!(u2[k] == chunk_max)) ++k;
-      block.max_u2 = u2[k];
-      block.max_u2_node = c + k;
-    }
+    add_chunk(c, count, rho, jx, jy, jz, ke, u2, chunk_min, chunk_max, block);
   }
 }
+
+#endif
 
 }  // namespace
 
