@@ -138,24 +138,39 @@ Eigen::Vector3d FluidModel::centroid(const double* positions) const {
   return sum / static_cast<double>(node_ids_.size());
 }
 
-bool FluidModel::centroid_inside_box(const double* positions, Eigen::Vector3d& c) const {
-  // centroid() (the same sums in the same order) and check_inside_box()'s test (every
-  // coordinate within [low + 1, high − 1]; NaN fails it) in one pass over the positions.
+bool FluidModel::inside_box(const double* positions) const {
+  // check_inside_box()'s test (every coordinate within [low + 1, high − 1]; NaN fails it) as a
+  // count of failing coordinates, exact in any order, so it vectorises: the flat array in
+  // groups of 8 nodes (24 coordinates), against bounds repeating x, y, z.
   const Grid& grid = lattice_->grid();
   const Eigen::Vector3d low = grid.origin();
   const Eigen::Vector3d high = low + Eigen::Vector3d(grid.nx() - 1, grid.ny() - 1, grid.nz() - 1);
-  const double lx = low.x() + 1, ly = low.y() + 1, lz = low.z() + 1;
-  const double hx = high.x() - 1, hy = high.y() - 1, hz = high.z() - 1;
-  double sx = 0, sy = 0, sz = 0;
-  bool inside = true;
+  constexpr std::size_t kGroup = 24;
+  double lo[kGroup], hi[kGroup];
+  for (std::size_t j = 0; j < kGroup; ++j)
+    lo[j] = low[static_cast<Eigen::Index>(j % 3)] + 1, hi[j] = high[static_cast<Eigen::Index>(j % 3)] - 1;
+  const std::size_t m = 3 * node_ids_.size(), whole = m / kGroup * kGroup;
+  std::int64_t outside = 0;
+  for (std::size_t i = 0; i < whole; i += kGroup) {
+    const double* p = positions + i;
+#pragma omp simd reduction(+ : outside)
+    for (std::size_t j = 0; j < kGroup; ++j) outside += !((p[j] >= lo[j]) & (p[j] <= hi[j]));
+  }
+  for (std::size_t i = whole; i < m; ++i) outside += !((positions[i] >= lo[i % 3]) & (positions[i] <= hi[i % 3]));
+  return outside == 0;
+}
+
+void FluidModel::sum_interface(const double* positions, const double* forces) {
+  // centroid() and Σ F (force_on_solid) in one pass: the same serial sums in index order as
+  // centroid() and restore_checkpoint() (bit-identical), six independent chains at once.
+  double sx = 0, sy = 0, sz = 0, fx = 0, fy = 0, fz = 0;
   const std::size_t n = node_ids_.size();
   for (std::size_t k = 0; k < n; ++k) {
-    const double x = positions[3 * k], y = positions[3 * k + 1], z = positions[3 * k + 2];
-    sx += x, sy += y, sz += z;
-    inside &= (x >= lx) & (x <= hx) & (y >= ly) & (y <= hy) & (z >= lz) & (z <= hz);
+    sx += positions[3 * k], sy += positions[3 * k + 1], sz += positions[3 * k + 2];
+    fx += forces[3 * k], fy += forces[3 * k + 1], fz += forces[3 * k + 2];
   }
-  c = Eigen::Vector3d(sx, sy, sz) / static_cast<double>(n);
-  return inside;
+  last_force_ = Eigen::Vector3d(fx, fy, fz);
+  track_center(Eigen::Vector3d(sx, sy, sz) / static_cast<double>(n));
 }
 
 void FluidModel::track_center(const double* positions) { track_center(centroid(positions)); }
@@ -181,13 +196,11 @@ void FluidModel::track_center(const Eigen::Vector3d& centroid) {
 void FluidModel::step(const double* positions, const double* velocities, double* forces) {
   ++steps_done_;
   // The box must hold the capsule (docs/scenarios.md): stop before the fluid reaches a face.
-  // One pass for the test and the centroid; check_inside_box() names the node when it fails.
-  Eigen::Vector3d c;
-  if (!centroid_inside_box(positions, c)) {
+  // check_inside_box() names the node when the test fails.
+  if (!inside_box(positions)) {
     check_inside_box(lattice_->grid(), positions, node_ids_, steps_done_, scenario_.fluid().has_box());
     LBMLSM_CHECK(false, "internal error: check_inside_box() found no node outside the box");
   }
-  track_center(c);
   last_report_ = coupling_->prepare_step(positions, velocities);
   Stopwatch part;
   lattice_->step();
@@ -195,10 +208,8 @@ void FluidModel::step(const double* positions, const double* velocities, double*
   part.restart();
   coupling_->spread_forces(forces);
   seconds_eq16_ = part.seconds();
-  last_force_.setZero();
-  const Index n = coupling_->interface_node_count();
-  for (Index i = 0; i < n; ++i)
-    last_force_ += Eigen::Vector3d(forces[3 * i], forces[3 * i + 1], forces[3 * i + 2]);
+  // The centre (only the observables read it) and the force sum, after Eq. (16).
+  sum_interface(positions, forces);
 }
 
 void FluidModel::add_compute_parts(proto::StepTiming* timing) const {

@@ -82,9 +82,11 @@ class FluidModel {
   Eigen::Vector3d last_force_ = Eigen::Vector3d::Zero();
   /// Mean interface position (index order).
   Eigen::Vector3d centroid(const double* positions) const;
-  /// centroid() into `c`, and whether every position lies inside the box with check_inside_box()'s
-  /// margin, in one pass.
-  bool centroid_inside_box(const double* positions, Eigen::Vector3d& c) const;
+  /// Whether every position lies inside the box with check_inside_box()'s margin (vectorised).
+  bool inside_box(const double* positions) const;
+  /// After a step: last_force_ = Σ forces, and track_center() of centroid(positions), in one
+  /// pass (the same sums as centroid() and restore_checkpoint()).
+  void sum_interface(const double* positions, const double* forces);
   /// center_node_ follows the capsule by whole nodes (−1 once outside the box).
   void track_center(const double* positions);
   void track_center(const Eigen::Vector3d& centroid);
