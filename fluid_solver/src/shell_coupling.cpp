@@ -22,8 +22,6 @@ constexpr int Q = D3Q19::Q;
 // Below these sizes the loops run on one thread (OpenMP start-up would dominate).
 constexpr std::int64_t kParallelLinks = 1024;
 constexpr std::int64_t kParallelNodes = 4096;
-// (√3/2)²: an LBM node at most this squared distance from an LSM node is SOLID (Sec. II C).
-constexpr double kCover2 = 0.75;
 // Largest |e_i / 2| of D3Q19: a link midpoint lies within this distance of its fluid node.
 constexpr double kHalfDiagonal = 0.70710678118654757;
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -101,84 +99,7 @@ void ShellCoupling::load(const double* positions, const double* velocities) {
 }
 
 // ---- coverage (√3/2 test) and the Verlet displacement ------------------------------------------
-
-double ShellCoupling::scan_positions(const double* positions) {
-  LBMLSM_CHECK(positions != nullptr, "ShellCoupling: null positions");
-  const std::int64_t n = n_;
-  const double ox = grid_.origin().x(), oy = grid_.origin().y(), oz = grid_.origin().z();
-  const double nx = grid_.nx(), ny = grid_.ny(), nz = grid_.nz();
-  const int threads = n > kParallelNodes ? std::max(1, omp_get_max_threads()) : 1;
-  if (static_cast<int>(cover_changes_.size()) < threads)
-    cover_changes_.resize(static_cast<std::size_t>(threads));
-  // All lists, also those of threads a larger team used before: apply_coverage_changes() reads
-  // every list.
-  for (std::vector<CoverChange>& changes : cover_changes_) changes.clear();
-  const double* built = built_.data();
-  const std::uint64_t* keys = cover_key_.data();
-  double max_d2 = 0.0;
-  std::int64_t bad = 0;
-  // Each thread takes a contiguous range of LSM nodes in the caller's order (contiguous reads of
-  // the positions, vectorised in chunks) and keeps only the nodes whose covered set changed (a
-  // few hundred per step out of 2e5). The counts the changes update commute, so neither the
-  // thread count nor the order of the nodes changes the result.
-#pragma omp parallel num_threads(threads) reduction(max : max_d2) reduction(+ : bad)
-  {
-    const int t = omp_get_thread_num(), nt = omp_get_num_threads();
-    std::vector<CoverChange>& changes = cover_changes_[static_cast<std::size_t>(t)];
-    const std::int64_t j0 = n * t / nt, j1 = n * (t + 1) / nt;
-    constexpr std::int64_t kChunk = 512;
-    alignas(64) std::uint64_t key[kChunk];
-    for (std::int64_t b = j0; b < j1; b += kChunk) {
-      const int m = static_cast<int>(std::min(kChunk, j1 - b));
-      const double* p = positions + 3 * b;
-      const double* q = built + 3 * b;
-#pragma omp simd reduction(max : max_d2) reduction(+ : bad)
-      for (int k = 0; k < m; ++k) {
-        const double x = p[3 * k], y = p[3 * k + 1], z = p[3 * k + 2];
-        // x − x is 0 for a finite x and NaN for NaN or ±inf.
-        bad += !((x - x == 0.0) & (y - y == 0.0) & (z - z == 0.0));
-        // Verlet criterion: displacement since the last list build.
-        const double ex = x - q[3 * k], ey = y - q[3 * k + 1], ez = z - q[3 * k + 2];
-        const double e2 = ex * ex + ey * ey + ez * ez;
-        max_d2 = e2 > max_d2 ? e2 : max_d2;
-        // The lattice nodes within √3/2 of a point p are among the 8 corners of the unit cell
-        // that contains p: per axis, |x − p| ≤ √3/2 < 1 allows only floor(p) and floor(p) + 1.
-        const double X = x - ox, Y = y - oy, Z = z - oz;
-        const double fx = std::floor(X), fy = std::floor(Y), fz = std::floor(Z);
-        const bool inside = (fx >= -1.0) & (fx <= nx) & (fy >= -1.0) & (fy <= ny) &
-                            (fz >= -1.0) & (fz <= nz);  // some corner in the box
-        const double ax0 = X - fx, ax1 = X - (fx + 1.0), ay0 = Y - fy, ay1 = Y - (fy + 1.0);
-        const double az0 = Z - fz, az1 = Z - (fz + 1.0);
-        const double sx0 = ax0 * ax0, sx1 = ax1 * ax1, sy0 = ay0 * ay0, sy1 = ay1 * ay1;
-        const double sz0 = az0 * az0, sz1 = az1 * az1;
-        // Corners inside the box, per axis and side.
-        const bool x0 = (fx >= 0.0) & (fx <= nx - 1.0), x1 = (fx >= -1.0) & (fx <= nx - 2.0);
-        const bool y0 = (fy >= 0.0) & (fy <= ny - 1.0), y1 = (fy >= -1.0) & (fy <= ny - 2.0);
-        const bool z0 = (fz >= 0.0) & (fz <= nz - 1.0), z1 = (fz >= -1.0) & (fz <= nz - 2.0);
-        // d² = dx² + dy² + dz², summed in that order, as the coverage has always been tested.
-        const std::uint64_t mask =
-            static_cast<std::uint64_t>(x0 & y0 & z0 & (sx0 + sy0 + sz0 <= kCover2)) |
-            static_cast<std::uint64_t>(x1 & y0 & z0 & (sx1 + sy0 + sz0 <= kCover2)) << 1 |
-            static_cast<std::uint64_t>(x0 & y1 & z0 & (sx0 + sy1 + sz0 <= kCover2)) << 2 |
-            static_cast<std::uint64_t>(x1 & y1 & z0 & (sx1 + sy1 + sz0 <= kCover2)) << 3 |
-            static_cast<std::uint64_t>(x0 & y0 & z1 & (sx0 + sy0 + sz1 <= kCover2)) << 4 |
-            static_cast<std::uint64_t>(x1 & y0 & z1 & (sx1 + sy0 + sz1 <= kCover2)) << 5 |
-            static_cast<std::uint64_t>(x0 & y1 & z1 & (sx0 + sy1 + sz1 <= kCover2)) << 6 |
-            static_cast<std::uint64_t>(x1 & y1 & z1 & (sx1 + sy1 + sz1 <= kCover2)) << 7;
-        // Linear index of the cell's lower corner in the box grown by one node per side (exact:
-        // small integers in double).
-        const double cell = inside ? (fx + 1.0) + (nx + 2.0) * ((fy + 1.0) + (ny + 2.0) * (fz + 1.0))
-                                   : 0.0;
-        const auto c = static_cast<std::uint64_t>(static_cast<std::int64_t>(cell));
-        key[k] = inside && mask != 0 ? (c << 8) | mask : 0;
-      }
-      for (int k = 0; k < m; ++k)
-        if (key[k] != keys[b + k]) changes.push_back(CoverChange{static_cast<I32>(b + k), key[k]});
-    }
-  }
-  LBMLSM_CHECK(bad == 0, "ShellCoupling: " << bad << " interface nodes have non-finite positions");
-  return max_d2;
-}
+// scan_positions(): shell_coupling_scan.cpp.
 
 void ShellCoupling::apply_coverage_changes() {
   // Serial: the old corners of each changed LSM node lose its count, the new ones gain it; the
