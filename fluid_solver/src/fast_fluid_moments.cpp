@@ -30,7 +30,7 @@ static_assert(kChunk % kLanes == 0);
 // Software prefetch (AVX-512 pass only): each vector of 8 nodes prefetches the 19 streams
 // kPrefetch nodes ahead. At paper scale the pass is bound by memory (≈ 58 MB of f_i per
 // reading; the fluid's rows are ≈ 60-node pieces of 118-node box rows): a bare sum of the 19
-// loads took 0.85–0.9 of the whole pass's CPU time. Of the distances tried (64 … 1024 nodes,
+// loads took 0.85–1.0 of the whole pass's CPU time. Of the distances tried (64 … 1024 nodes,
 // bench_moments, paper scale, 1 thread, alternating on a loaded machine), 128 was the best,
 // ≈ 0.75 of the CPU time without prefetch. What runs past a segment's end lands on the next
 // row's segment, which the pass reads next. (The portable loop, bound by its arithmetic,
