@@ -8,7 +8,10 @@ right after the coupled run; the median of the two medians). Roofline time = 304
 nodes / that bandwidth; ratio = whole step / roofline. docs/performance.md explains each figure.
 
 Parts (per step, from summary.json):
-  solid compute        timing.SOLID.compute_seconds
+  solid compute        timing.SOLID.compute_seconds, with its compute_parts (forces_in: the
+                       fluid forces copied in with the per-step guard; lsm: the LSM substeps;
+                       guards: the full check; interface_out: the reply's positions and
+                       velocities; observables) and the rest (e.g. a checkpoint)
   fluid compute        timing.FLUID.compute_seconds, with its compute_parts (classification,
                        eq13, lattice, eq16) and the rest (observables, force sum, copies)
   exchange             the coupler's channels during the loop (timing.coupler.loop_exchange_
@@ -89,6 +92,12 @@ def split(summary):
     per = lambda seconds: seconds / steps  # noqa: E731
     parts = {"whole": per(coupler["loop_seconds"]),
              "solid": per(timing[solid]["compute_seconds"])}
+    solid_parts = {}
+    reported = timing[solid].get("compute_parts", {})
+    if reported:  # solid_solver's; another solid may report none
+        for name in ("forces_in", "lsm", "guards", "interface_out", "observables"):
+            solid_parts[name] = per(reported.get(name, 0.0))
+        solid_parts["other"] = parts["solid"] - sum(solid_parts.values())
     fluid_parts = {}
     if fluid:
         t = timing[fluid]
@@ -108,7 +117,7 @@ def split(summary):
     parts["sum"] = (parts["solid"] + parts["fluid"] + parts["exchange"] + parts["waiting"]
                     + parts["recording"])
     parts["unaccounted"] = parts["whole"] - parts["sum"]
-    return steps, parts, fluid_parts
+    return steps, parts, fluid_parts, solid_parts
 
 
 def fluid_node_count(out):
@@ -145,7 +154,7 @@ def main(argv, executable, repo):
             sys.exit(f"lbmlsm bench coupled: the run failed (exit code {result.returncode})")
         with open(os.path.join(out, "summary.json")) as f:
             summary = json.load(f)
-        steps, parts, fluid_parts = split(summary)
+        steps, parts, fluid_parts, solid_parts = split(summary)
         nodes = fluid_node_count(out)
         bandwidths = []
         if nodes > 0:
@@ -161,6 +170,11 @@ def main(argv, executable, repo):
           f"{', '.join(summary['processes'])}; load average before {load_before}, after {load_after}")
     print(f"whole step                 {ms(parts['whole']):9.3f} ms")
     print(f"  solid compute            {ms(parts['solid']):9.3f} ms")
+    for name, label in (("forces_in", "forces in"), ("lsm", "LSM steps"), ("guards", "guards"),
+                        ("interface_out", "interface out"), ("observables", "observables"),
+                        ("other", "other")):
+        if name in solid_parts:
+            print(f"    {label:<22} {ms(solid_parts[name]):9.3f} ms")
     print(f"  fluid compute            {ms(parts['fluid']):9.3f} ms")
     for name, label in (("classification", "classification"), ("eq13", "Eq. 13"),
                         ("lattice", "lattice"), ("eq16", "Eq. 16"), ("other", "other")):
@@ -183,6 +197,7 @@ def main(argv, executable, repo):
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"steps": steps, "parts_seconds": parts, "fluid_parts_seconds": fluid_parts,
+                       "solid_parts_seconds": solid_parts,
                        "fluid_nodes": nodes, "bandwidths_gbs": bandwidths,
                        "roofline_seconds": roofline, "load_before": load_before,
                        "load_after": load_after}, f, indent=1)

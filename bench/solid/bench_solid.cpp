@@ -23,6 +23,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <ctime>
 #include <string>
 #include <vector>
@@ -50,12 +51,13 @@ struct Options {
   int repetitions = 5;
   int substeps = 0;  // 0: chosen by check_stability
   int membrane = 0;  // 1: shell.surface_correction = MEMBRANE (surface_correction.hpp)
+  int stability_check = 0;  // 1: check_stability's Lanczos estimate (minutes on a busy machine)
 };
 
 void usage(const char* argv0) {
   std::printf(
       "usage: %s [--threads N] [--radius R] [--thickness H] [--steps N] [--repetitions N]\n"
-      "          [--substeps N] [--membrane 0|1]\n"
+      "          [--substeps N] [--membrane 0|1] [--stability-check 0|1]\n"
       "Times the lattice spring solver (velocity Verlet, paper Eq. 11) on a spherical shell\n"
       "with E = 67.5, rho_s = 11.25 (paper Sec. III A).\n"
       "  --threads N      OpenMP threads (default: OpenMP default)\n"
@@ -64,7 +66,12 @@ void usage(const char* argv0) {
       "  --steps N        coupling steps per timed repetition (default 20)\n"
       "  --repetitions N  timed repetitions, >= 3 (default 5); the median is reported\n"
       "  --substeps N     LSM substeps per coupling step (default 0 = chosen for stability)\n"
-      "  --membrane 0|1   1: the membrane surface correction (scaled springs; default 0)\n",
+      "  --membrane 0|1   1: the membrane surface correction (scaled springs; default 0)\n"
+      "  --stability-check 0|1\n"
+      "                   1: choose/check the substeps as solid_solver does (check_stability:\n"
+      "                   Lanczos estimate of omega_max, ~1-2 min at R = 50 on a loaded\n"
+      "                   machine); 0 (default): from the rigorous bound min(Gershgorin,\n"
+      "                   12k/M), which is what decides for the paper's shell anyway\n",
       argv0);
 }
 
@@ -85,7 +92,7 @@ Options parse(int argc, char** argv) {
     const bool integral = std::abs(v) < 1e9 && v == std::floor(v);
     const bool known = arg == "--radius" || arg == "--thickness" || arg == "--threads" ||
                        arg == "--steps" || arg == "--repetitions" || arg == "--substeps" ||
-                       arg == "--membrane";
+                       arg == "--membrane" || arg == "--stability-check";
     LBMLSM_CHECK(known, "unknown option " << arg << " (see --help)");
     if (arg == "--radius") {
       o.radius = v;
@@ -99,6 +106,9 @@ Options parse(int argc, char** argv) {
         o.steps = static_cast<int>(v);
       } else if (arg == "--repetitions") {
         o.repetitions = static_cast<int>(v);
+      } else if (arg == "--stability-check") {
+        LBMLSM_CHECK(v == 0 || v == 1, "--stability-check " << v << " must be 0 or 1");
+        o.stability_check = static_cast<int>(v);
       } else if (arg == "--membrane") {
         LBMLSM_CHECK(v == 0 || v == 1, "--membrane " << v << " must be 0 or 1");
         o.membrane = static_cast<int>(v);
@@ -300,6 +310,28 @@ Limits measure_limits(std::size_t nodes, std::size_t bonds, int repetitions) {
   return lim;
 }
 
+// The substeps without the Lanczos estimate: omega_max from the rigorous bound alone (the smaller
+// of Gershgorin and 12 k_max/M, SpringNetwork), the automatic choice or the Verlet check
+// omega_max dt < 2 as check_stability() makes them. check_stability() takes the smaller of this
+// bound and 1.02 x the estimate, so this omega_max is never below its, and at paper scale (where
+// the estimate is within 2 % of the bound) it is the same.
+lbmlsm::solid::StabilityReport bound_stability(const lbmlsm::solid::SpringNetwork& network,
+                                               int substeps) {
+  using namespace lbmlsm::solid;
+  StabilityReport r{};
+  const double bound =
+      std::min(network.gershgorin_max_eigenvalue(), network.lattice_max_eigenvalue());
+  r.omega_max = r.omega_max_bound = std::sqrt(std::max(bound, 0.0));
+  r.omega_max_estimate = std::numeric_limits<double>::quiet_NaN();  // not computed
+  r.stability_limit_dt = 2.0 / r.omega_max;
+  r.substeps = substeps > 0 ? substeps : choose_substeps(r.omega_max, 1.0);
+  r.lsm_time_step = 1.0 / r.substeps;
+  LBMLSM_CHECK(r.omega_max * r.lsm_time_step < 2.0,
+               "--substeps " << substeps << ": omega_max dt = " << r.omega_max * r.lsm_time_step
+                             << " >= 2 (velocity Verlet is unstable)");
+  return r;
+}
+
 int run(const Options& o) {
   using namespace lbmlsm::solid;
   if (o.threads > 0) omp_set_num_threads(o.threads);
@@ -312,14 +344,18 @@ int run(const Options& o) {
   if (o.membrane == 1) network.set_stiffness_scales(membrane_stiffness_scales(network, center));
   const double build_s = seconds_since(t0);
   t0 = Clock::now();
-  const StabilityReport stability = check_stability(network, o.substeps, 1.0);
+  const StabilityReport stability = o.stability_check == 1
+                                        ? check_stability(network, o.substeps, 1.0)
+                                        : bound_stability(network, o.substeps);
   const double stability_s = seconds_since(t0);
   const std::size_t nodes = network.node_count();
   const std::size_t bonds = network.bond_count();
   std::printf(
-      "setup: network %.3f s, stability check %.3f s (omega_max = %.4f, bound %.4f, "
+      "setup: network %.3f s, %s %.3f s (omega_max = %.4f, bound %.4f, "
       "limit dt = %.4f, LSM dt = %.4f)\n",
-      build_s, stability_s, stability.omega_max, stability.omega_max_bound,
+      build_s,
+      o.stability_check == 1 ? "stability check (Lanczos)" : "stability bound (no Lanczos)",
+      stability_s, stability.omega_max, stability.omega_max_bound,
       stability.stability_limit_dt, stability.lsm_time_step);
 
   LatticeSpringSolver solver(std::move(network), stability.substeps, 1.0);

@@ -338,6 +338,10 @@ int run_solid_participant(const CouplerAddress& coupler, double connect_timeout_
               step = snapshot.steps_done();
             }
           }
+          // The parts of compute_seconds (StepTiming.compute_parts, summary.json): what the
+          // solid does per coupling step besides the LSM steps (docs/performance.md).
+          Stopwatch part;
+          double forces_in = 0.0, lsm = 0.0, guard = 0.0, interface_out = 0.0, observe = 0.0;
           const ArrayFrame& forces = request->arrays[0];  // fluid_forces
           if (forces.size() > 0) {
             LBMLSM_CHECK(forces.size() == 3 * ids.size(),
@@ -348,15 +352,30 @@ int run_solid_participant(const CouplerAddress& coupler, double connect_timeout_
             guards.load_forces(request_step.step(), forces.data(), external);
           }
           if (step_mean) gather_interface_positions(model, start_positions);  // x(t)
+          forces_in = part.seconds();
+          part.restart();
           model.solver->advance();  // Eq. (11), `substeps` times
+          lsm = part.seconds();
+          part.restart();
           step = request_step.step();
           guards.after_step(step, step == setup.scenario().steps());
+          guard = part.seconds();
+          part.restart();
           CouplingMessage reply;
           proto::SolidState* state = reply.envelope.mutable_solid_state();
           state->set_step(step);
           // Empty frames without interface nodes.
           fill_interface_state(model, step_mean ? &start_positions : nullptr, reply.arrays, link.channel());
+          interface_out = part.seconds();
+          part.restart();
           if (request_step.want_observables()) *state->mutable_observables() = solid_observables(model);
+          observe = part.seconds();
+          auto& parts = *state->mutable_timing()->mutable_compute_parts();
+          parts["forces_in"] = forces_in;
+          parts["lsm"] = lsm;
+          parts["guards"] = guard;
+          parts["interface_out"] = interface_out;
+          parts["observables"] = observe;
           // The state is written before the reply: when the coupler has the reply, the file is
           // complete.
           if (!request_step.checkpoint_file().empty())
