@@ -49,6 +49,10 @@ def parser():
     p.add_argument("--threads", type=int, help="OpenMP threads per solver process (as lbmlsm run)")
     p.add_argument("--no-shared-arrays", action="store_true",
                    help="the step arrays as raw frames through the sockets (as lbmlsm run)")
+    p.add_argument("--solid-command", metavar="CMD",
+                   help="another solid participant (as lbmlsm run), e.g. an older solid_solver "
+                        "binary, to compare builds in one sitting")
+    p.add_argument("--fluid-command", metavar="CMD", help="as --solid-command, for the fluid")
     p.add_argument("--out", help="keep the run's outputs here (default: a temporary directory, "
                                  "removed afterwards)")
     p.add_argument("--stream-passes", type=int, default=5,
@@ -147,6 +151,10 @@ def main(argv, executable, repo):
             command += ["--threads", str(args.threads)]
         if args.no_shared_arrays:
             command.append("--no-shared-arrays")
+        if args.solid_command:
+            command += ["--solid-command", args.solid_command]
+        if args.fluid_command:
+            command += ["--fluid-command", args.fluid_command]
         # The run first: its observables give the fluid node count the stream is sized by.
         result = subprocess.run(command, capture_output=True, text=True, env=env)
         if result.returncode != 0:

@@ -81,6 +81,8 @@ SolidModelSetup build_solid_model(const proto::Scenario& scenario, bool fluid_pr
       const Eigen::Vector3d d = Eigen::Vector3d(X.x[i], X.y[i], X.z[i]) - model.reference_center;
       if (d.norm() <= reach) model.interface_nodes.push_back(static_cast<std::int64_t>(i));
     }
+    // advance() gathers their final r and v into the reply from its last sweep.
+    model.solver->set_gathered_nodes(model.interface_nodes);
   }
   model.build_seconds = clock.seconds();
   return model;
@@ -354,7 +356,19 @@ int run_solid_participant(const CouplerAddress& coupler, double connect_timeout_
           if (step_mean) gather_interface_positions(model, start_positions);  // x(t)
           forces_in = part.seconds();
           part.restart();
-          model.solver->advance();  // Eq. (11), `substeps` times
+          // Eq. (11), `substeps` times; the last substep's sweep also gives the elastic energy
+          // of the observables (from its bond lengths) and, for END_OF_STEP, the reply's
+          // interface positions and velocities (written into the channel's frames as each node
+          // plane is done, instead of a gather over the state afterwards).
+          const bool gather_in_step = !step_mean && !ids.empty();
+          ArrayFrame out_positions, out_velocities;
+          if (gather_in_step) {
+            out_positions = link.channel().new_array(3 * ids.size());
+            out_velocities = link.channel().new_array(3 * ids.size());
+          }
+          model.solver->advance(request_step.want_observables(),
+                                gather_in_step ? out_positions.data() : nullptr,
+                                gather_in_step ? out_velocities.data() : nullptr);
           lsm = part.seconds();
           part.restart();
           step = request_step.step();
@@ -364,8 +378,13 @@ int run_solid_participant(const CouplerAddress& coupler, double connect_timeout_
           CouplingMessage reply;
           proto::SolidState* state = reply.envelope.mutable_solid_state();
           state->set_step(step);
-          // Empty frames without interface nodes.
-          fill_interface_state(model, step_mean ? &start_positions : nullptr, reply.arrays, link.channel());
+          if (gather_in_step) {
+            reply.arrays.push_back(std::move(out_positions));
+            reply.arrays.push_back(std::move(out_velocities));
+          } else {  // STEP_MEAN, or empty frames without interface nodes
+            fill_interface_state(model, step_mean ? &start_positions : nullptr, reply.arrays,
+                                 link.channel());
+          }
           interface_out = part.seconds();
           part.restart();
           if (request_step.want_observables()) *state->mutable_observables() = solid_observables(model);

@@ -78,6 +78,7 @@ void LatticeSpringSolver::set_state(const NodeArrays& positions, const NodeArray
                    << " velocities, network has " << n << " nodes");
   positions_ = positions;
   velocities_ = velocities;
+  node_energy_valid_ = false;
   network_.compute_spring_forces(positions_, spring_forces_);
   if (wall_) evaluate_wall_forces();
   refresh_accelerations();
@@ -106,6 +107,7 @@ void LatticeSpringSolver::apply_radial_strain(const Eigen::Vector3d& center, dou
     positions_.y[i] = center.y() + s * (X.y[i] - center.y());
     positions_.z[i] = center.z() + s * (X.z[i] - center.z());
   }
+  node_energy_valid_ = false;
   network_.compute_spring_forces(positions_, spring_forces_);
   if (wall_) evaluate_wall_forces();
   refresh_accelerations();
@@ -252,16 +254,34 @@ void LatticeSpringSolver::check_wall_guard() const {
   }
 }
 
-void LatticeSpringSolver::advance() {
+void LatticeSpringSolver::set_gathered_nodes(std::vector<std::int64_t> ids) {
+  gathered_plane_first_ = network_.plane_ranges(ids);  // checks them
+  gathered_ = std::move(ids);
+}
+
+void LatticeSpringSolver::advance(bool elastic_energy, double* gathered_positions,
+                                  double* gathered_velocities) {
   // The external force of this coupling step replaces the previous one in a(t) before the first
   // half kick; it then stays constant over the substeps (paper Fig. 2: fluid forces are an input
   // of each LSM update). Eq. (11), fused with the force pass (SpringNetwork::velocity_verlet).
   check_external_forces();
+  LBMLSM_CHECK((gathered_positions == nullptr) == (gathered_velocities == nullptr),
+               "lattice spring solver: gather positions and velocities, or neither");
+  StepOutputs outputs;
+  outputs.node_energy = elastic_energy ? &node_energy_ : nullptr;
+  if (gathered_positions != nullptr && !gathered_.empty()) {
+    outputs.gather_ids = gathered_.data();
+    outputs.gather_plane_first = gathered_plane_first_.data();
+    outputs.gather_positions = gathered_positions;
+    outputs.gather_velocities = gathered_velocities;
+  }
+  node_energy_valid_ = false;  // the positions move; valid again below if computed with them
   if (!wall_) {
     network_.velocity_verlet(positions_, velocities_, accelerations_, spring_forces_,
-                             external_forces_, time_step_, substeps_);
+                             external_forces_, time_step_, substeps_, nullptr, &outputs);
     lsm_steps_ += substeps_;
     ++coupling_steps_;
+    node_energy_valid_ = elastic_energy;
     return;
   }
   mark_planes_near_wall();
@@ -275,10 +295,11 @@ void LatticeSpringSolver::advance() {
   sweep.plane_near = plane_near_.data();
   sweep.plane_min_x = plane_min_x_.data();
   network_.velocity_verlet(positions_, velocities_, accelerations_, spring_forces_,
-                             external_forces_, time_step_, substeps_, &sweep);
+                             external_forces_, time_step_, substeps_, &sweep, &outputs);
   lsm_steps_ += substeps_;
   ++coupling_steps_;
   check_wall_guard();
+  node_energy_valid_ = elastic_energy;
 }
 
 double LatticeSpringSolver::kinetic_energy() const {
@@ -290,14 +311,19 @@ double LatticeSpringSolver::kinetic_energy() const {
 }
 
 double LatticeSpringSolver::elastic_energy() const {
-  return network_.elastic_energy(positions_);
+  return node_energy_valid_ ? network_.sum_node_energies(node_energy_)
+                            : network_.elastic_energy(positions_);
 }
 
 SolidObservables LatticeSpringSolver::observables(const Eigen::Vector3d& reference_center) const {
   const std::size_t n = network_.node_count();
   const NodeArrays& X = network_.reference_positions();
-  // Pass 1: centre of mass (equal masses), mean velocity, Σ v².
-  const auto first = detail::deterministic_sums<7>(n, [&](std::size_t i, std::array<double, 7>& a) {
+  // Pass 1: centre of mass (equal masses), mean velocity, Σ v², and with the node energies of
+  // the last advance(true) also Eq. (8)'s sum (each sum has the blocks and the order of its own
+  // pass: the same bits as kinetic_energy()/elastic_energy(), one pass over the nodes less).
+  const bool energies = node_energy_valid_;
+  const double* e = node_energy_.data();
+  const auto first = detail::deterministic_sums<8>(n, [&](std::size_t i, std::array<double, 8>& a) {
     a[0] += positions_.x[i];
     a[1] += positions_.y[i];
     a[2] += positions_.z[i];
@@ -306,6 +332,7 @@ SolidObservables LatticeSpringSolver::observables(const Eigen::Vector3d& referen
     a[5] += velocities_.z[i];
     a[6] += velocities_.x[i] * velocities_.x[i] + velocities_.y[i] * velocities_.y[i] +
             velocities_.z[i] * velocities_.z[i];
+    if (energies) a[7] += e[i];
   });
   const double inv_n = 1.0 / static_cast<double>(n);
   SolidObservables obs;
@@ -313,18 +340,30 @@ SolidObservables LatticeSpringSolver::observables(const Eigen::Vector3d& referen
   obs.mean_velocity = Eigen::Vector3d(first[3], first[4], first[5]) * inv_n;
   obs.kinetic_energy = 0.5 * network_.node_mass() * first[6];
   // Pass 2: mean radial displacement about the current centre of mass c (so a rigid translation
-  // of the shell does not register as breathing), relative to the reference radius about C.
+  // of the shell does not register as breathing), relative to the reference radius about C
+  // (|X_i − C|, computed once per C: the reference positions never change).
   const Eigen::Vector3d c = obs.center_of_mass;
   const Eigen::Vector3d& C = reference_center;
+  const double cx = c.x(), cy = c.y(), cz = c.z(), rx = C.x(), ry = C.y(), rz = C.z();
+  if (reference_radius_.size() != n || !(reference_radius_center_ == C)) {
+    reference_radius_.resize(n);
+    double* r0 = reference_radius_.data();
+    const double* qx = X.x.data();
+    const double* qy = X.y.data();
+    const double* qz = X.z.data();
+#pragma omp simd
+    for (std::size_t i = 0; i < n; ++i) {
+      r0[i] = std::sqrt((qx[i] - rx) * (qx[i] - rx) + (qy[i] - ry) * (qy[i] - ry) +
+                        (qz[i] - rz) * (qz[i] - rz));
+    }
+    reference_radius_center_ = C;
+  }
   // (Vectorised over chunks of nodes, summed in node order: the bits of the per-node sum; the
   // lambda captures by value so that the pointers are not reloaded after each store.)
-  const double cx = c.x(), cy = c.y(), cz = c.z(), rx = C.x(), ry = C.y(), rz = C.z();
   const double* px = positions_.x.data();
   const double* py = positions_.y.data();
   const double* pz = positions_.z.data();
-  const double* qx = X.x.data();
-  const double* qy = X.y.data();
-  const double* qz = X.z.data();
+  const double* r0 = reference_radius_.data();
   obs.mean_radial_displacement =
       inv_n * detail::deterministic_sum_chunked(n, [=](std::size_t i0, std::size_t len, double* t) {
 #pragma omp simd
@@ -332,12 +371,10 @@ SolidObservables LatticeSpringSolver::observables(const Eigen::Vector3d& referen
           const std::size_t i = i0 + l;
           const double r = std::sqrt((px[i] - cx) * (px[i] - cx) + (py[i] - cy) * (py[i] - cy) +
                                      (pz[i] - cz) * (pz[i] - cz));
-          const double r0 = std::sqrt((qx[i] - rx) * (qx[i] - rx) + (qy[i] - ry) * (qy[i] - ry) +
-                                      (qz[i] - rz) * (qz[i] - rz));
-          t[l] = r - r0;
+          t[l] = r - r0[i];
         }
       });
-  obs.elastic_energy = network_.elastic_energy(positions_);
+  obs.elastic_energy = energies ? first[7] : network_.elastic_energy(positions_);
   obs.substeps = substeps_;
   if (wall_) {
     // Only the near planes can hold nodes the wall acts on (force and W are 0 elsewhere);

@@ -67,18 +67,43 @@ void SolidGuards::add_work(double work) { step_work_ += work; }
 void SolidGuards::load_forces(std::int64_t step, const double* forces, NodeArrays& external) {
   const NodeArrays& x = solver_.positions();
   const NodeArrays& v = solver_.velocities();
+  const std::size_t m = force_nodes_.size();
+  // The copy, the per-node F·x terms and the speed check in parallel over fixed blocks; the two
+  // F·x sums then serially over the kept terms, in node order: the bits of the serial loop
+  // (each term is the same expression, added to the sum as one value), for any thread count.
+  // The copy is memory-bound (the state is out of cache after the fluid's step), so it gains
+  // from the second core.
+  terms_old_.resize(m);  // no-op (no allocation) once sized
+  terms_new_.resize(m);
+  double* __restrict t_old = terms_old_.data();
+  double* __restrict t_new = terms_new_.data();
+  const std::int64_t* ids = force_nodes_.data();
+  const std::size_t blocks = (m + kBlock - 1) / kBlock;
+  speeds_.resize(blocks);
+  BlockSpeed* speed = speeds_.data();
+#pragma omp parallel for schedule(static) if (m >= SpringNetwork::kMinParallelNodes)
+  for (std::size_t b = 0; b < blocks; ++b) {
+    BlockSpeed r;
+    const std::size_t end = std::min(m, (b + 1) * kBlock);
+    for (std::size_t k = b * kBlock; k < end; ++k) {
+      const auto i = static_cast<std::size_t>(ids[k]);
+      const double fx = forces[3 * k], fy = forces[3 * k + 1], fz = forces[3 * k + 2];
+      t_old[k] = external.x[i] * x.x[i] + external.y[i] * x.y[i] + external.z[i] * x.z[i];
+      t_new[k] = fx * x.x[i] + fy * x.y[i] + fz * x.z[i];
+      external.x[i] = fx, external.y[i] = fy, external.z[i] = fz;
+      const double v2 = v.x[i] * v.x[i] + v.y[i] * v.y[i] + v.z[i] * v.z[i];
+      if (v2 > r.max_v2) r.max_v2 = v2, r.fastest = k;
+      r.finite = r.finite && std::isfinite(v2);
+    }
+    speed[b] = r;
+  }
   double dot_old = 0.0, dot_new = 0.0, max_v2 = 0.0;
+  for (std::size_t k = 0; k < m; ++k) dot_old += t_old[k], dot_new += t_new[k];
   std::size_t fastest = 0;
   bool finite = true;
-  for (std::size_t k = 0; k < force_nodes_.size(); ++k) {
-    const auto i = static_cast<std::size_t>(force_nodes_[k]);
-    const double fx = forces[3 * k], fy = forces[3 * k + 1], fz = forces[3 * k + 2];
-    dot_old += external.x[i] * x.x[i] + external.y[i] * x.y[i] + external.z[i] * x.z[i];
-    dot_new += fx * x.x[i] + fy * x.y[i] + fz * x.z[i];
-    external.x[i] = fx, external.y[i] = fy, external.z[i] = fz;
-    const double v2 = v.x[i] * v.x[i] + v.y[i] * v.y[i] + v.z[i] * v.z[i];
-    if (v2 > max_v2) max_v2 = v2, fastest = k;
-    finite = finite && std::isfinite(v2);
+  for (std::size_t b = 0; b < blocks; ++b) {  // block order: the serial scan's first maximum
+    if (speed[b].max_v2 > max_v2) max_v2 = speed[b].max_v2, fastest = speed[b].fastest;
+    finite = finite && speed[b].finite;
   }
   // The work of the previous step: Σ F·x at its end (dot_old) minus at its start.
   const double work = dot_old - force_dot_start_ + step_work_;

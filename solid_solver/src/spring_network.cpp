@@ -160,6 +160,13 @@ SpringNetwork::SpringNetwork(const std::vector<Eigen::Vector3i>& sites,
     if (sites[i].x() != sites[i - 1].x()) plane_begin_.push_back(i);
   }
   plane_begin_.push_back(node_count_);
+  even_bond_mask_.assign(node_count_, 0);
+  for (std::size_t i = 0; i < node_count_; ++i) {
+    for (int s = 0; s < kSlots; s += 2) {
+      if (neighbour(i, s) != static_cast<std::int32_t>(i))
+        even_bond_mask_[i] = static_cast<std::uint16_t>(even_bond_mask_[i] | (1u << (s / 2)));
+    }
+  }
   const std::size_t planes = plane_begin_.size() - 1;
   for (std::size_t q = 0; q < planes; ++q) {
     max_plane_nodes_ = std::max(max_plane_nodes_, plane_begin_[q + 1] - plane_begin_[q]);
@@ -281,14 +288,31 @@ double SpringNetwork::elastic_energy(const NodeArrays& positions) const {
   LBMLSM_CHECK(positions.size() == node_count_, "elastic energy: positions hold "
                                                     << positions.size() << " nodes, network has "
                                                     << node_count_);
+  node_energy_.resize(node_count_);  // no-op (no allocation) once sized
+  fill_node_energies(positions, node_energy_.data());
+  return sum_node_energies(node_energy_);
+}
+
+double SpringNetwork::sum_node_energies(const std::vector<double>& node_energy) const {
+  LBMLSM_CHECK(node_energy.size() == node_count_,
+               "elastic energy: " << node_energy.size() << " node energies, network has "
+                                  << node_count_);
+  const double* e = node_energy.data();
+  // Blocked sum for thread-count independence (deterministic_sum.hpp).
+  return detail::deterministic_sum(node_count_, [e](std::size_t i) { return e[i]; });
+}
+
+void SpringNetwork::fill_node_energies(const NodeArrays& positions, double* __restrict e) const {
   const double half_k = 0.5 * spring_constant_;
   const double* kh = half_constants_.empty() ? nullptr : half_constants_.data();
-  // Eq. (8), each spring once (even slots); blocked sum for thread-count independence. Node i's
-  // energy is the sum over its even slots, in slot order, of ½k_ij(|r_ij| − |r_ij⁰|)², and the
-  // nodes are summed in index order.
+  // Eq. (8), each spring once (even slots): node i's energy is the sum over its even slots, in
+  // slot order, of ½k_ij(|r_ij| − |r_ij⁰|)².
   if (!sweepable_) {
-    return detail::deterministic_sum(node_count_, [&](std::size_t i) {
-      double e = 0.0;
+    const auto n = static_cast<Index>(node_count_);
+#pragma omp parallel for schedule(static) if (node_count_ >= SpringNetwork::kMinParallelNodes)
+    for (Index ii = 0; ii < n; ++ii) {
+      const auto i = static_cast<std::size_t>(ii);
+      double sum = 0.0;
       for (int s = 0; s < kSlots; s += 2) {
         const std::int32_t j = neighbour(i, s);
         if (j == static_cast<std::int32_t>(i)) continue;
@@ -296,17 +320,15 @@ double SpringNetwork::elastic_energy(const NodeArrays& positions) const {
         const double dy = positions.y[j] - positions.y[i];
         const double dz = positions.z[j] - positions.z[i];
         const double stretch = std::sqrt(dx * dx + dy * dy + dz * dz) - kRestLength[s];
-        e += (kh == nullptr ? half_k : 0.5 * bond_constant(i, s)) * stretch * stretch;
+        sum += (kh == nullptr ? half_k : 0.5 * bond_constant(i, s)) * stretch * stretch;
       }
-      return e;
-    });
+      e[i] = sum;
+    }
+    return;
   }
   // The same sums from the bond runs (contiguous vector loads at both ends; the gathers of the
   // neighbour table are several times slower on this machine): each node's terms are added in
-  // slot order into its entry of node_energy_, then the entries are summed as above, so the
-  // result has the same bits as the per-node loop.
-  node_energy_.resize(node_count_);  // no-op (no allocation) once sized
-  double* __restrict e = node_energy_.data();
+  // slot order into e[i].
   const double* __restrict px = positions.x.data();
   const double* __restrict py = positions.y.data();
   const double* __restrict pz = positions.z.data();
@@ -337,7 +359,6 @@ double SpringNetwork::elastic_energy(const NodeArrays& positions) const {
       }
     }
   }
-  return detail::deterministic_sum(node_count_, [e](std::size_t i) { return e[i]; });
 }
 
 Eigen::Matrix3d SpringNetwork::node_stress(const NodeArrays& positions, std::size_t node) const {

@@ -35,14 +35,20 @@ namespace {
 // With kScaled the spring constant of bond l is ki[l] + kj[l] (the two end nodes' half
 // constants, SpringNetwork::set_stiffness_scales), else k; the sum is symmetric in i and j, so
 // both ends see the same bits.
-template <bool kAddI, bool kScaled>
+//
+// With kEnergy the run also keeps, per bond, the two factors of its Eq. (8) energy
+// ½k_ij(|r_ij| − |r_ij⁰|)²: ea[l] = ½k_ij (|d| − r0) and eb[l] = |d| − r0, from the |d| of the
+// force (|d|² + tiny = |d|² exactly for a real bond); the node's energy is then
+// Σ_slots ea·eb in slot order (SpringNetwork::velocity_verlet, node_energy), the bits of
+// elastic_energy()'s per-node sum.
+template <bool kAddI, bool kScaled, bool kEnergy = false>
 [[gnu::always_inline]] inline void run_disjoint(
     std::int32_t len, double k, const double* __restrict ki, const double* __restrict kj,
     double r0, const double* __restrict xi, const double* __restrict yi,
     const double* __restrict zi, const double* __restrict xj, const double* __restrict yj,
     const double* __restrict zj, double* __restrict fix, double* __restrict fiy,
     double* __restrict fiz, double* __restrict fjx, double* __restrict fjy,
-    double* __restrict fjz) {
+    double* __restrict fjz, double* __restrict ea = nullptr, double* __restrict eb = nullptr) {
 #pragma omp simd
   for (std::int32_t l = 0; l < len; ++l) {
     const double dx = xj[l] - xi[l];
@@ -51,7 +57,13 @@ template <bool kAddI, bool kScaled>
     const double r2 = dx * dx + dy * dy + dz * dz + kTinySquaredLength;
     double kb = k;
     if constexpr (kScaled) kb = ki[l] + kj[l];
-    const double c = kb * (1.0 - r0 / std::sqrt(r2));
+    const double length = std::sqrt(r2);
+    const double c = kb * (1.0 - r0 / length);
+    if constexpr (kEnergy) {
+      const double stretch = length - r0;
+      ea[l] = 0.5 * kb * stretch;
+      eb[l] = stretch;
+    }
     if constexpr (kAddI) {
       fix[l] += c * dx;
       fiy[l] += c * dy;
@@ -66,14 +78,16 @@ template <bool kAddI, bool kScaled>
 // The same for a run whose i and j ranges overlap in one buffer (slot (0,0,1) along a row,
 // j = i + 1): the + ends are updated with the bond forces kept in a stack buffer, then all the
 // − ends (node m thus gets +t_m before −t_{m−1}; any fixed order is deterministic).
-template <bool kScaled>
+template <bool kScaled, bool kEnergy = false>
 [[gnu::always_inline]] inline void run_overlapping(std::int32_t len, double k, const double* ki,
                                                    const double* kj, double r0,
                                                    const double* xi, const double* yi,
                                                    const double* zi, const double* xj,
                                                    const double* yj, const double* zj, double* fix,
                                                    double* fiy, double* fiz, double* fjx,
-                                                   double* fjy, double* fjz) {
+                                                   double* fjy, double* fjz,
+                                                   double* __restrict ea = nullptr,
+                                                   double* __restrict eb = nullptr) {
   alignas(64) double tx[kMaxRun], ty[kMaxRun], tz[kMaxRun];
 #pragma omp simd
   for (std::int32_t l = 0; l < len; ++l) {
@@ -83,7 +97,13 @@ template <bool kScaled>
     const double r2 = dx * dx + dy * dy + dz * dz + kTinySquaredLength;
     double kb = k;
     if constexpr (kScaled) kb = ki[l] + kj[l];
-    const double c = kb * (1.0 - r0 / std::sqrt(r2));
+    const double length = std::sqrt(r2);
+    const double c = kb * (1.0 - r0 / length);
+    if constexpr (kEnergy) {
+      const double stretch = length - r0;
+      ea[l] = 0.5 * kb * stretch;
+      eb[l] = stretch;
+    }
     tx[l] = c * dx;
     ty[l] = c * dy;
     tz[l] = c * dz;
@@ -103,19 +123,23 @@ template <bool kScaled>
 // 2 stride). Alignment makes every plane-local address the same modulo 64 bytes for any thread
 // count, so even the compiler's vector/remainder split of each run is thread-count independent;
 // the stride is padded so the three components do not alias in the L1 cache.
+// With `energy`, also 18 rows of the same stride for the bond energy factors of one plane
+// (ea of even slot 2m in row m, eb in row 9 + m; run_disjoint).
 struct PlaneBuffers {
-  explicit PlaneBuffers(std::size_t max_plane_nodes) {
+  explicit PlaneBuffers(std::size_t max_plane_nodes, bool energy = false) {
     stride = (max_plane_nodes + 7) / 8 * 8 + 8;
     if ((stride * sizeof(double)) % 4096 == 0) stride += 8;
-    storage.resize(6 * stride + 8);
+    storage.resize((energy ? 24 : 6) * stride + 8);
     const auto address = reinterpret_cast<std::uintptr_t>(storage.data());
     first = storage.data() + ((64 - address % 64) % 64) / sizeof(double);
     second = first + 3 * stride;
+    if (energy) energy_factors = second + 3 * stride;
   }
   std::vector<double> storage;
   std::size_t stride = 0;
   double* first = nullptr;
   double* second = nullptr;
+  double* energy_factors = nullptr;
 };
 
 }  // namespace
@@ -168,10 +192,11 @@ void SpringNetwork::carry_into(const NodeArrays& positions, std::size_t q, doubl
   }
 }
 
-template <bool kScaled, class Finish>
+template <bool kScaled, bool kEnergy, class Finish>
 void SpringNetwork::sweep_planes(const NodeArrays& positions, std::size_t q_begin,
                                  std::size_t q_end, double* carry, double* next, std::size_t stride,
-                                 Finish&& finish) const {
+                                 Finish&& finish, double* energy_factors,
+                                 double* node_energy) const {
   const double* px = positions.x.data();
   const double* py = positions.y.data();
   const double* pz = positions.z.data();
@@ -179,11 +204,18 @@ void SpringNetwork::sweep_planes(const NodeArrays& positions, std::size_t q_begi
   const double* kh = half_constants_.data();  // used only if kScaled
   const auto half = [kh](std::int32_t node) { return kScaled ? kh + node : nullptr; };
   const std::size_t planes = plane_begin_.size() - 1;
+  std::size_t base = 0;  // of the plane being swept
+  // The energy factor row of run b (plane-local, + end), or null without kEnergy.
+  const auto energy_row = [&](const BondRun& b) -> double* {
+    if constexpr (!kEnergy) return nullptr;
+    return energy_factors + static_cast<std::size_t>(b.slot / 2) * stride +
+           (static_cast<std::size_t>(b.i) - base);
+  };
   for (std::size_t q = q_begin; q < q_end; ++q) {
     // Node i of plane q: its force starts as the carry (the − ends of the springs from plane
     // q − 1, in run order), then the in-plane runs (+ and − ends, run order), then the + ends of
     // its springs into plane q + 1, whose − ends start that plane's carry in `next`.
-    const std::size_t base = plane_begin_[q];
+    base = plane_begin_[q];
     double* f = carry;
     const std::size_t next_base = q + 1 < planes ? plane_begin_[q + 1] : node_count_;
     const std::size_t next_len = q + 1 < planes ? plane_begin_[q + 2] - next_base : 0;
@@ -195,23 +227,50 @@ void SpringNetwork::sweep_planes(const NodeArrays& positions, std::size_t q_begi
       double* fi = f + (static_cast<std::size_t>(b.i) - base);
       double* fj = f + (static_cast<std::size_t>(b.j) - base);
       const bool disjoint = b.j >= b.i + b.length || b.i >= b.j + b.length;
+      double* ea = energy_row(b);
+      double* eb = ea + 9 * stride;
       if (disjoint) {
-        run_disjoint<true, kScaled>(b.length, k, half(b.i), half(b.j), kRestLength[b.slot],
-                                    px + b.i, py + b.i, pz + b.i, px + b.j, py + b.j, pz + b.j, fi,
-                                    fi + stride, fi + 2 * stride, fj, fj + stride, fj + 2 * stride);
+        run_disjoint<true, kScaled, kEnergy>(b.length, k, half(b.i), half(b.j),
+                                             kRestLength[b.slot], px + b.i, py + b.i, pz + b.i,
+                                             px + b.j, py + b.j, pz + b.j, fi, fi + stride,
+                                             fi + 2 * stride, fj, fj + stride, fj + 2 * stride,
+                                             ea, eb);
       } else {
-        run_overlapping<kScaled>(b.length, k, half(b.i), half(b.j), kRestLength[b.slot], px + b.i,
-                                 py + b.i, pz + b.i, px + b.j, py + b.j, pz + b.j, fi, fi + stride,
-                                 fi + 2 * stride, fj, fj + stride, fj + 2 * stride);
+        run_overlapping<kScaled, kEnergy>(b.length, k, half(b.i), half(b.j), kRestLength[b.slot],
+                                          px + b.i, py + b.i, pz + b.i, px + b.j, py + b.j,
+                                          pz + b.j, fi, fi + stride, fi + 2 * stride, fj,
+                                          fj + stride, fj + 2 * stride, ea, eb);
       }
     }
     for (std::size_t r = run_begin_[2 * q + 1]; r < run_begin_[2 * q + 2]; ++r) {
       const BondRun& b = runs_[r];
       double* fi = f + (static_cast<std::size_t>(b.i) - base);
       double* fj = next + (static_cast<std::size_t>(b.j) - next_base);
-      run_disjoint<true, kScaled>(b.length, k, half(b.i), half(b.j), kRestLength[b.slot], px + b.i,
-                                  py + b.i, pz + b.i, px + b.j, py + b.j, pz + b.j, fi, fi + stride,
-                                  fi + 2 * stride, fj, fj + stride, fj + 2 * stride);
+      double* ea = energy_row(b);
+      run_disjoint<true, kScaled, kEnergy>(b.length, k, half(b.i), half(b.j), kRestLength[b.slot],
+                                           px + b.i, py + b.i, pz + b.i, px + b.j, py + b.j,
+                                           pz + b.j, fi, fi + stride, fi + 2 * stride, fj,
+                                           fj + stride, fj + 2 * stride, ea, ea + 9 * stride);
+    }
+    if constexpr (kEnergy) {
+      // Node energy: Σ over its even slots, in slot order, of ½k_ij(|r_ij| − |r_ij⁰|)² (Eq. 8),
+      // absent bonds skipped, written as elastic_energy() writes it (e += ea·eb): the same
+      // bits as that per-node sum. Every present bond of a node of this plane has its + end
+      // here (in-plane and up runs), so its factors were written above.
+      const std::uint16_t* mask = even_bond_mask_.data() + base;
+      const std::size_t len = plane_begin_[q + 1] - base;
+      double* out = node_energy + base;
+#pragma omp simd
+      for (std::size_t l = 0; l < len; ++l) {
+        const unsigned m = mask[l];
+        double e = 0.0;
+        for (int h = 0; h < kSlots / 2; ++h) {
+          const double a = energy_factors[static_cast<std::size_t>(h) * stride + l];
+          const double c = energy_factors[static_cast<std::size_t>(9 + h) * stride + l];
+          e = (m >> h) & 1u ? e + a * c : e;
+        }
+        out[l] = e;
+      }
     }
     finish(q, f, f + stride, f + 2 * stride);
     std::swap(carry, next);
@@ -243,11 +302,11 @@ void SpringNetwork::compute_spring_forces(const NodeArrays& positions, NodeArray
         std::copy(fz, fz + len, forces.z.data() + base);
       };
       if (half_constants_.empty()) {
-        sweep_planes<false>(positions, bounds[t], bounds[t + 1], buffers.first, buffers.second,
-                            buffers.stride, store);
+        sweep_planes<false, false>(positions, bounds[t], bounds[t + 1], buffers.first,
+                                   buffers.second, buffers.stride, store, nullptr, nullptr);
       } else {
-        sweep_planes<true>(positions, bounds[t], bounds[t + 1], buffers.first, buffers.second,
-                           buffers.stride, store);
+        sweep_planes<true, false>(positions, bounds[t], bounds[t + 1], buffers.first,
+                                  buffers.second, buffers.stride, store, nullptr, nullptr);
       }
     }
   }
@@ -256,7 +315,7 @@ void SpringNetwork::compute_spring_forces(const NodeArrays& positions, NodeArray
 void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocities,
                                     NodeArrays& accelerations, NodeArrays& spring_forces,
                                     const NodeArrays& external_forces, double dt, int substeps,
-                                    const WallSweep* wall) const {
+                                    const WallSweep* wall, const StepOutputs* outputs) const {
   const std::size_t n = node_count_;
   LBMLSM_CHECK(positions.size() == n && velocities.size() == n && accelerations.size() == n &&
                    spring_forces.size() == n && external_forces.size() == n,
@@ -266,22 +325,68 @@ void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocitie
                    << " nodes, network has " << n);
   LBMLSM_CHECK(substeps >= 1 && std::isfinite(dt) && dt > 0.0,
                "velocity Verlet: " << substeps << " steps of dt = " << dt);
+  const StepOutputs out = outputs != nullptr ? *outputs : StepOutputs{};
+  double* energy = nullptr;
+  if (out.node_energy != nullptr) {
+    out.node_energy->resize(n);  // no-op (no allocation) once sized
+    energy = out.node_energy->data();
+  }
+  StepOutputs gather;  // the gather part alone (null ids: none)
+  if (out.gather_ids != nullptr) {
+    LBMLSM_ASSERT(out.gather_plane_first != nullptr && out.gather_positions != nullptr &&
+                  out.gather_velocities != nullptr);
+    gather = out;
+    gather.node_energy = nullptr;
+  }
   if (wall == nullptr) {
     velocity_verlet_steps<false>(positions, velocities, accelerations, spring_forces,
-                                 external_forces, dt, substeps, WallSweep{});
-    return;
+                                 external_forces, dt, substeps, WallSweep{}, energy, gather);
+  } else {
+    LBMLSM_ASSERT(wall->wall != nullptr && wall->force_x != nullptr &&
+                  wall->plane_near != nullptr && wall->plane_min_x != nullptr);
+    velocity_verlet_steps<true>(positions, velocities, accelerations, spring_forces,
+                                external_forces, dt, substeps, *wall, energy, gather);
   }
-  LBMLSM_ASSERT(wall->wall != nullptr && wall->force_x != nullptr &&
-                wall->plane_near != nullptr && wall->plane_min_x != nullptr);
-  velocity_verlet_steps<true>(positions, velocities, accelerations, spring_forces,
-                              external_forces, dt, substeps, *wall);
+  // Without the plane sweep the steps use the reference kernel: the outputs separately.
+  if (!sweepable_) {
+    if (energy != nullptr) fill_node_energies(positions, energy);
+    if (gather.gather_ids != nullptr) {
+      for (std::size_t k = 0; k < gather.gather_plane_first[1]; ++k) {
+        const auto i = static_cast<std::size_t>(gather.gather_ids[k]);
+        gather.gather_positions[3 * k] = positions.x[i];
+        gather.gather_positions[3 * k + 1] = positions.y[i];
+        gather.gather_positions[3 * k + 2] = positions.z[i];
+        gather.gather_velocities[3 * k] = velocities.x[i];
+        gather.gather_velocities[3 * k + 1] = velocities.y[i];
+        gather.gather_velocities[3 * k + 2] = velocities.z[i];
+      }
+    }
+  }
+}
+
+std::vector<std::size_t> SpringNetwork::plane_ranges(const std::vector<std::int64_t>& ids) const {
+  for (std::size_t k = 0; k < ids.size(); ++k) {
+    LBMLSM_CHECK(ids[k] >= 0 && static_cast<std::size_t>(ids[k]) < node_count_ &&
+                     (k == 0 || ids[k] > ids[k - 1]),
+                 "spring network: gathered node " << ids[k] << " (entry " << k
+                                                  << ") is not an increasing node index below "
+                                                  << node_count_);
+  }
+  const std::size_t planes = plane_count();
+  std::vector<std::size_t> first(planes + 1);
+  for (std::size_t q = 0; q <= planes; ++q) {
+    const auto begin = static_cast<std::int64_t>(plane_begin(q));
+    first[q] = static_cast<std::size_t>(std::lower_bound(ids.begin(), ids.end(), begin) - ids.begin());
+  }
+  return first;
 }
 
 template <bool kWall>
 void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& velocities,
                                           NodeArrays& accelerations, NodeArrays& spring_forces,
                                           const NodeArrays& external_forces, double dt,
-                                          int substeps, const WallSweep& wall) const {
+                                          int substeps, const WallSweep& wall,
+                                          double* node_energy, const StepOutputs& gather) const {
   const std::size_t n = node_count_;
   const double inv_m = 1.0 / node_mass_;
   const double half_dt = 0.5 * dt;
@@ -377,7 +482,7 @@ void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& vel
     const std::size_t i_begin = active ? plane_begin_[q_begin] : 0;
     const std::size_t i_end = active ? plane_begin_[q_end] : 0;
     const std::size_t first_end = active ? plane_begin_[q_begin + 1] : 0;
-    PlaneBuffers buffers(active ? max_plane_nodes_ : 0);
+    PlaneBuffers buffers(active ? max_plane_nodes_ : 0, node_energy != nullptr);
     // First half kick and drift, with a(t) from the entry spring forces and this coupling
     // step's external forces.
     if constexpr (kWall) {
@@ -444,6 +549,17 @@ void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& vel
                            vz[i] += az[i] * kick;
                          }
                          if constexpr (kWall) plane_min(q);  // final positions (no drift)
+                         if (gather.gather_ids != nullptr) {  // the plane's gathered nodes, final
+                           const std::int64_t* ids = gather.gather_ids;
+                           double* gp = gather.gather_positions;
+                           double* gv = gather.gather_velocities;
+                           for (std::size_t k = gather.gather_plane_first[q];
+                                k < gather.gather_plane_first[q + 1]; ++k) {
+                             const auto i = static_cast<std::size_t>(ids[k]);
+                             gp[3 * k] = x[i], gp[3 * k + 1] = y[i], gp[3 * k + 2] = z[i];
+                             gv[3 * k] = vx[i], gv[3 * k + 1] = vy[i], gv[3 * k + 2] = vz[i];
+                           }
+                         }
                          return;
                        }
                        const bool drift = q != q_begin;
@@ -464,12 +580,26 @@ void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& vel
                          }
                        }
                      };
+        // The last step's sweep evaluates the bonds at the final positions: there, on request,
+        // it also keeps each node's Eq. (8) energy (the elastic energy of the step's end).
+        const bool energy = last && node_energy != nullptr;
+        double* factors = buffers.energy_factors;
         if (half_constants_.empty()) {
-          sweep_planes<false>(positions, q_begin, q_end, buffers.first, buffers.second,
-                              buffers.stride, finish);
+          if (energy) {
+            sweep_planes<false, true>(positions, q_begin, q_end, buffers.first, buffers.second,
+                                      buffers.stride, finish, factors, node_energy);
+          } else {
+            sweep_planes<false, false>(positions, q_begin, q_end, buffers.first, buffers.second,
+                                       buffers.stride, finish, nullptr, nullptr);
+          }
         } else {
-          sweep_planes<true>(positions, q_begin, q_end, buffers.first, buffers.second,
-                             buffers.stride, finish);
+          if (energy) {
+            sweep_planes<true, true>(positions, q_begin, q_end, buffers.first, buffers.second,
+                                     buffers.stride, finish, factors, node_energy);
+          } else {
+            sweep_planes<true, false>(positions, q_begin, q_end, buffers.first, buffers.second,
+                                      buffers.stride, finish, nullptr, nullptr);
+          }
         }
       }
     }

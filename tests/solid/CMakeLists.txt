@@ -10,6 +10,7 @@ set(solid_test_sources
   test_shell_lattice.cpp
   test_solid_guards.cpp
   test_solid_step_snapshot.cpp
+  test_step_outputs.cpp
   test_stability.cpp
   test_surface_correction.cpp
   test_verlet_energy.cpp

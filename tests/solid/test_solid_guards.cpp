@@ -4,6 +4,7 @@
 // initial energy without tripping the energy guard).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -108,6 +109,49 @@ TEST(SolidGuards, EnergyFromNowhereIsCaughtButWorkIsBudgeted) {
     const SolidGuardReading& r = guards.last_reading();
     EXPECT_GT(r.energy, 1e3 * limits::kEnergyFloorPerNode * static_cast<double>(solver.network().node_count()));
     EXPECT_NEAR(r.energy_input / r.energy, 1.0, 1e-9);
+  }
+}
+
+// load_forces() copies the forces and forms the F·x terms in parallel, then sums the terms
+// serially: the work budget must have the bits of the plain serial loop (written out here), on
+// a shell large enough for the threaded path, with forces on a sorted subset of the nodes.
+TEST(SolidGuards, WorkBudgetHasTheBitsOfTheSerialSum) {
+  SpringNetwork network(spherical_shell_sites(12.0, 4.0), Eigen::Vector3d::Zero(), 67.5, 11.25);
+  LatticeSpringSolver solver(std::move(network), 4, 1.0);
+  solver.apply_radial_strain(Eigen::Vector3d::Zero(), 0.01);
+  std::vector<std::int64_t> ids;
+  for (std::size_t i = 0; i < solver.network().node_count(); ++i)
+    if (i % 3 != 1) ids.push_back(static_cast<std::int64_t>(i));  // two nodes in three
+  ASSERT_GE(ids.size(), SpringNetwork::kMinParallelNodes);
+  SolidGuards guards(solver, ids, 1);
+  guards.reset(0);
+  const auto serial_dot = [&](const NodeArrays& f, const double* forces) {
+    const NodeArrays& x = solver.positions();
+    double dot = 0.0;
+    for (std::size_t k = 0; k < ids.size(); ++k) {
+      const auto i = static_cast<std::size_t>(ids[k]);
+      if (forces == nullptr) {
+        dot += f.x[i] * x.x[i] + f.y[i] * x.y[i] + f.z[i] * x.z[i];
+      } else {
+        dot += forces[3 * k] * x.x[i] + forces[3 * k + 1] * x.y[i] + forces[3 * k + 2] * x.z[i];
+      }
+    }
+    return dot;
+  };
+  double input = guards.last_reading().energy, start = 0.0;
+  std::vector<double> forces(3 * ids.size());
+  for (std::int64_t t = 1; t <= 6; ++t) {
+    for (std::size_t k = 0; k < forces.size(); ++k)
+      forces[k] = 1e-4 * std::sin(0.37 * static_cast<double>(k) + static_cast<double>(t));
+    const double work = serial_dot(solver.external_forces(), nullptr) - start;
+    if (work > 0) input += work;
+    start = serial_dot(solver.external_forces(), forces.data());
+    guards.load_forces(t, forces.data(), solver.external_forces());
+    solver.advance();
+    guards.after_step(t, false);
+    const double pending = serial_dot(solver.external_forces(), nullptr) - start;
+    const double expected = input + std::max(0.0, pending);
+    EXPECT_EQ(guards.last_reading().energy_input, expected) << "step " << t;
   }
 }
 

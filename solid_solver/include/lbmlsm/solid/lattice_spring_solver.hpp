@@ -4,6 +4,7 @@
 /// every node, integrated with velocity Verlet, Eq. (11), under the spring forces of Eq. (9) plus
 /// external forces (from the fluid, Eq. (16), or from a wall, Eqs. (18)–(19)).
 #include <Eigen/Core>
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <vector>
@@ -96,7 +97,19 @@ class LatticeSpringSolver {
   /// node, its position, the wall and the substeps to use, if a node crossed an ADHESIVE wall
   /// (r_x ≤ r_x,w), if the stiffness bound √(ω_springs² + U''/M) Δt reached 2 (velocity Verlet's
   /// limit) or a position or velocity near the wall is not finite; the state is then invalid.
-  void advance();
+  ///
+  /// With `elastic_energy`, the last LSM step also keeps each node's Eq. (8) energy from the
+  /// bond lengths of its force evaluation (SpringNetwork::velocity_verlet), so that
+  /// elastic_energy() and observables() of the state this step ends in need no pass over the
+  /// bonds of their own; their values are bit for bit the same either way. With
+  /// gathered_positions and gathered_velocities (3 gathered_nodes().size() values each), the
+  /// final r and v of the gathered nodes are written there node-major, by the same sweep.
+  void advance(bool elastic_energy = false, double* gathered_positions = nullptr,
+               double* gathered_velocities = nullptr);
+  /// The nodes advance() gathers (e.g. the coupling interface): increasing node indices.
+  /// Throws lbmlsm::Error otherwise.
+  void set_gathered_nodes(std::vector<std::int64_t> ids);
+  const std::vector<std::int64_t>& gathered_nodes() const { return gathered_; }
 
   const NodeArrays& positions() const { return positions_; }          ///< r_i(t)
   const NodeArrays& velocities() const { return velocities_; }        ///< v_i(t)
@@ -148,6 +161,17 @@ class LatticeSpringSolver {
   std::vector<std::uint8_t> plane_near_;
   std::vector<double> plane_min_x_;
   NodeArrays positions_, velocities_, accelerations_, external_forces_, spring_forces_;
+  // Each node's Eq. (8) energy at the current positions, if node_energy_valid_ (advance(true));
+  // every other change of the positions clears the flag.
+  std::vector<double> node_energy_;
+  bool node_energy_valid_ = false;
+  std::vector<std::int64_t> gathered_;
+  std::vector<std::size_t> gathered_plane_first_;  // SpringNetwork::plane_ranges(gathered_)
+  // |X_i − C| of the reference positions about reference_radius_center_ (observables(); a
+  // function of the reference state alone, kept so that a step computes one square root per
+  // node instead of two).
+  mutable std::vector<double> reference_radius_;
+  mutable Eigen::Vector3d reference_radius_center_ = Eigen::Vector3d::Constant(std::nan(""));
 };
 
 }  // namespace lbmlsm::solid

@@ -91,6 +91,14 @@ class SolidGuards {
   double energy_input_ = 0.0;
   double step_work_ = 0.0;
   SolidGuardReading reading_;
+  // Scratch of load_forces(): the per-node F·x terms and the blocks' speed readings.
+  struct BlockSpeed {
+    double max_v2 = 0.0;
+    std::size_t fastest = 0;
+    bool finite = true;
+  };
+  std::vector<double> terms_old_, terms_new_;
+  std::vector<BlockSpeed> speeds_;
 };
 
 }  // namespace lbmlsm::solid

@@ -29,6 +29,23 @@ struct WallSweep {
   double* plane_min_x = nullptr;             ///< plane_count(): on return, min r_x of each plane
 };
 
+/// What SpringNetwork::velocity_verlet hands out at the end of its last step besides the state,
+/// from the sweep that has the final bonds and nodes at hand (no pass over the state of its
+/// own): each node's Eq. (8) energy, and the final positions and velocities of a sorted node
+/// subset (the coupling interface) gathered node-major.
+struct StepOutputs {
+  /// If non-null: resized to node_count(), each node's energy (see elastic_energy()).
+  std::vector<double>* node_energy = nullptr;
+  /// If non-null: m = gather_plane_first[plane_count()] nodes in increasing order;
+  /// gather_plane_first (plane_count() + 1 entries): the first k with gather_ids[k] >=
+  /// plane_begin(q) (SpringNetwork::plane_ranges).
+  const std::int64_t* gather_ids = nullptr;
+  const std::size_t* gather_plane_first = nullptr;
+  /// 3m values each, written [x0, y0, z0, x1, ...] for gather_ids[0], [1], ...
+  double* gather_positions = nullptr;
+  double* gather_velocities = nullptr;
+};
+
 /// A lattice spring network built from a set of simple-cubic lattice sites.
 ///
 /// Storage: neighbour table with kSlots = 18 fixed slots per node (6 {100} + 12 {110}
@@ -150,13 +167,27 @@ class SpringNetwork {
   /// v(t + Δt/2) (the velocity that decides Eq. 19's switch, see wall_force.hpp), and on return
   /// accelerations include it and plane_min_x holds the planes' minimum r_x. Without a wall the
   /// code path is the wall-free one, instruction for instruction.
+  ///
+  /// With outputs (StepOutputs): on return outputs->node_energy holds each node's Eq. (8)
+  /// energy at the final positions, bit for bit what elastic_energy() sums (sum_node_energies()
+  /// of it is elastic_energy(positions)), and the gather arrays the final positions and
+  /// velocities of the gathered nodes. The last step's sweep computes them from the bond lengths
+  /// of its force evaluation and the nodes it has just updated, so they cost no pass of their own.
   void velocity_verlet(NodeArrays& positions, NodeArrays& velocities, NodeArrays& accelerations,
                        NodeArrays& spring_forces, const NodeArrays& external_forces, double dt,
-                       int substeps, const WallSweep* wall = nullptr) const;
+                       int substeps, const WallSweep* wall = nullptr,
+                       const StepOutputs* outputs = nullptr) const;
+  /// StepOutputs::gather_plane_first for the sorted nodes `ids`: plane_count() + 1 entries.
+  /// Throws lbmlsm::Error unless ids are increasing node indices.
+  std::vector<std::size_t> plane_ranges(const std::vector<std::int64_t>& ids) const;
 
   /// Elastic energy, Eq. (8) summed over nodes with each spring counted once:
-  /// Σ_bonds (k/2)(|r_ij| − |r_ij⁰|)².
+  /// Σ_bonds (k/2)(|r_ij| − |r_ij⁰|)². Node i's energy is the sum over its even slots, in slot
+  /// order, of ½k_ij(|r_ij| − |r_ij⁰|)²; the nodes are summed by sum_node_energies().
   double elastic_energy(const NodeArrays& positions) const;
+  /// Σ_i node_energy[i] (node_count() entries) in fixed blocks: the result does not depend on
+  /// the thread count (deterministic_sum.hpp).
+  double sum_node_energies(const std::vector<double>& node_energy) const;
 
   /// Virial (Irving–Kirkwood / LAMMPS stress-per-atom) stress of one node, tension positive:
   /// σ_i = (1 / 2Δx³) Σ_j k (|r_ij| − |r_ij⁰|)/|r_ij| r_ij ⊗ r_ij. For a node with all 18 bonds
@@ -203,15 +234,21 @@ class SpringNetwork {
   void velocity_verlet_steps(NodeArrays& positions, NodeArrays& velocities,
                              NodeArrays& accelerations, NodeArrays& spring_forces,
                              const NodeArrays& external_forces, double dt, int substeps,
-                             const WallSweep& wall) const;
+                             const WallSweep& wall, double* node_energy,
+                             const StepOutputs& gather) const;
+  /// e[i] = node i's Eq. (8) energy (see elastic_energy()), node_count() entries.
+  void fill_node_energies(const NodeArrays& positions, double* e) const;
   /// Threads' plane ranges: thread t sweeps planes [bounds[t], bounds[t + 1]).
   std::vector<std::size_t> plane_partition(int threads) const;
   /// Sweeps planes [q_begin, q_end): for each plane, its forces in `force` (plane-local, 3
   /// components of stride `stride`), then finish(q, fx, fy, fz). carry must hold the carry into
-  /// plane q_begin (see carry_into()); `next` is scratch of the same size.
-  template <bool kScaled, class Finish>
+  /// plane q_begin (see carry_into()); `next` is scratch of the same size. With kEnergy, also
+  /// node_energy[i] for the planes' nodes (Eq. 8, as fill_node_energies), through
+  /// energy_factors (18 plane-local rows of `stride`).
+  template <bool kScaled, bool kEnergy, class Finish>
   void sweep_planes(const NodeArrays& positions, std::size_t q_begin, std::size_t q_end,
-                    double* carry, double* next, std::size_t stride, Finish&& finish) const;
+                    double* carry, double* next, std::size_t stride, Finish&& finish,
+                    double* energy_factors, double* node_energy) const;
   /// carry = minus the forces of the springs from plane q − 1 into plane q (zero for q = 0), in
   /// the order the sweep accumulates them.
   void carry_into(const NodeArrays& positions, std::size_t q, double* carry,
@@ -239,6 +276,8 @@ class SpringNetwork {
   std::vector<std::size_t> run_begin_;
   std::vector<BondRun> runs_;
   std::size_t max_plane_nodes_ = 0;
+  /// Bit m of node i: i has the bond of even slot 2m (the sweep's node energies skip the others).
+  std::vector<std::uint16_t> even_bond_mask_;
   /// Scratch of elastic_energy(): each node's energy (node_count() entries once used).
   mutable std::vector<double> node_energy_;
 };
