@@ -210,8 +210,13 @@ constexpr int kRun = 32;  // about the mean bond-run length of the paper's shell
 // kinetic and elastic energy, mean radial displacement) and the full guard check (every
 // SolidGuards::kDefaultCheckEvery steps, amortised). Interface nodes: those within
 // R - h/2 + cutoff + 2 of the centre (solid_process.cpp), cutoff 5 as the filled scene.
+// Since the elastic energy and the interface gather come from the last LSM sweep
+// (LatticeSpringSolver::advance(true, r, v)), the step's own cost of those is measured as the
+// difference of advance() with and without them (`outputs`), and the observables without the
+// bond pass (`observables_kept`); `gather` and `observables` are the separate passes they replace.
 struct Overhead {
   Cost load_forces, gather, observables, check;  // per coupling step
+  Cost advance_plain, advance_outputs, observables_kept;
   std::size_t interface_nodes = 0;
 };
 
@@ -256,8 +261,22 @@ Overhead measure_overhead(lbmlsm::solid::LatticeSpringSolver& solver, const Opti
     for (int i = 0; i < 10; ++i) sink += solver.observables(center).elastic_energy;
   });
   h.check = min_seconds(o.repetitions, [&] { guards.after_step(0, true); });
+  // The fused outputs, alternated with the plain step so that both see the same machine.
+  solver.set_gathered_nodes(ids);
+  std::vector<double> gx(3 * ids.size()), gv(3 * ids.size());
+  h.advance_plain = h.advance_outputs = h.observables_kept = Cost{1e300, 1e300};
+  for (int rep = 0; rep < o.repetitions; ++rep) {
+    const auto keep_min = [](Cost& best, const Cost& c) {
+      best = Cost{std::min(best.wall, c.wall), std::min(best.cpu, c.cpu)};
+    };
+    keep_min(h.advance_plain, min_seconds(3, [&] { solver.advance(); }));
+    keep_min(h.advance_outputs, min_seconds(3, [&] { solver.advance(true, gx.data(), gv.data()); }));
+    keep_min(h.observables_kept,
+             min_seconds(3, [&] { sink += solver.observables(center).elastic_energy; }));
+  }
   if (sink == 12345.0 || reply[0] == 12345.0) std::printf(" ");  // keeps the results alive
   for (Cost* c : {&h.load_forces, &h.gather, &h.observables}) c->wall /= 10.0, c->cpu /= 10.0;
+  if (gx[0] == 12345.0) std::printf(" ");
   const double every = SolidGuards::kDefaultCheckEvery;
   h.check.wall /= every, h.check.cpu /= every;
   return h;
@@ -420,6 +439,15 @@ int run(const Options& o) {
       1e3 * overhead.observables.wall, 1e3 * overhead.observables.cpu,
       SolidGuards::kDefaultCheckEvery, 1e3 * overhead.check.wall, 1e3 * overhead.check.cpu,
       1e3 * outside.wall, 1e3 * outside.cpu);
+  std::printf(
+      "fused into the last LSM sweep (min of %d): advance() %.3f ms wall, %.3f ms CPU; with the "
+      "elastic energy and the interface r, v %.3f, %.3f (+%.3f ms CPU, against %.3f ms CPU of the "
+      "separate passes); observables with the kept energy %.3f, %.3f\n",
+      o.repetitions, 1e3 * overhead.advance_plain.wall, 1e3 * overhead.advance_plain.cpu,
+      1e3 * overhead.advance_outputs.wall, 1e3 * overhead.advance_outputs.cpu,
+      1e3 * (overhead.advance_outputs.cpu - overhead.advance_plain.cpu),
+      1e3 * (overhead.gather.cpu + overhead.observables.cpu - overhead.observables_kept.cpu),
+      1e3 * overhead.observables_kept.wall, 1e3 * overhead.observables_kept.cpu);
   const double floor_cpu = std::max(limits.stream.cpu, limits.arithmetic.cpu);
   std::printf("solid LSM step: %.3f ms CPU; floor %.3f ms CPU; ratio %.2f\n", substep_cpu_ms,
               1e3 * floor_cpu, substep_cpu_ms / (1e3 * floor_cpu));

@@ -361,6 +361,23 @@ void SpringNetwork::fill_node_energies(const NodeArrays& positions, double* __re
   }
 }
 
+std::vector<std::size_t> SpringNetwork::plane_ranges(const std::vector<std::int64_t>& ids) const {
+  for (std::size_t k = 0; k < ids.size(); ++k) {
+    LBMLSM_CHECK(ids[k] >= 0 && static_cast<std::size_t>(ids[k]) < node_count_ &&
+                     (k == 0 || ids[k] > ids[k - 1]),
+                 "spring network: gathered node " << ids[k] << " (entry " << k
+                                                  << ") is not an increasing node index below "
+                                                  << node_count_);
+  }
+  const std::size_t planes = plane_count();
+  std::vector<std::size_t> first(planes + 1);
+  for (std::size_t q = 0; q <= planes; ++q) {
+    const auto begin = static_cast<std::int64_t>(plane_begin(q));
+    first[q] = static_cast<std::size_t>(std::lower_bound(ids.begin(), ids.end(), begin) - ids.begin());
+  }
+  return first;
+}
+
 Eigen::Matrix3d SpringNetwork::node_stress(const NodeArrays& positions, std::size_t node) const {
   LBMLSM_CHECK(positions.size() == node_count_ && node < node_count_,
                "node stress: node " << node << " of " << positions.size()

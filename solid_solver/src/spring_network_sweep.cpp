@@ -364,23 +364,6 @@ void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocitie
   }
 }
 
-std::vector<std::size_t> SpringNetwork::plane_ranges(const std::vector<std::int64_t>& ids) const {
-  for (std::size_t k = 0; k < ids.size(); ++k) {
-    LBMLSM_CHECK(ids[k] >= 0 && static_cast<std::size_t>(ids[k]) < node_count_ &&
-                     (k == 0 || ids[k] > ids[k - 1]),
-                 "spring network: gathered node " << ids[k] << " (entry " << k
-                                                  << ") is not an increasing node index below "
-                                                  << node_count_);
-  }
-  const std::size_t planes = plane_count();
-  std::vector<std::size_t> first(planes + 1);
-  for (std::size_t q = 0; q <= planes; ++q) {
-    const auto begin = static_cast<std::int64_t>(plane_begin(q));
-    first[q] = static_cast<std::size_t>(std::lower_bound(ids.begin(), ids.end(), begin) - ids.begin());
-  }
-  return first;
-}
-
 template <bool kWall>
 void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& velocities,
                                           NodeArrays& accelerations, NodeArrays& spring_forces,
