@@ -81,6 +81,8 @@ SolidModelSetup build_solid_model(const proto::Scenario& scenario, bool fluid_pr
       const Eigen::Vector3d d = Eigen::Vector3d(X.x[i], X.y[i], X.z[i]) - model.reference_center;
       if (d.norm() <= reach) model.interface_nodes.push_back(static_cast<std::int64_t>(i));
     }
+    // advance() gathers their final r and v into the reply from its last sweep.
+    model.solver->set_gathered_nodes(model.interface_nodes);
   }
   model.build_seconds = clock.seconds();
   return model;
@@ -338,6 +340,10 @@ int run_solid_participant(const CouplerAddress& coupler, double connect_timeout_
               step = snapshot.steps_done();
             }
           }
+          // The parts of compute_seconds (StepTiming.compute_parts, summary.json): what the
+          // solid does per coupling step besides the LSM steps (docs/performance.md).
+          Stopwatch part;
+          double forces_in = 0.0, lsm = 0.0, guard = 0.0, interface_out = 0.0, observe = 0.0;
           const ArrayFrame& forces = request->arrays[0];  // fluid_forces
           if (forces.size() > 0) {
             LBMLSM_CHECK(forces.size() == 3 * ids.size(),
@@ -348,15 +354,47 @@ int run_solid_participant(const CouplerAddress& coupler, double connect_timeout_
             guards.load_forces(request_step.step(), forces.data(), external);
           }
           if (step_mean) gather_interface_positions(model, start_positions);  // x(t)
-          model.solver->advance();  // Eq. (11), `substeps` times
+          forces_in = part.seconds();
+          part.restart();
+          // Eq. (11), `substeps` times; the last substep's sweep also gives the elastic energy
+          // of the observables (from its bond lengths) and, for END_OF_STEP, the reply's
+          // interface positions and velocities (written into the channel's frames as each node
+          // plane is done, instead of a gather over the state afterwards).
+          const bool gather_in_step = !step_mean && !ids.empty();
+          ArrayFrame out_positions, out_velocities;
+          if (gather_in_step) {
+            out_positions = link.channel().new_array(3 * ids.size());
+            out_velocities = link.channel().new_array(3 * ids.size());
+          }
+          model.solver->advance(request_step.want_observables(),
+                                gather_in_step ? out_positions.data() : nullptr,
+                                gather_in_step ? out_velocities.data() : nullptr);
+          lsm = part.seconds();
+          part.restart();
           step = request_step.step();
           guards.after_step(step, step == setup.scenario().steps());
+          guard = part.seconds();
+          part.restart();
           CouplingMessage reply;
           proto::SolidState* state = reply.envelope.mutable_solid_state();
           state->set_step(step);
-          // Empty frames without interface nodes.
-          fill_interface_state(model, step_mean ? &start_positions : nullptr, reply.arrays, link.channel());
+          if (gather_in_step) {
+            reply.arrays.push_back(std::move(out_positions));
+            reply.arrays.push_back(std::move(out_velocities));
+          } else {  // STEP_MEAN, or empty frames without interface nodes
+            fill_interface_state(model, step_mean ? &start_positions : nullptr, reply.arrays,
+                                 link.channel());
+          }
+          interface_out = part.seconds();
+          part.restart();
           if (request_step.want_observables()) *state->mutable_observables() = solid_observables(model);
+          observe = part.seconds();
+          auto& parts = *state->mutable_timing()->mutable_compute_parts();
+          parts["forces_in"] = forces_in;
+          parts["lsm"] = lsm;
+          parts["guards"] = guard;
+          parts["interface_out"] = interface_out;
+          parts["observables"] = observe;
           // The state is written before the reply: when the coupler has the reply, the file is
           // complete.
           if (!request_step.checkpoint_file().empty())
