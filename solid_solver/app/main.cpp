@@ -42,6 +42,8 @@ int main(int argc, char** argv) {
           .set("time_step", plan.time_step())
           .set("max_angular_frequency", plan.max_angular_frequency())
           .set("max_angular_frequency_bound", model.stability.omega_max_bound)
+          .set("max_angular_frequency_estimate", model.stability.omega_max_estimate)
+          .set("lanczos_iterations", model.stability.lanczos_iterations)
           .set("stability_limit_time_step", plan.stability_limit_time_step())
           .set("memory_bytes", static_cast<long long>(plan.memory_bytes()))
           .set("build_seconds", model.build_seconds)

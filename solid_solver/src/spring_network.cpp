@@ -477,7 +477,8 @@ double SpringNetwork::lattice_max_eigenvalue() const {
   return 12.0 * spring_constant_ * scale_max / node_mass_;
 }
 
-double SpringNetwork::estimate_max_eigenvalue(int iterations) const {
+double SpringNetwork::estimate_max_eigenvalue(int iterations, double stop_at,
+                                               int* iterations_used) const {
   LBMLSM_CHECK(iterations >= 1,
                "max eigenvalue estimate: iterations = " << iterations << " must be at least 1");
   // Lanczos on D = K/M. Deterministic start vector (hash of the component index), so the
@@ -510,6 +511,21 @@ double SpringNetwork::estimate_max_eigenvalue(int iterations) const {
     q.z[i] /= norm0;
   }
   std::vector<double> alpha, beta;
+  // Largest eigenvalue of the Lanczos tridiagonal matrix T (its Ritz values) from
+  // alpha[0, size) and beta[0, size − 1).
+  const auto largest_ritz = [&alpha, &beta](std::size_t size) {
+    const auto n_t = static_cast<Eigen::Index>(size);
+    if (n_t == 1) return alpha[0];
+    const Eigen::VectorXd diagonal = Eigen::Map<const Eigen::VectorXd>(alpha.data(), n_t);
+    const Eigen::VectorXd sub = Eigen::Map<const Eigen::VectorXd>(beta.data(), n_t - 1);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver;
+    solver.computeFromTridiagonal(diagonal, sub, Eigen::EigenvaluesOnly);
+    LBMLSM_ASSERT(solver.info() == Eigen::Success);
+    return solver.eigenvalues()(n_t - 1);  // sorted in increasing order
+  };
+  // How often the early stop is tested: T's eigenvalues cost O(m²), nothing against one
+  // matrix-vector product of a large network (≈ 40 ms at paper scale).
+  constexpr int kStopCheckEvery = 5;
   double beta_prev = 0.0;
   for (int m = 0; m < iterations; ++m) {
     dynamical_matrix_kernel(q, w, partial.data());
@@ -531,6 +547,9 @@ double SpringNetwork::estimate_max_eigenvalue(int iterations) const {
     const double b = std::sqrt(combine());
     // Invariant subspace found (tiny network or exhausted Krylov space): T is exact.
     if (m + 1 == iterations || !(b > 1e-12 * std::abs(a))) break;
+    // T of m + 1 steps is complete (alpha[0..m], beta[0..m−1]); its extreme Ritz value only
+    // grows from here on, so once it reaches stop_at the caller's answer is decided.
+    if ((m + 1) % kStopCheckEvery == 0 && largest_ritz(alpha.size()) >= stop_at) break;
     beta.push_back(b);
     std::swap(q_prev, q);  // q_prev ← q
     const double inv_b = 1.0 / b;
@@ -543,16 +562,8 @@ double SpringNetwork::estimate_max_eigenvalue(int iterations) const {
     }
     beta_prev = b;
   }
-  // Largest eigenvalue of the Lanczos tridiagonal matrix T (its Ritz values).
-  const Eigen::Index size = static_cast<Eigen::Index>(alpha.size());
-  Eigen::VectorXd diagonal = Eigen::Map<const Eigen::VectorXd>(alpha.data(), size);
-  Eigen::VectorXd sub(std::max<Eigen::Index>(size - 1, 0));
-  for (Eigen::Index m = 0; m + 1 < size; ++m) sub(m) = beta[static_cast<std::size_t>(m)];
-  if (size == 1) return diagonal(0);
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver;
-  solver.computeFromTridiagonal(diagonal, sub, Eigen::EigenvaluesOnly);
-  LBMLSM_ASSERT(solver.info() == Eigen::Success);
-  return solver.eigenvalues()(size - 1);  // sorted in increasing order
+  if (iterations_used != nullptr) *iterations_used = static_cast<int>(alpha.size());
+  return largest_ritz(alpha.size());
 }
 
 }  // namespace lbmlsm::solid

@@ -15,6 +15,8 @@ namespace {
 constexpr double kEstimateSafety = 1.02;
 // Velocity Verlet is stable for ω Δt < 2 (Eq. 11 applied to a harmonic mode).
 constexpr double kVerletLimit = 2.0;
+// Lanczos steps at most (the estimate's default).
+constexpr int kLanczosIterations = 300;
 
 // Smallest n ≥ 1 with x / n ≤ target (strict = false) or x / n < target (strict = true),
 // evaluated with the same floating-point division the caller's test uses.
@@ -55,9 +57,15 @@ StabilityReport check_stability(const SpringNetwork& network, int requested_subs
                "lattice spring stability: coupling time step = " << coupling_time_step
                                                                  << " must be positive and finite");
   StabilityReport report{};
-  const double estimate = network.estimate_max_eigenvalue();
   const double bound =
       std::min(network.gershgorin_max_eigenvalue(), network.lattice_max_eigenvalue());
+  // The Lanczos estimate decides only while 1.02 × it stays below the bound. It grows with
+  // every iteration, so once it reaches bound / 1.02² (a hair above, against rounding) the
+  // bound decides whatever the remaining iterations give: stop there. For a large network that
+  // is a few tens of iterations instead of 300 (paper scale: 11.6 s of start-up otherwise).
+  const double stop_at = bound / (kEstimateSafety * kEstimateSafety) * (1.0 + 1e-12);
+  const double estimate =
+      network.estimate_max_eigenvalue(kLanczosIterations, stop_at, &report.lanczos_iterations);
   report.omega_max_estimate = std::sqrt(std::max(estimate, 0.0));
   report.omega_max_bound = std::sqrt(std::max(bound, 0.0));
   // The bound is rigorous, so the safety factor never needs to exceed it.

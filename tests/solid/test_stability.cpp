@@ -11,6 +11,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -65,6 +66,43 @@ TEST(SolidStability, GershgorinBoundsEstimateOnShell) {
   EXPECT_LE(estimate, 12.0 * net.spring_constant() / net.node_mass() * (1.0 + 1e-12));
   // More iterations can only raise the extreme Ritz value towards the maximum.
   EXPECT_LE(net.estimate_max_eigenvalue(30), estimate * (1.0 + 1e-12));
+}
+
+// check_stability() stops the Lanczos iteration once 1.02 × the estimate reaches the rigorous
+// bound (then the bound decides): on a large network the same ω_max and substeps as the full 300
+// iterations, for a few of them. The 24³ cube's λ_max is 0.9929 × 12k/M, so 1.02² × it exceeds
+// the lattice bound 12k/M and the stop applies.
+TEST(SolidStability, LanczosStopsOnceTheBoundDecidesWithTheSameOmegaMax) {
+  const SpringNetwork net(test::box_sites(24, 24, 24), Eigen::Vector3d::Zero(), kE, kRho);
+  int full_iterations = 0;
+  const double full = net.estimate_max_eigenvalue(
+      300, std::numeric_limits<double>::infinity(), &full_iterations);
+  EXPECT_EQ(full_iterations, 300);
+  EXPECT_EQ(full, net.estimate_max_eigenvalue());  // the default: no stop, same bits
+  const double bound = std::min(net.gershgorin_max_eigenvalue(), net.lattice_max_eigenvalue());
+  ASSERT_GT(1.02 * std::sqrt(full), std::sqrt(bound));  // the bound decides on this network
+
+  const StabilityReport r = check_stability(net, 0);
+  LBMLSM_REPORT("24^3 cube: check_stability stopped after %d Lanczos steps at estimate %.6f "
+                "(full 300: %.6f), omega_max %.9f = bound %.9f",
+                r.lanczos_iterations, r.omega_max_estimate * r.omega_max_estimate, full,
+                r.omega_max, r.omega_max_bound);
+  EXPECT_LT(r.lanczos_iterations, 100);
+  EXPECT_EQ(r.lanczos_iterations % 5, 0);  // tested every 5 steps
+  // The partial estimate is below the full one (Ritz values grow) and has reached bound/1.02².
+  EXPECT_LE(r.omega_max_estimate * r.omega_max_estimate, full * (1.0 + 1e-12));
+  EXPECT_GE(1.02 * r.omega_max_estimate, r.omega_max_bound);
+  // The decision is the one the full iteration gives, bit for bit.
+  EXPECT_EQ(r.omega_max, std::min(1.02 * std::sqrt(full), std::sqrt(bound)));
+  EXPECT_EQ(r.omega_max, r.omega_max_bound);
+  EXPECT_EQ(r.substeps, choose_substeps(std::sqrt(bound), 1.0));
+
+  // A stop value never reached runs all iterations; one reached at once stops at the first test.
+  int used = 0;
+  EXPECT_EQ(net.estimate_max_eigenvalue(40, 2.0 * bound, &used), net.estimate_max_eigenvalue(40));
+  EXPECT_EQ(used, 40);
+  EXPECT_GE(net.estimate_max_eigenvalue(300, 0.0, &used), 0.0);
+  EXPECT_EQ(used, 5);
 }
 
 std::string failure(const SpringNetwork& net, int substeps, double dt = 1.0) {

@@ -9,6 +9,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "lbmlsm/solid/node_arrays.hpp"
@@ -219,7 +220,16 @@ class SpringNetwork {
   /// unaffected by the loss of orthogonality). The Ritz value never exceeds the true maximum,
   /// which for a finite network is itself below the infinite-lattice value 12k/M (the maximum of
   /// the {100}+{110} dynamical matrix, reached for the longitudinal mode at q = (π, 0, 0)).
-  double estimate_max_eigenvalue(int iterations = 300) const;
+  ///
+  /// stop_at: return as soon as the largest Ritz value reaches it (checked every few
+  /// iterations). The extreme Ritz value only grows with further iterations (Cauchy interlacing
+  /// of the nested tridiagonal matrices), so a caller that only needs to know whether the
+  /// maximum exceeds stop_at gets the same answer for a fraction of the cost: check_stability()
+  /// stops once 1.02 × the estimate reaches the rigorous bound, which then decides.
+  /// iterations_used (optional): the Lanczos steps taken.
+  double estimate_max_eigenvalue(int iterations = 300,
+                                 double stop_at = std::numeric_limits<double>::infinity(),
+                                 int* iterations_used = nullptr) const;
 
  private:
   /// out = D u; if block_dots is non-null, block_dots[b] = Σ_{i in force block b} u_i·out_i.

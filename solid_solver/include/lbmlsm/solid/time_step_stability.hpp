@@ -38,7 +38,11 @@ struct StabilityReport {
   double stability_limit_dt;  ///< 2 / omega_max: the largest stable LSM Δt
   int substeps;               ///< LSM steps per coupling step (requested or chosen)
   double lsm_time_step;       ///< coupling_time_step / substeps
-  double omega_max_estimate;  ///< √(Lanczos estimate of ω_max²), before the safety factor
+  /// √(Lanczos estimate of ω_max²), before the safety factor. Partial when the iteration
+  /// stopped early because 1.02 × it reached omega_max_bound (then the bound decides, and more
+  /// iterations could only raise the estimate): a lower bound on ω_max either way.
+  double omega_max_estimate;
+  int lanczos_iterations;  ///< Lanczos steps taken (≤ 300; fewer when the bound decides)
 };
 
 /// Smallest n ≥ 1 with omega_max · coupling_time_step / n ≤ target_omega_dt. Velocity Verlet is
