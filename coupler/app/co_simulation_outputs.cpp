@@ -41,7 +41,10 @@ void CoSimulation::report_progress(std::int64_t step, bool final_line) {
   if (!final_line && wall_seconds_ - last_progress_ < period) return;
   last_progress_ = wall_seconds_;
   const std::int64_t total = scene_.scenario().steps();
-  const double rate = wall_seconds_ > 0 ? static_cast<double>(step - restart_step_) / wall_seconds_ : 0.0;
+  // Rate and ETA from the step loop alone: the set-up before step 1 (building the shell and the
+  // lattice, seconds at paper scale) says nothing about the time the remaining steps take.
+  const double rate =
+      loop_seconds_ > 0 ? static_cast<double>(step - restart_step_) / loop_seconds_ : 0.0;
   const double eta = rate > 0 ? static_cast<double>(total - step) / rate : NAN;
   std::fprintf(stderr, "coupler: step %lld/%lld (%5.1f %%)  %.1f steps/s  elapsed %s  ETA %s\n",
                static_cast<long long>(step), static_cast<long long>(total),
