@@ -1,5 +1,6 @@
 #include "lbmlsm/common/coupling_message.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -127,8 +128,24 @@ void arrays_to_fields(CouplingMessage& message) {
 }
 
 long first_non_finite_index(const double* values, std::size_t count) {
-  for (std::size_t i = 0; i < count; ++i)
-    if (!std::isfinite(values[i])) return static_cast<long>(i);
+  // A double is NaN or ±inf iff its exponent bits are all set. Blocks of kBlock values are
+  // tested without an early exit (a loop GCC vectorises: AND, compare, OR over the block), and
+  // only a block that holds one is searched value by value, so the usual all-finite frame is
+  // one streaming pass (the coupler checks ≈ 15 MB per paper-scale step).
+  constexpr std::size_t kBlock = 512;
+  constexpr std::uint64_t kExponent = 0x7ff0000000000000ULL;
+  for (std::size_t start = 0; start < count; start += kBlock) {
+    const std::size_t end = std::min(count, start + kBlock);
+    std::uint64_t any = 0;
+    for (std::size_t i = start; i < end; ++i) {
+      std::uint64_t bits;
+      std::memcpy(&bits, values + i, sizeof bits);
+      any |= static_cast<std::uint64_t>((bits & kExponent) == kExponent);
+    }
+    if (any == 0) continue;
+    for (std::size_t i = start; i < end; ++i)
+      if (!std::isfinite(values[i])) return static_cast<long>(i);
+  }
   return -1;
 }
 

@@ -5,8 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include "lbmlsm/common/wire_checks.hpp"
 
@@ -193,4 +196,46 @@ TEST(WireChecks, FluidForcesOfWrongStepSizeOrWithNaNAreRefused) {
   header.mutable_observables()->mutable_force_on_solid()->set_y(-kInf);
   EXPECT_TRUE(contains(error_of([&] { check_finite_message(header.observables(), "fluid_solver", 2, "observables"); }),
                        "observables at step 2: force_on_solid.y = -inf"));
+}
+
+// first_non_finite_index tests blocks of 512 values without an early exit and searches only a
+// block that holds a non-finite value: the index must be that of a plain first-match loop for
+// every kind of non-finite value (quiet and signalling NaN, NaN with a sign or payload, ±inf),
+// at block edges, with several in one array, and never for finite extremes (largest, smallest
+// subnormal, −0).
+TEST(WireChecks, FirstNonFiniteIndexEqualsAPlainLoopAtEveryBlockEdge) {
+  const auto plain = [](const std::vector<double>& v) {
+    for (std::size_t i = 0; i < v.size(); ++i)
+      if (!std::isfinite(v[i])) return static_cast<long>(i);
+    return -1L;
+  };
+  const double odd_nan = -std::numeric_limits<double>::signaling_NaN();
+  double payload_nan;
+  const std::uint64_t payload_bits = 0x7ff0000000000001ULL;  // smallest-payload NaN
+  std::memcpy(&payload_nan, &payload_bits, sizeof payload_nan);
+  const double finite_extremes[] = {std::numeric_limits<double>::max(),
+                                    -std::numeric_limits<double>::max(),
+                                    std::numeric_limits<double>::denorm_min(), -0.0, 1e308};
+  int cases = 0;
+  for (const std::size_t size : {std::size_t{0}, std::size_t{1}, std::size_t{511},
+                                 std::size_t{512}, std::size_t{513}, std::size_t{1536},
+                                 std::size_t{2000}}) {
+    std::vector<double> v(size);
+    for (std::size_t i = 0; i < size; ++i) v[i] = finite_extremes[i % 5] * ((i % 3) ? 1 : -1);
+    EXPECT_EQ(first_non_finite_index(v.data(), v.size()), -1) << size;
+    for (const double bad : {kNaN, -kNaN, kInf, -kInf, odd_nan, payload_nan}) {
+      for (const std::size_t at : {std::size_t{0}, std::size_t{510}, std::size_t{511},
+                                   std::size_t{512}, std::size_t{1023}, std::size_t{1024},
+                                   size - 1}) {
+        if (at >= size) continue;
+        std::vector<double> w = v;
+        w[at] = bad;
+        if (at + 700 < size) w[at + 700] = kNaN;  // a later one does not matter
+        ASSERT_EQ(first_non_finite_index(w.data(), w.size()), plain(w)) << size << " " << at;
+        ASSERT_EQ(plain(w), static_cast<long>(at));
+        ++cases;
+      }
+    }
+  }
+  EXPECT_GT(cases, 100);
 }
