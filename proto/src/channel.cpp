@@ -17,6 +17,14 @@
 namespace lbmlsm {
 
 namespace {
+// How a gone peer is reported, whether a receive or a send notices it first (the kill and the
+// next send race): one wording, so that users and tests see the same words either way.
+constexpr const char* kGoneWords =
+    "disconnected (process ended, was killed, or stopped answering heartbeats)";
+}  // namespace
+
+
+namespace {
 std::atomic<int> monitor_counter{0};
 }
 
@@ -215,7 +223,7 @@ void Channel::send(CouplingMessage message) {
   Stopwatch clock;
   poll_monitor();
   const std::string what = body_name(message.envelope.body_case());
-  if (peer_gone_) throw PeerGone("cannot send " + what + " to " + peer_name_ + ": it has disconnected");
+  if (peer_gone_) throw PeerGone("cannot send " + what + " to " + peer_name_ + ": it has " + kGoneWords);
   std::int64_t shared_bytes = 0;
   if (raw_arrays_) {
     arrays_from_fields(message);  // a message built with repeated fields: into frames
@@ -250,6 +258,11 @@ void Channel::send(CouplingMessage message) {
                    k + 1 < message.arrays.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
     }
   } catch (const zmq::error_t& e) {
+    // A send that fails because the peer has just gone (the ROUTER's "host unreachable") says
+    // so in the same words as a receive that finds it gone.
+    poll_monitor();
+    if (peer_gone_)
+      throw PeerGone("cannot send " + what + " to " + peer_name_ + ": it has " + kGoneWords);
     throw PeerGone("cannot send " + what + " to " + peer_name_ + ": " + e.what());
   }
   statistics_.bytes_sent += sent;
@@ -269,8 +282,7 @@ CouplingMessage Channel::receive_message(std::chrono::milliseconds timeout) {
       zmq::poll(queued, 1, std::chrono::milliseconds(0));
       if (queued[0].revents & ZMQ_POLLIN) break;
       statistics_.wait_seconds += waiting.seconds();
-      throw PeerGone(peer_name_ + " disconnected (process ended, was killed, or stopped answering "
-                                  "heartbeats)");
+      throw PeerGone(peer_name_ + " " + kGoneWords);
     }
     zmq::pollitem_t items[] = {{socket_.handle(), 0, ZMQ_POLLIN, 0},
                                {monitor_.handle(), 0, ZMQ_POLLIN, 0}};

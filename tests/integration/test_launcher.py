@@ -137,7 +137,8 @@ class Launcher(unittest.TestCase):
         self.assertLess(elapsed, 10.0)
         self.assertNotEqual(process.returncode, 0)
         self.assertIn("solid_solver was killed by signal SIGKILL", stderr)
-        self.assertIn("solid_solver disconnected", stderr)
+        # A receive or the next send notices first; both say "disconnected (process ended ...".
+        self.assertRegex(stderr, r"solid_solver(: it has)? disconnected \(process ended")
         self.assert_outputs_readable(out)
 
     def test_killed_coupler_stops_the_solver(self):

@@ -268,7 +268,9 @@ class RealSolvers(unittest.TestCase):
         fluid.wait()
         _, stderr = coupler.communicate(timeout=30)
         self.assertEqual(coupler.returncode, 3, stderr)  # the peer went away (docs/protocol.md)
-        self.assertIn("fluid_solver disconnected", stderr)
+        # Noticed on a receive ("fluid_solver disconnected (...)") or, when the kill lands while
+        # the coupler sends, on the send ("cannot send ... to fluid_solver: it has disconnected").
+        self.assertRegex(stderr, r"fluid_solver(: it has)? disconnected \(process ended")
         self.assertEqual(solvers["solid"].wait(timeout=30), 0)  # shut down by the coupler: exit 0
         self.assertEqual(os.listdir(directory), [])
         with h5py.File(os.path.join(out, "observables.h5"), "r") as f:  # readable outputs
