@@ -15,9 +15,12 @@
 // prepare_step() minus the Eq. (13) share (run with OMP_WAIT_POLICY=passive: waiting threads do
 // not count). The machine may be shared: compare runs alternated in one window, or use
 // instruction counts (valgrind --tool=callgrind with a small --radius).
+#include <malloc.h>
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
+#include <cstdint>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -38,6 +41,22 @@ double cpu_seconds() {
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
+
+// FNV-1a over the bytes of the values (doubles by their bits): equal for equal results.
+struct Hash {
+  std::uint64_t value = 14695981039346656037ull;
+  void bytes(const void* p, std::size_t n) {
+    const auto* c = static_cast<const unsigned char*>(p);
+    for (std::size_t k = 0; k < n; ++k) value = (value ^ c[k]) * 1099511628211ull;
+  }
+  void add(double v) { bytes(&v, sizeof v); }
+  void add(long long v) { bytes(&v, sizeof v); }
+  void add(std::int64_t v) { bytes(&v, sizeof v); }
+  void add(int v) { bytes(&v, sizeof v); }
+  void add(const Eigen::Vector3d& v) {
+    for (int c = 0; c < 3; ++c) add(v[c]);
+  }
+};
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0.0;
@@ -62,15 +81,22 @@ void usage() {
       "  --omega W      breathing angular frequency (default 0.0171631, the filled mode)\n"
       "  --no-lattice   do not step the lattice or spread forces (the classification alone)\n"
       "  --verbose      one line per step with a geometry change or a list rebuild\n"
+      "  --checksum     hash every step's results (list sizes, Eq. 13 sums and velocities,\n"
+      "                 forces, created nodes' distributions) to compare builds; not timed\n"
       "  Run with OMP_WAIT_POLICY=passive OMP_NUM_THREADS=2.\n");
 }
 
 }  // namespace
 
 int main(int argc, char** argv) try {
+  // As the fluid process does (proto/src/participant.cpp): arrays below 32 MB stay on the heap
+  // when freed, so that a reallocated list array reuses its pages instead of faulting in fresh
+  // ones (the process's cost, not a bench artefact).
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   int steps = 60;
   double radius = 45.0, strain = 0.01, omega = 0.0171631;
-  bool lattice_steps = true, verbose = false;
+  bool lattice_steps = true, verbose = false, checksum = false;
   for (int a = 1; a < argc; ++a) {
     const std::string arg = argv[a];
     if (arg == "--help" || arg == "-h") {
@@ -88,6 +114,8 @@ int main(int argc, char** argv) try {
       lattice_steps = false;
     } else if (arg == "--verbose") {
       verbose = true;
+    } else if (arg == "--checksum") {
+      checksum = true;
     } else {
       std::fprintf(stderr, "bench_classify: unknown argument '%s' (see --help)\n", arg.c_str());
       return 2;
@@ -135,6 +163,7 @@ int main(int argc, char** argv) try {
               static_cast<long long>(lattice.fluid_node_count()), lattice.boundary_links().size(),
               omp_get_wtime() - t0);
 
+  Hash hash;
   std::vector<double> input, classify, geometry, lists, eq13, cpu_classification, wall_classification;
   long long created = 0, destroyed = 0, changed = 0, rebuilds = 0, new_links = 0;
   for (int step = 1; step <= steps; ++step) {
@@ -164,9 +193,32 @@ int main(int argc, char** argv) try {
                   static_cast<long long>(r.new_links), r.neighbour_lists_rebuilt ? ", rebuilt" : "",
                   1e3 * r.seconds_input, 1e3 * r.seconds_classify, 1e3 * r.seconds_geometry,
                   1e3 * r.seconds_lists);
+    if (checksum) {
+      hash.add(coupling.candidate_pairs());
+      hash.add(coupling.candidate_blocks());
+      hash.add(coupling.evaluated_blocks());
+      const std::vector<BoundaryLink>& links = lattice.boundary_links();
+      hash.add(static_cast<long long>(links.size()));
+      for (std::size_t b = 0; b < links.size(); ++b) {
+        hash.add(links[b].node);
+        hash.add(links[b].direction);
+        hash.add(links[b].wall_velocity);
+        hash.add(coupling.link_weight_sum(static_cast<Index>(b)));
+      }
+      if (r.created > 0) {  // the distributions of every fluid node (the created ones' Eq. 3)
+        std::array<double, 19> f{};
+        for (Index node = 0; node < grid.size(); ++node) {
+          if (lattice.node_type(node) != NodeType::FLUID) continue;
+          lattice.get_distributions(node, f.data());
+          for (double q : f) hash.add(q);
+        }
+      }
+    }
     if (lattice_steps) {
       lattice.step();
       coupling.spread_forces(forces.data());
+      if (checksum)
+        for (double q : forces) hash.add(q);
     }
   }
   std::printf("%d steps: created %lld, destroyed %lld, %lld with a geometry change, %lld list "
@@ -174,9 +226,10 @@ int main(int argc, char** argv) try {
               "passes\n",
               steps, created, destroyed, changed, rebuilds, new_links,
               static_cast<long long>(coupling.near_list_builds()));
-  std::printf("%-32s %10s %10s\n", "part (ms per step)", "median", "mean");
+  std::printf("%-32s %10s %10s %12s\n", "part (ms per step)", "median", "mean", "total (ms)");
   const auto row = [](const char* name, const std::vector<double>& s) {
-    std::printf("%-32s %10.3f %10.3f\n", name, 1e3 * median(s), 1e3 * mean(s));
+    std::printf("%-32s %10.3f %10.3f %12.1f\n", name, 1e3 * median(s), 1e3 * mean(s),
+                1e3 * mean(s) * static_cast<double>(s.size()));
   };
   row("input + Verlet test (wall)", input);
   row("coverage + conversions (wall)", classify);
@@ -185,6 +238,7 @@ int main(int argc, char** argv) try {
   row("classification (wall)", wall_classification);
   row("classification (CPU)", cpu_classification);
   row("Eq. 13 (wall)", eq13);
+  if (checksum) std::printf("checksum %016llx\n", static_cast<unsigned long long>(hash.value));
   return 0;
 } catch (const std::exception& e) {
   std::fprintf(stderr, "bench_classify: %s\n", e.what());

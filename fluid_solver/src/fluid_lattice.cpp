@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <numeric>
 
 #include "lbmlsm/common/check.hpp"
 #include "lbmlsm/fluid/collision.hpp"
@@ -48,6 +49,7 @@ void FluidLattice::set_node_type(Index node, NodeType type) {
   const NodeType old = node_type(node);
   if (old == type) return;
   geometry_up_to_date_ = false;
+  if (old == NodeType::FLUID || type == NodeType::FLUID) fluid_set_changed_ = true;
   note_type_change(node);
   node_types_[static_cast<std::size_t>(node)] = type;
   if (type == NodeType::FLUID) {
@@ -67,6 +69,7 @@ MassMomentum FluidLattice::convert_to_fluid(Index node, double density,
   LBMLSM_CHECK(std::isfinite(density) && density > 0.0,
                "convert_to_fluid: density " << density << " must be positive");
   geometry_up_to_date_ = false;
+  fluid_set_changed_ = true;
   note_type_change(node);
   node_types_[static_cast<std::size_t>(node)] = NodeType::FLUID;
   ++fluid_count_;
@@ -79,6 +82,7 @@ MassMomentum FluidLattice::convert_to_solid(Index node) {
   check_fluid(node, "convert_to_solid");
   MassMomentum removed{density(node), momentum(node)};
   geometry_up_to_date_ = false;
+  fluid_set_changed_ = true;
   note_type_change(node);
   node_types_[static_cast<std::size_t>(node)] = NodeType::SOLID;
   --fluid_count_;
@@ -212,10 +216,27 @@ void FluidLattice::rebuild_links_incremental() {
 }
 
 void FluidLattice::update_geometry(GeometryUpdate mode) {
+  const bool incremental = mode == GeometryUpdate::Automatic && !pending_overflow_;
+  if (incremental && !fluid_set_changed_) {
+    // Only non-fluid nodes changed type (SOLID <-> INACTIVE, e.g. the vacuum side of a moving
+    // shell): a link (r, i) exists iff r is FLUID and r + e_i is not (Eq. 12 bounces back off
+    // both alike), so the list is the one an incremental rebuild would make, link for link, and
+    // the kernel's lists depend only on which nodes are fluid. Keep both; reset the links as
+    // any update does.
+    for (BoundaryLink& link : links_) {
+      link.wall_velocity.setZero();
+      link.force.setZero();
+    }
+    link_origins_.resize(links_.size());
+    std::iota(link_origins_.begin(), link_origins_.end(), Index{0});
+    last_update_incremental_ = true;
+    pending_changes_.clear();
+    geometry_up_to_date_ = true;
+    return;
+  }
   std::swap(links_, scratch_links_);  // scratch_links_ = the previous list
   links_.clear();
   link_origins_.clear();
-  const bool incremental = mode == GeometryUpdate::Automatic && !pending_overflow_;
   if (incremental) {
     rebuild_links_incremental();  // resets wall velocities and forces
     std::sort(pending_changes_.begin(), pending_changes_.end());
@@ -241,6 +262,7 @@ void FluidLattice::update_geometry(GeometryUpdate mode) {
   last_update_incremental_ = incremental;
   pending_changes_.clear();
   pending_overflow_ = false;
+  fluid_set_changed_ = false;
   geometry_up_to_date_ = true;
 }
 

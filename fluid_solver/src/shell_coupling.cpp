@@ -20,10 +20,10 @@ namespace {
 
 constexpr int Q = D3Q19::Q;
 // Below these sizes the loops run on one thread (OpenMP start-up would dominate).
-constexpr std::int64_t kParallelLinks = 1024;
 constexpr std::int64_t kParallelNodes = 4096;
-// Largest |e_i / 2| of D3Q19: a link midpoint lies within this distance of its fluid node.
-constexpr double kHalfDiagonal = 0.70710678118654757;
+// Created nodes per layer above which their Eq. (13) velocities (a cell-list query each) and
+// densities are computed in parallel.
+constexpr std::int64_t kParallelCreated = 64;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // Blocks of kMaxLanes LSM nodes pad the node arrays (the widest block of any mapping path).
@@ -80,8 +80,7 @@ void ShellCoupling::load(const double* positions, const double* velocities) {
   for (std::int64_t j = 0; j < n; ++j) {
     const auto u = static_cast<std::size_t>(j);
     const std::int64_t c = order_[u];  // the caller's index
-    const std::size_t slot = static_cast<std::size_t>(slot_[u]);
-    const std::size_t q = 3 * lanes * (slot / lanes) + slot % lanes;
+    const std::size_t q = blocked_[u];
     pos[q] = positions[3 * c];
     pos[q + lanes] = positions[3 * c + 1];
     pos[q + 2 * lanes] = positions[3 * c + 2];
@@ -152,144 +151,7 @@ void ShellCoupling::set_build_positions(const double* positions) {
   build_cell_list();
 }
 
-// ---- cell list and point queries -------------------------------------------------------------
-
-void ShellCoupling::build_cell_list() {
-  const auto n = static_cast<std::size_t>(n_);
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(kInf), hi = Eigen::Vector3d::Constant(-kInf);
-  for (std::size_t j = 0; j < n; ++j) {
-    const Eigen::Vector3d b(bx_[j], by_[j], bz_[j]);
-    lo = lo.cwiseMin(b);
-    hi = hi.cwiseMax(b);
-  }
-  // Cell edge ≥ D + skin ≥ any query radius, so a query visits at most 3 cells per axis; larger
-  // cells if the LSM nodes are spread so far apart that the cells would outnumber them.
-  cell_size_ = cutoff_ + skin_;
-  const double max_cells = 8.0 * static_cast<double>(n) + 64.0;
-  while (true) {
-    double cells = 1.0;
-    for (int a = 0; a < 3; ++a) cells *= std::floor((hi[a] - lo[a]) / cell_size_) + 1.0;
-    if (cells <= max_cells) break;
-    cell_size_ *= 1.5;
-  }
-  cell_origin_ = lo;
-  for (int a = 0; a < 3; ++a)
-    cell_dims_[static_cast<std::size_t>(a)] =
-        static_cast<int>(std::floor((hi[a] - lo[a]) / cell_size_)) + 1;
-  const std::size_t cells = static_cast<std::size_t>(cell_dims_[0]) *
-                            static_cast<std::size_t>(cell_dims_[1]) *
-                            static_cast<std::size_t>(cell_dims_[2]);
-  const auto cell_of = [&](std::size_t j) {
-    const double b[3] = {bx_[j], by_[j], bz_[j]};
-    std::size_t index = 0;
-    for (int a = 2; a >= 0; --a) {
-      const int d = cell_dims_[static_cast<std::size_t>(a)];
-      const int c = std::clamp(static_cast<int>((b[a] - cell_origin_[a]) / cell_size_), 0, d - 1);
-      index = index * static_cast<std::size_t>(d) + static_cast<std::size_t>(c);
-    }
-    return index;
-  };
-  cell_start_.assign(cells + 1, 0);
-  for (std::size_t j = 0; j < n; ++j) ++cell_start_[cell_of(j) + 1];
-  for (std::size_t c = 0; c < cells; ++c) cell_start_[c + 1] += cell_start_[c];
-  cell_nodes_.resize(n);
-  std::vector<I32> cursor(cell_start_.begin(), cell_start_.end() - 1);
-  for (std::size_t j = 0; j < n; ++j) {
-    cell_nodes_[static_cast<std::size_t>(cursor[cell_of(j)]++)] = static_cast<I32>(j);
-  }
-}
-
-void ShellCoupling::query_candidates(double x, double y, double z, double radius,
-                                     std::vector<I32>& out) const {
-  out.clear();
-  const double p[3] = {x, y, z};
-  int lo[3], hi[3];
-  for (int a = 0; a < 3; ++a) {
-    const int d = cell_dims_[static_cast<std::size_t>(a)];
-    const double l = std::floor((p[a] - radius - cell_origin_[a]) / cell_size_);
-    const double h = std::floor((p[a] + radius - cell_origin_[a]) / cell_size_);
-    if (h < 0.0 || l > d - 1) return;
-    lo[a] = l < 0.0 ? 0 : static_cast<int>(l);
-    hi[a] = h > d - 1 ? d - 1 : static_cast<int>(h);
-  }
-  const double r2 = radius * radius;
-  for (int cz = lo[2]; cz <= hi[2]; ++cz) {
-    for (int cy = lo[1]; cy <= hi[1]; ++cy) {
-      for (int cx = lo[0]; cx <= hi[0]; ++cx) {
-        const std::size_t c =
-            static_cast<std::size_t>(cx) +
-            static_cast<std::size_t>(cell_dims_[0]) *
-                (static_cast<std::size_t>(cy) +
-                 static_cast<std::size_t>(cell_dims_[1]) * static_cast<std::size_t>(cz));
-        for (I32 k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
-          const auto j = static_cast<std::size_t>(cell_nodes_[static_cast<std::size_t>(k)]);
-          const double dx = bx_[j] - x, dy = by_[j] - y, dz = bz_[j] - z;
-          if (dx * dx + dy * dy + dz * dz <= r2) out.push_back(static_cast<I32>(j));
-        }
-      }
-    }
-  }
-  sort_candidates(out);
-}
-
-void ShellCoupling::sort_candidates(std::vector<I32>& v) {
-  // The candidates of one ball are distinct indices in a range a few times their number (the
-  // internal order is spatial): a bitmap of that range gives the ascending order in O(range/64 +
-  // count), where a comparison sort of ~800 indices took most of a list build.
-  if (v.size() < 32) {
-    std::sort(v.begin(), v.end());
-    return;
-  }
-  const auto [lo_it, hi_it] = std::minmax_element(v.begin(), v.end());
-  const I32 lo = *lo_it;
-  const auto range = static_cast<std::size_t>(*hi_it - lo) + 1;
-  if (range > 64 * v.size()) {
-    std::sort(v.begin(), v.end());
-    return;
-  }
-  thread_local std::vector<std::uint64_t> bits;
-  bits.assign((range + 63) / 64, 0);
-  for (const I32 j : v) {
-    const auto k = static_cast<std::size_t>(j - lo);
-    bits[k / 64] |= std::uint64_t{1} << (k % 64);
-  }
-  std::size_t w = 0;
-  for (std::size_t word = 0; word < bits.size(); ++word) {
-    for (std::uint64_t b = bits[word]; b != 0; b &= b - 1)
-      v[w++] = lo + static_cast<I32>(64 * word + static_cast<std::size_t>(__builtin_ctzll(b)));
-  }
-  LBMLSM_ASSERT(w == v.size());  // distinct indices
-}
-
-Eigen::Vector3d ShellCoupling::eq13_at(double x, double y, double z, bool* found) const {
-  // Candidates from the build positions within D + skin/2: every node within D now is among
-  // them while no node moved more than skin/2 since the build (prepare_step() guarantees it).
-  thread_local std::vector<I32> candidates;
-  query_candidates(x, y, z, cutoff_ + 0.5 * skin_, candidates);
-  double s = 0.0, vx = 0.0, vy = 0.0, vz = 0.0;
-  const std::size_t lanes = lanes_;
-  for (const I32 jj : candidates) {
-    const auto slot = static_cast<std::size_t>(slot_[static_cast<std::size_t>(jj)]);
-    const std::size_t q = 3 * lanes * (slot / lanes) + slot % lanes;  // as load() stores it
-    const double dx = pos4_[q] - x, dy = pos4_[q + lanes] - y, dz = pos4_[q + 2 * lanes] - z;
-    const double d2 = dx * dx + dy * dy + dz * dz;
-    if (d2 <= cutoff2_) {
-      const double w = 1.0 / d2;  // Eq. (13)
-      s += w;
-      vx += w * vel4_[q];
-      vy += w * vel4_[q + lanes];
-      vz += w * vel4_[q + 2 * lanes];
-    }
-  }
-  if (found != nullptr) *found = s > 0.0;
-  if (!(s > 0.0)) return Eigen::Vector3d::Zero();
-  return Eigen::Vector3d(vx / s, vy / s, vz / s);
-}
-
-Eigen::Vector3d ShellCoupling::wall_velocity_at(const Eigen::Vector3d& point, bool* found) const {
-  LBMLSM_CHECK(initialized_, "ShellCoupling::wall_velocity_at(): call initialize() first");
-  return eq13_at(point.x(), point.y(), point.z(), found);
-}
+// Cell list, point queries (eq13_at) and the Verlet lists of the links: shell_coupling_lists.cpp.
 
 // ---- initial classification ----------------------------------------------------------------------
 
@@ -352,194 +214,6 @@ void ShellCoupling::initialize(const double* positions) {
   CouplingStepReport unused;
   link_pass(unused);  // weight sums and unmapped links (velocities are zero)
   prepared_ = false;
-}
-
-// ---- Verlet lists ------------------------------------------------------------------------------
-
-void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
-  // Lists for the links `which` (ascending), appended to blocks_. Consecutive links of one fluid
-  // node form a group: one cell-list query per group (radius + √2/2 around the node), then a
-  // filter per link. Groups are split into contiguous blocks, one per thread, and the threads'
-  // blocks appended in order: blocks_ is the same for any thread count.
-  const std::vector<BoundaryLink>& links = lattice_.boundary_links();
-  group_begin_.clear();
-  for (std::size_t k = 0; k < which.size(); ++k) {
-    if (k == 0 || links[static_cast<std::size_t>(which[k])].node !=
-                      links[static_cast<std::size_t>(which[k - 1])].node)
-      group_begin_.push_back(static_cast<std::int64_t>(k));
-  }
-  group_begin_.push_back(static_cast<std::int64_t>(which.size()));
-  const auto groups = static_cast<std::int64_t>(group_begin_.size()) - 1;
-  const double radius = cutoff_ + 0.5 * skin_;
-  const double r2 = radius * radius;
-  const int threads = groups > 64 ? std::max(1, omp_get_max_threads()) : 1;
-  if (static_cast<int>(thread_blocks_.size()) < threads)
-    thread_blocks_.resize(static_cast<std::size_t>(threads));
-  const std::size_t start = blocks_.size();
-#pragma omp parallel num_threads(threads)
-  {
-    const int t = omp_get_thread_num(), nt = omp_get_num_threads();
-    const std::int64_t g0 = groups * t / nt, g1 = groups * (t + 1) / nt;
-    std::vector<I32>& blocks = thread_blocks_[static_cast<std::size_t>(t)];
-    blocks.clear();
-    std::vector<I32> candidates, block_of;
-    std::vector<double> cx, cy, cz;
-    std::vector<std::uint8_t> keep;
-    const auto lanes = static_cast<I32>(lanes_);
-    for (std::int64_t g = g0; g < g1; ++g) {
-      const std::int64_t k0 = group_begin_[static_cast<std::size_t>(g)];
-      const std::int64_t k1 = group_begin_[static_cast<std::size_t>(g + 1)];
-      const Eigen::Vector3d r =
-          grid_.position(links[static_cast<std::size_t>(which[static_cast<std::size_t>(k0)])].node);
-      query_candidates(r.x(), r.y(), r.z(), radius + kHalfDiagonal, candidates);
-      // The group's candidates gathered once (build positions, vector block), so that each
-      // link's filter is a contiguous vector loop.
-      const std::size_t m = candidates.size();
-      cx.resize(m), cy.resize(m), cz.resize(m), block_of.resize(m), keep.resize(m);
-      for (std::size_t c = 0; c < m; ++c) {
-        const auto j = static_cast<std::size_t>(candidates[c]);
-        cx[c] = bx_[j], cy[c] = by_[j], cz[c] = bz_[j];
-        block_of[c] = slot_[j] / lanes;
-      }
-      for (std::int64_t k = k0; k < k1; ++k) {
-        const auto u = static_cast<std::size_t>(which[static_cast<std::size_t>(k)]);
-        const Eigen::Vector3d& mid = links[u].midpoint;
-        const double mx = mid.x(), my = mid.y(), mz = mid.z();
-        I32 kept = 0;
-#pragma omp simd reduction(+ : kept)
-        for (std::size_t c = 0; c < m; ++c) {
-          const double dx = cx[c] - mx, dy = cy[c] - my, dz = cz[c] - mz;
-          const bool in = dx * dx + dy * dy + dz * dz <= r2;
-          keep[c] = in;
-          kept += in;
-        }
-        // The aligned blocks of lanes_ internal indices that hold a kept candidate, ascending.
-        // The other nodes of a block are more than D + skin/2 from the midpoint at the build,
-        // hence more than D now: they contribute +0, exactly like the candidates beyond D.
-        block_offset_[u] = static_cast<std::int64_t>(blocks.size());
-        I32 count = 0;
-        for (std::size_t c = 0; c < m; ++c) {
-          if (!keep[c] || (count > 0 && blocks.back() == block_of[c])) continue;
-          blocks.push_back(block_of[c]);
-          ++count;
-        }
-        block_count_[u] = count;
-        candidate_count_[u] = kept;
-      }
-    }
-#pragma omp barrier
-#pragma omp single
-    {
-      std::size_t total = start;
-      for (int k = 0; k < nt; ++k) total += thread_blocks_[static_cast<std::size_t>(k)].size();
-      blocks_.resize(total);
-    }
-    std::size_t base = start;
-    for (int k = 0; k < t; ++k) base += thread_blocks_[static_cast<std::size_t>(k)].size();
-    std::copy(blocks.begin(), blocks.end(), blocks_.begin() + static_cast<std::ptrdiff_t>(base));
-    const std::int64_t k0 = group_begin_[static_cast<std::size_t>(g0)];
-    const std::int64_t k1 = group_begin_[static_cast<std::size_t>(g1)];
-    for (std::int64_t k = k0; k < k1; ++k)
-      block_offset_[static_cast<std::size_t>(which[static_cast<std::size_t>(k)])] +=
-          static_cast<std::int64_t>(base);
-  }
-}
-
-void ShellCoupling::rebuild_lists() {
-  // Build positions and the cell list are current (the caller copied them).
-  const auto L = static_cast<std::int64_t>(lattice_.boundary_links().size());
-  block_offset_.resize(static_cast<std::size_t>(L));
-  block_count_.resize(static_cast<std::size_t>(L));
-  candidate_count_.resize(static_cast<std::size_t>(L));
-  which_.resize(static_cast<std::size_t>(L));
-  std::iota(which_.begin(), which_.end(), std::int64_t{0});
-  blocks_.clear();
-  append_lists(which_);
-  live_blocks_ = static_cast<std::int64_t>(blocks_.size());
-  if (path_ == MappingPath::PerNode) build_groups(true);
-  partition_nodes();
-  ++list_rebuilds_;
-}
-
-std::int64_t ShellCoupling::update_lists_for_new_links() {
-  const std::vector<Index>& origins = lattice_.link_origins();
-  std::swap(old_block_offset_, block_offset_);
-  std::swap(old_block_count_, block_count_);
-  std::swap(old_candidate_count_, candidate_count_);
-  const auto L = static_cast<std::int64_t>(origins.size());
-  block_offset_.resize(static_cast<std::size_t>(L));
-  block_count_.resize(static_cast<std::size_t>(L));
-  candidate_count_.resize(static_cast<std::size_t>(L));
-  which_.clear();
-  for (std::int64_t b = 0; b < L; ++b) {
-    const auto u = static_cast<std::size_t>(b);
-    const Index origin = origins[u];
-    if (origin >= 0) {  // same (node, direction), same midpoint: the list stays valid
-      const auto o = static_cast<std::size_t>(origin);
-      block_offset_[u] = old_block_offset_[o];
-      block_count_[u] = old_block_count_[o];
-      candidate_count_[u] = old_candidate_count_[o];
-    } else {
-      which_.push_back(b);
-    }
-  }
-  append_lists(which_);
-  live_blocks_ = std::accumulate(block_count_.begin(), block_count_.end(), std::int64_t{0});
-  // Lists of removed links are garbage in blocks_: compact when they are the majority.
-  if (static_cast<std::int64_t>(blocks_.size()) > 2 * live_blocks_ + 4096) compact_lists();
-  const auto added = static_cast<std::int64_t>(which_.size());
-  if (path_ == MappingPath::PerNode) build_groups(false);  // uses which_ as scratch
-  return added;
-}
-
-void ShellCoupling::compact_lists() {
-  std::vector<I32>& next = query_;  // scratch
-  next.clear();
-  next.reserve(static_cast<std::size_t>(live_blocks_));
-  for (std::size_t b = 0; b < block_offset_.size(); ++b) {
-    const std::int64_t o = block_offset_[b];
-    block_offset_[b] = static_cast<std::int64_t>(next.size());
-    next.insert(next.end(), blocks_.begin() + o, blocks_.begin() + o + block_count_[b]);
-  }
-  blocks_.swap(next);
-}
-
-void ShellCoupling::partition_nodes() const {
-  // Contiguous ranges of blocks (so that no vector block straddles two threads) with equal
-  // numbers of (link, block) evaluations.
-  const int threads = std::max(1, omp_get_max_threads());
-  const auto nblocks = static_cast<std::size_t>(slots_) / lanes_;
-  std::vector<std::int64_t> count(nblocks, 0);
-  if (path_ == MappingPath::PerNode) {  // a group's block costs one evaluation per link
-    for (std::size_t g = 0; g < group_count_.size(); ++g) {
-      const I32* list = group_blocks_.data() + group_offset_[g];
-      const std::int64_t links = group_first_[g + 1] - group_first_[g];
-      for (I32 k = 0; k < group_count_[g]; ++k) count[static_cast<std::size_t>(list[k])] += links;
-    }
-  } else {
-    for (std::size_t b = 0; b < block_offset_.size(); ++b) {
-      const I32* list = blocks_.data() + block_offset_[b];
-      for (I32 k = 0; k < block_count_[b]; ++k) ++count[static_cast<std::size_t>(list[k])];
-    }
-  }
-  const std::int64_t total = std::accumulate(count.begin(), count.end(), std::int64_t{0});
-  node_split_.assign(static_cast<std::size_t>(threads) + 1, static_cast<std::int64_t>(nblocks));
-  node_split_[0] = 0;
-  std::int64_t done = 0;
-  int t = 1;
-  for (std::size_t k = 0; k < nblocks && t < threads; ++k) {
-    while (t < threads && done >= total * t / threads)
-      node_split_[static_cast<std::size_t>(t++)] = static_cast<std::int64_t>(k);
-    done += count[k];
-  }
-}
-
-std::int64_t ShellCoupling::candidate_pairs() const {
-  return std::accumulate(candidate_count_.begin(), candidate_count_.end(), std::int64_t{0});
-}
-
-std::int64_t ShellCoupling::candidate_blocks() const {
-  return live_blocks_;
 }
 
 double ShellCoupling::link_weight_sum(Index link) const {
@@ -609,16 +283,28 @@ CouplingStepReport ShellCoupling::prepare_step(const double* positions, const do
       }
     }
     if (layer_.empty()) break;
+    // The layer's densities and velocities read only fluid nodes of earlier layers and the
+    // LSM nodes (eq13_at() is const, its scratch thread_local): one node per iteration, each
+    // computed exactly as alone, so any thread count gives the same values.
+    const auto created = static_cast<std::int64_t>(layer_.size());
     layer_density_.resize(layer_.size());
     layer_velocity_.resize(layer_.size());
-    for (std::size_t k = 0; k < layer_.size(); ++k) {
-      layer_density_[k] = lattice_.mean_neighbour_density(layer_[k]);
-      const Eigen::Vector3d r = grid_.position(layer_[k]);
+    layer_found_.resize(layer_.size());
+#pragma omp parallel for schedule(dynamic, 16) if (created > kParallelCreated)
+    for (std::int64_t k = 0; k < created; ++k) {
+      const auto u = static_cast<std::size_t>(k);
+      layer_density_[u] = lattice_.mean_neighbour_density(layer_[u]);
+      const Eigen::Vector3d r = grid_.position(layer_[u]);
       bool found = false;
-      layer_velocity_[k] = eq13_at(r.x(), r.y(), r.z(), &found);
-      LBMLSM_CHECK(found, "ShellCoupling: the created fluid node at ("
-                              << r.transpose() << ") has no interface LSM node within D = "
-                              << cutoff_ << " for its wall velocity (Eq. 13): D is too small");
+      layer_velocity_[u] = eq13_at(r.x(), r.y(), r.z(), &found);
+      layer_found_[u] = found ? 1 : 0;
+    }
+    for (std::size_t k = 0; k < layer_.size(); ++k) {
+      const Eigen::Vector3d r = grid_.position(layer_[k]);
+      LBMLSM_CHECK(layer_found_[k] != 0,
+                   "ShellCoupling: the created fluid node at ("
+                       << r.transpose() << ") has no interface LSM node within D = " << cutoff_
+                       << " for its wall velocity (Eq. 13): D is too small");
     }
     for (std::size_t k = 0; k < layer_.size(); ++k) {
       const MassMomentum added =
@@ -646,14 +332,16 @@ CouplingStepReport ShellCoupling::prepare_step(const double* positions, const do
 
   lap(report.seconds_classify);
   if (changed) {
-    lattice_.update_geometry();
+    lattice_.update_geometry();  // keeps the links if no fluid node was created or destroyed
     report.geometry_changed = true;
   }
   lap(report.seconds_geometry);
   if (rebuild) {
     rebuild_lists();
     report.neighbour_lists_rebuilt = true;
-  } else if (changed) {
+  } else if (report.created > 0 || report.destroyed > 0) {
+    // Only then can the link set change (a link joins a FLUID node to a non-FLUID one); with
+    // SOLID <-> INACTIVE changes alone every link keeps its list, and its group its union.
     report.new_links = update_lists_for_new_links();
   }
   lap(report.seconds_lists);

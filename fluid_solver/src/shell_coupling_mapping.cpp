@@ -106,6 +106,15 @@ void ShellCoupling::arrange_nodes() {
     }
     slots_ = static_cast<Index>(base) + 8;
   }
+  // Where each node's x sits in the blocked arrays (y, z: + lanes, + 2 lanes), precomputed:
+  // lanes_ is not a compile-time constant, and its division cost more than the copy in load().
+  LBMLSM_CHECK(3 * slots_ < std::numeric_limits<std::int32_t>::max(),
+               "ShellCoupling: " << slots_ << " vector slots exceed the 32-bit index");
+  blocked_.resize(n);
+  for (std::size_t u = 0; u < n; ++u) {
+    const auto slot = static_cast<std::size_t>(slot_[u]);
+    blocked_[u] = static_cast<std::uint32_t>(3 * lanes_ * (slot / lanes_) + slot % lanes_);
+  }
   // Blocked arrays by slot (padding slots at +inf, at rest).
   pos4_.assign(3 * static_cast<std::size_t>(slots_), std::numeric_limits<double>::infinity());
   vel4_.assign(3 * static_cast<std::size_t>(slots_), 0.0);
@@ -271,8 +280,7 @@ void ShellCoupling::spread_forces(double* forces) const {
   for (std::int64_t j = 0; j < n; ++j) {
     const auto u = static_cast<std::size_t>(j);
     const std::int64_t c = order_[u];
-    const std::size_t slot = static_cast<std::size_t>(slot_[u]);
-    const std::size_t q = 3 * lanes * (slot / lanes) + slot % lanes;
+    const std::size_t q = blocked_[u];
     forces[3 * c] = f4[q];
     forces[3 * c + 1] = f4[q + lanes];
     forces[3 * c + 2] = f4[q + 2 * lanes];

@@ -39,6 +39,7 @@
 
 #include <algorithm>
 #include <iterator>
+#include <limits>
 #include <numeric>
 
 #include "lbmlsm/common/check.hpp"
@@ -280,19 +281,51 @@ void ShellCoupling::build_groups(bool rebuilt) {
     std::vector<I32>& out = thread_blocks_[static_cast<std::size_t>(t)];
     out.clear();
     std::vector<I32> a, b;
+    std::vector<std::uint64_t> bits;
     for (std::int64_t k = k0; k < k1; ++k) {
       const auto g = static_cast<std::size_t>(todo[static_cast<std::size_t>(k)]);
-      a.clear();
+      const std::size_t before = out.size();
+      group_offset_[g] = static_cast<std::int64_t>(before);
+      // The ascending union of the links' ascending lists (what std::set_union of them makes):
+      // a bitmap over their common range when it is dense (the lists of one fluid node's links
+      // overlap mostly), else pairwise set_union.
+      I32 lo = std::numeric_limits<I32>::max(), hi = -1;
+      std::size_t total = 0;
       for (std::int64_t u = group_first_[g]; u < group_first_[g + 1]; ++u) {
+        const auto c = static_cast<std::size_t>(block_count_[static_cast<std::size_t>(u)]);
+        if (c == 0) continue;
         const I32* list = blocks_.data() + block_offset_[static_cast<std::size_t>(u)];
-        b.clear();
-        std::set_union(a.begin(), a.end(), list, list + block_count_[static_cast<std::size_t>(u)],
-                       std::back_inserter(b));
-        a.swap(b);
+        lo = std::min(lo, list[0]);
+        hi = std::max(hi, list[c - 1]);
+        total += c;
       }
-      group_offset_[g] = static_cast<std::int64_t>(out.size());
-      group_count_[g] = static_cast<I32>(a.size());
-      out.insert(out.end(), a.begin(), a.end());
+      const std::size_t range = hi >= lo ? static_cast<std::size_t>(hi - lo) + 1 : 0;
+      if (range <= 64 * total) {
+        bits.assign((range + 63) / 64, 0);
+        for (std::int64_t u = group_first_[g]; u < group_first_[g + 1]; ++u) {
+          const I32* list = blocks_.data() + block_offset_[static_cast<std::size_t>(u)];
+          for (I32 q = 0; q < block_count_[static_cast<std::size_t>(u)]; ++q) {
+            const auto bit = static_cast<std::size_t>(list[q] - lo);
+            bits[bit / 64] |= std::uint64_t{1} << (bit % 64);
+          }
+        }
+        for (std::size_t word = 0; word < bits.size(); ++word) {
+          for (std::uint64_t m = bits[word]; m != 0; m &= m - 1)
+            out.push_back(lo + static_cast<I32>(64 * word +
+                                                static_cast<std::size_t>(__builtin_ctzll(m))));
+        }
+      } else {
+        a.clear();
+        for (std::int64_t u = group_first_[g]; u < group_first_[g + 1]; ++u) {
+          const I32* list = blocks_.data() + block_offset_[static_cast<std::size_t>(u)];
+          b.clear();
+          std::set_union(a.begin(), a.end(), list,
+                         list + block_count_[static_cast<std::size_t>(u)], std::back_inserter(b));
+          a.swap(b);
+        }
+        out.insert(out.end(), a.begin(), a.end());
+      }
+      group_count_[g] = static_cast<I32>(out.size() - before);
     }
 #pragma omp barrier
 #pragma omp single
@@ -309,11 +342,13 @@ void ShellCoupling::build_groups(bool rebuilt) {
           static_cast<std::int64_t>(base);
   }
   live_group_blocks_ = std::accumulate(group_count_.begin(), group_count_.end(), std::int64_t{0});
+  // The live and near lists of Eq. (13) are sized as group_blocks_: the same room for all three.
+  for (auto* v : {&group_blocks_, &group_live_, &group_near_}) reserve_for_appends(*v, live_group_blocks_);
   // Unions of dropped groups are garbage in group_blocks_: compact when they are the majority.
   if (static_cast<std::int64_t>(group_blocks_.size()) > 2 * live_group_blocks_ + 4096) {
-    std::vector<I32>& next = query_;  // scratch
+    std::vector<I32>& next = group_blocks_spare_;  // the array of the last compaction
     next.clear();
-    next.reserve(static_cast<std::size_t>(live_group_blocks_));
+    reserve_for_appends(next, live_group_blocks_);
     for (std::size_t g = 0; g < group_offset_.size(); ++g) {
       const std::int64_t o = group_offset_[g];
       group_offset_[g] = static_cast<std::int64_t>(next.size());

@@ -75,5 +75,83 @@ TEST(IncrementalGeometry, EqualsFullRebuildAndCarriesLinkOrigins) {
   }
 }
 
+TEST(IncrementalGeometry, NonFluidChangesKeepTheLinks) {
+  // SOLID <-> INACTIVE changes only (the vacuum side of a moving shell): the automatic update
+  // keeps the list (links equal to a full rebuild, origins the identity, wall velocities and
+  // forces reset) and the kernel's lists (bit-identical steps against the full rebuild).
+  const Grid grid(14, 12, 10);
+  FastFluidLattice inc(grid, 1.0, RelaxationParameters{-0.9, -1.1});
+  FastFluidLattice full(grid, 1.0, RelaxationParameters{-0.9, -1.1});
+  std::mt19937_64 rng(7);
+  std::uniform_int_distribution<Index> pick(0, grid.size() - 1);
+  for (int k = 0; k < 300; ++k) {
+    const Index n = pick(rng);
+    const NodeType type = k % 2 == 0 ? NodeType::SOLID : NodeType::INACTIVE;
+    inc.set_node_type(n, type);
+    full.set_node_type(n, type);
+  }
+  inc.update_geometry();
+  full.update_geometry(FluidLattice::GeometryUpdate::Full);
+  test::randomise(inc, 3);
+  test::randomise(full, 3);
+  const auto wall = [](const Eigen::Vector3d& p) {
+    return Eigen::Vector3d(0.01 * p.y(), -0.02, 0.003 * p.z());
+  };
+  for (int s = 0; s < 4; ++s) {
+    inc.set_wall_velocities(wall);
+    full.set_wall_velocities(wall);
+    inc.step();  // links carry forces now
+    full.step();
+    Index changed = 0;
+    for (int k = 0; k < 60; ++k) {
+      const Index n = pick(rng);
+      const NodeType type = inc.node_type(n);
+      if (type == NodeType::FLUID) continue;
+      const NodeType other = type == NodeType::SOLID ? NodeType::INACTIVE : NodeType::SOLID;
+      inc.set_node_type(n, other);
+      full.set_node_type(n, other);
+      ++changed;
+    }
+    ASSERT_GT(changed, 0);
+    EXPECT_FALSE(inc.geometry_up_to_date());
+    const Index fluid = inc.fluid_node_count();
+    inc.update_geometry();
+    full.update_geometry(FluidLattice::GeometryUpdate::Full);
+    EXPECT_TRUE(inc.last_geometry_update_incremental());
+    EXPECT_EQ(inc.fluid_node_count(), fluid);
+    const auto& a = inc.boundary_links();
+    const auto& b = full.boundary_links();
+    ASSERT_EQ(a.size(), b.size());
+    for (std::size_t l = 0; l < a.size(); ++l) {
+      ASSERT_EQ(a[l].node, b[l].node);
+      ASSERT_EQ(a[l].direction, b[l].direction);
+      ASSERT_EQ(a[l].wall_node, b[l].wall_node);
+      ASSERT_EQ(a[l].midpoint, b[l].midpoint);
+      ASSERT_EQ(inc.link_origins()[l], static_cast<Index>(l));
+      ASSERT_EQ(full.link_origins()[l], static_cast<Index>(l));
+      ASSERT_EQ(a[l].wall_velocity, Eigen::Vector3d::Zero());
+      ASSERT_EQ(a[l].force, Eigen::Vector3d::Zero());
+    }
+    inc.set_wall_velocities(wall);
+    full.set_wall_velocities(wall);
+    inc.step();
+    full.step();
+    EXPECT_EQ(test::relative_difference(inc, full), 0.0) << "step " << s;
+  }
+  // A fluid change after them still updates the links around it (the flag was reset).
+  Index node = 0;
+  while (inc.node_type(node) != NodeType::FLUID) ++node;
+  inc.convert_to_solid(node);
+  full.convert_to_solid(node);
+  inc.update_geometry();
+  full.update_geometry(FluidLattice::GeometryUpdate::Full);
+  ASSERT_EQ(inc.boundary_links().size(), full.boundary_links().size());
+  for (std::size_t l = 0; l < inc.boundary_links().size(); ++l) {
+    ASSERT_EQ(inc.boundary_links()[l].node, full.boundary_links()[l].node);
+    ASSERT_EQ(inc.boundary_links()[l].direction, full.boundary_links()[l].direction);
+    ASSERT_EQ(inc.link_origins()[l], full.link_origins()[l]);
+  }
+}
+
 }  // namespace
 }  // namespace lbmlsm::fluid

@@ -100,7 +100,9 @@ class FluidLattice {
   /// Both give the same boundary_links() and the same kernel lists.
   enum class GeometryUpdate { Automatic, Full };
   /// Rebuilds boundary_links() and the kernel's node lists after node types changed. All link
-  /// wall velocities are reset to zero and forces to zero.
+  /// wall velocities are reset to zero and forces to zero. If no node became or stopped being
+  /// FLUID (only SOLID <-> INACTIVE), Automatic keeps the list and the kernel's lists as they
+  /// are (they are what a rebuild would make) and link_origins() is the identity.
   void update_geometry(GeometryUpdate mode = GeometryUpdate::Automatic);
   /// After update_geometry(): for each link of boundary_links(), the index of the link with the
   /// same (node, direction) in the list before that update, or −1 if the link is new. Lets a
@@ -159,7 +161,8 @@ class FluidLattice {
   virtual void on_geometry_changed() = 0;
   /// Called by an incremental update_geometry() instead of on_geometry_changed(), with the
   /// sorted, unique nodes whose type changed since the previous update. The default does the
-  /// full on_geometry_changed().
+  /// full on_geometry_changed(). Not called when no node became or stopped being FLUID: a
+  /// kernel's lists may depend on which nodes are FLUID, not on SOLID against INACTIVE.
   virtual void on_geometry_changed_incremental(const std::vector<Index>& changed_nodes);
 
   /// Called by restore_time() after time() changed; a kernel whose layout depends on the step
@@ -189,6 +192,7 @@ class FluidLattice {
   std::vector<Index> pending_changes_;  ///< nodes whose type changed since the last update
   bool pending_overflow_ = true;        ///< too many changes (or never built): full rebuild
   bool last_update_incremental_ = false;
+  bool fluid_set_changed_ = false;      ///< a node became or stopped being FLUID since the update
   std::vector<BoundaryLink> scratch_links_;  ///< the previous list during an update
   std::vector<Index> link_origins_;
   std::vector<Index> affected_;  ///< scratch: changed nodes and their neighbours

@@ -260,6 +260,8 @@ class ShellCoupling {
   std::int64_t update_lists_for_new_links();
   /// Drops the lists of removed links from blocks_ (no change to any list).
   void compact_lists();
+  /// Capacity for the appends until the next compaction of a list array with `live` entries.
+  static void reserve_for_appends(std::vector<I32>& v, std::int64_t live);
   /// Block ranges of the Eq. (16) threads, balanced by (link, block) evaluations.
   void partition_nodes() const;
   void link_pass(CouplingStepReport& report);
@@ -300,6 +302,7 @@ class ShellCoupling {
   // internal] = the caller's index; slot_[internal] = the node's slot in pos4_ / vel4_ /
   // force4_ (ascending with the internal index); slots_ = number of slots, a multiple of 8.
   std::vector<I32> order_, slot_;
+  std::vector<std::uint32_t> blocked_;  // per internal node: its x in pos4_, 3 B (slot / B) + slot mod B
   Index slots_ = 0;
   /// Computes order_, slot_, slots_ for path_ and sizes pos4_, vel4_, force4_.
   void arrange_nodes();
@@ -330,12 +333,14 @@ class ShellCoupling {
   std::vector<Index> freed_, layer_;
   std::vector<double> layer_density_;
   std::vector<Eigen::Vector3d> layer_velocity_;
+  std::vector<std::uint8_t> layer_found_;  // per layer node: some LSM node within D (Eq. 13)
 
   // Cell list of the LSM nodes at the build positions.
   double cell_size_ = 0.0;
   Eigen::Vector3d cell_origin_ = Eigen::Vector3d::Zero();
   std::array<int, 3> cell_dims_{1, 1, 1};
   std::vector<I32> cell_start_, cell_nodes_;
+  std::vector<double> cell_x_, cell_y_, cell_z_;  // build positions of cell_nodes_, same order
 
   // Link candidate lists: per current link, the aligned blocks of B internal LSM indices that
   // hold a node within D + skin/2 of its midpoint at the build, ascending, in blocks_.
@@ -343,6 +348,7 @@ class ShellCoupling {
   std::vector<I32> block_count_;            // per current link
   std::vector<I32> candidate_count_;        // per current link: candidates (statistics)
   std::vector<I32> blocks_;
+  std::vector<I32> blocks_spare_;  // blocks_ before the last compaction (its pages are kept)
   std::int64_t live_blocks_ = 0;
   std::vector<std::int64_t> old_block_offset_;
   std::vector<I32> old_block_count_, old_candidate_count_;
@@ -352,6 +358,7 @@ class ShellCoupling {
   std::vector<std::int64_t> group_offset_;  // per group, into group_blocks_
   std::vector<I32> group_count_;            // per group
   std::vector<I32> group_blocks_;
+  std::vector<I32> group_blocks_spare_;  // group_blocks_ before the last compaction
   // Per group, at group_offset_[g] in group_live_ (sized as group_blocks_): the blocks of its
   // union that held a node within D of one of its links in the last Eq. (13) pass, ascending,
   // group_live_count_[g] of them; Eq. (16) of the same step visits only these.
@@ -382,7 +389,6 @@ class ShellCoupling {
   // Scratch.
   std::vector<std::vector<I32>> thread_blocks_;
   std::vector<std::int64_t> which_, group_begin_;
-  std::vector<I32> query_;
 };
 
 }  // namespace lbmlsm::fluid

@@ -1,0 +1,416 @@
+// ShellCoupling's neighbour searches (paper Sec. II C, Eqs. 13 and 16): the cell list of the
+// interface LSM nodes at the build positions, point queries (Eq. 13 at created fluid nodes), and
+// the Verlet lists of the boundary links: full rebuilds, lists for new links, compaction.
+//
+// Compiled with -ffp-contract=off (fluid_solver/CMakeLists.txt), as shell_coupling.cpp: the
+// squared distances of the list filters are the expressions of the scalar code, bit for bit.
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "lbmlsm/common/check.hpp"
+#include "lbmlsm/fluid/shell_coupling.hpp"
+#include "mapping_vectors.hpp"
+
+namespace lbmlsm::fluid {
+
+namespace {
+
+using namespace mapping;
+
+// Largest |e_i / 2| of D3Q19: a link midpoint lies within this distance of its fluid node.
+constexpr double kHalfDiagonal = 0.70710678118654757;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+}  // namespace
+
+// ---- cell list and point queries -------------------------------------------------------------
+
+void ShellCoupling::build_cell_list() {
+  const auto n = static_cast<std::size_t>(n_);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(kInf), hi = Eigen::Vector3d::Constant(-kInf);
+  for (std::size_t j = 0; j < n; ++j) {
+    const Eigen::Vector3d b(bx_[j], by_[j], bz_[j]);
+    lo = lo.cwiseMin(b);
+    hi = hi.cwiseMax(b);
+  }
+  // Cell edge (D + skin) / 2: a query of radius D + skin/2 (+ √2/2) spans 4–6 cells per axis,
+  // and only the cells of each row (x) that meet the ball are read, as one run (below). With
+  // edge D + skin, 3–4 cells per axis, a query read ≈ 6× the nodes in its ball; now ≈ 2×.
+  // Larger cells if the LSM nodes are spread so far apart that the cells would outnumber them.
+  cell_size_ = 0.5 * (cutoff_ + skin_);
+  const double max_cells = 8.0 * static_cast<double>(n) + 64.0;
+  while (true) {
+    double cells = 1.0;
+    for (int a = 0; a < 3; ++a) cells *= std::floor((hi[a] - lo[a]) / cell_size_) + 1.0;
+    if (cells <= max_cells) break;
+    cell_size_ *= 1.5;
+  }
+  cell_origin_ = lo;
+  for (int a = 0; a < 3; ++a)
+    cell_dims_[static_cast<std::size_t>(a)] =
+        static_cast<int>(std::floor((hi[a] - lo[a]) / cell_size_)) + 1;
+  const std::size_t cells = static_cast<std::size_t>(cell_dims_[0]) *
+                            static_cast<std::size_t>(cell_dims_[1]) *
+                            static_cast<std::size_t>(cell_dims_[2]);
+  const auto cell_of = [&](std::size_t j) {
+    const double b[3] = {bx_[j], by_[j], bz_[j]};
+    std::size_t index = 0;
+    for (int a = 2; a >= 0; --a) {
+      const int d = cell_dims_[static_cast<std::size_t>(a)];
+      const int c = std::clamp(static_cast<int>((b[a] - cell_origin_[a]) / cell_size_), 0, d - 1);
+      index = index * static_cast<std::size_t>(d) + static_cast<std::size_t>(c);
+    }
+    return index;
+  };
+  cell_start_.assign(cells + 1, 0);
+  for (std::size_t j = 0; j < n; ++j) ++cell_start_[cell_of(j) + 1];
+  for (std::size_t c = 0; c < cells; ++c) cell_start_[c + 1] += cell_start_[c];
+  cell_nodes_.resize(n);
+  std::vector<I32> cursor(cell_start_.begin(), cell_start_.end() - 1);
+  for (std::size_t j = 0; j < n; ++j) {
+    cell_nodes_[static_cast<std::size_t>(cursor[cell_of(j)]++)] = static_cast<I32>(j);
+  }
+  // The build positions in cell order too: a run of cells is one contiguous vector loop.
+  cell_x_.resize(n), cell_y_.resize(n), cell_z_.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto j = static_cast<std::size_t>(cell_nodes_[k]);
+    cell_x_[k] = bx_[j], cell_y_[k] = by_[j], cell_z_[k] = bz_[j];
+  }
+}
+
+void ShellCoupling::query_candidates(double x, double y, double z, double radius,
+                                     std::vector<I32>& out) const {
+  // The nodes with d² ≤ radius² at the build positions, ascending. Cells are read only where
+  // they meet the ball grown by kCellMargin, which is far above the rounding of the cell bounds
+  // (coordinates ~100, ulp ~1e-14): every node that passes the test lies in a cell read, so the
+  // set is that of a test of every node, whatever the cell size.
+  constexpr double kCellMargin = 1e-6;
+  out.clear();
+  const double p[3] = {x, y, z};
+  const double reach = radius + kCellMargin, reach2 = reach * reach;
+  const double cs = cell_size_;
+  int lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) {
+    const int d = cell_dims_[static_cast<std::size_t>(a)];
+    const double l = std::floor((p[a] - reach - cell_origin_[a]) / cs);
+    const double h = std::floor((p[a] + reach - cell_origin_[a]) / cs);
+    if (h < 0.0 || l > d - 1) return;
+    lo[a] = l < 0.0 ? 0 : static_cast<int>(l);
+    hi[a] = h > d - 1 ? d - 1 : static_cast<int>(h);
+  }
+  // Distance from p[a] to the slab of cell c along axis a (0 inside it).
+  const auto gap = [&](int a, int c) {
+    const double c0 = cell_origin_[a] + cs * c, c1 = c0 + cs;
+    return p[a] < c0 ? c0 - p[a] : (p[a] > c1 ? p[a] - c1 : 0.0);
+  };
+  const double r2 = radius * radius;
+  const int d0 = cell_dims_[0], d1 = cell_dims_[1];
+  for (int cz = lo[2]; cz <= hi[2]; ++cz) {
+    const double gz = gap(2, cz), gz2 = gz * gz;
+    if (gz2 > reach2) continue;
+    for (int cy = lo[1]; cy <= hi[1]; ++cy) {
+      const double gy = gap(1, cy), gyz2 = gy * gy + gz2;
+      if (gyz2 > reach2) continue;
+      // The cells of this row that meet the ball: x within ± w of p, one contiguous run.
+      const double w = std::sqrt(reach2 - gyz2);
+      const double l = std::floor((x - w - cell_origin_[0]) / cs);
+      const double h = std::floor((x + w - cell_origin_[0]) / cs);
+      const int a = std::max(lo[0], l < 0.0 ? 0 : static_cast<int>(l));
+      const int b = std::min(hi[0], h > d0 - 1 ? d0 - 1 : static_cast<int>(h));
+      if (a > b) continue;
+      const std::size_t row =
+          static_cast<std::size_t>(d0) *
+          (static_cast<std::size_t>(cy) + static_cast<std::size_t>(d1) * static_cast<std::size_t>(cz));
+      const auto k0 = static_cast<std::size_t>(cell_start_[row + static_cast<std::size_t>(a)]);
+      const auto k1 = static_cast<std::size_t>(cell_start_[row + static_cast<std::size_t>(b) + 1]);
+      std::size_t w_out = out.size();
+      out.resize(w_out + (k1 - k0));
+      I32* o = out.data();
+      for (std::size_t k = k0; k < k1; ++k) {
+        const double dx = cell_x_[k] - x, dy = cell_y_[k] - y, dz = cell_z_[k] - z;
+        o[w_out] = cell_nodes_[k];  // kept only if within (no branch)
+        w_out += dx * dx + dy * dy + dz * dz <= r2 ? 1 : 0;
+      }
+      out.resize(w_out);
+    }
+  }
+  sort_candidates(out);
+}
+
+void ShellCoupling::sort_candidates(std::vector<I32>& v) {
+  // The candidates of one ball are distinct indices in a range a few times their number (the
+  // internal order is spatial): a bitmap of that range gives the ascending order in O(range/64 +
+  // count), where a comparison sort of ~800 indices took most of a list build.
+  if (v.size() < 32) {
+    std::sort(v.begin(), v.end());
+    return;
+  }
+  const auto [lo_it, hi_it] = std::minmax_element(v.begin(), v.end());
+  const I32 lo = *lo_it;
+  const auto range = static_cast<std::size_t>(*hi_it - lo) + 1;
+  if (range > 64 * v.size()) {
+    std::sort(v.begin(), v.end());
+    return;
+  }
+  thread_local std::vector<std::uint64_t> bits;
+  bits.assign((range + 63) / 64, 0);
+  for (const I32 j : v) {
+    const auto k = static_cast<std::size_t>(j - lo);
+    bits[k / 64] |= std::uint64_t{1} << (k % 64);
+  }
+  std::size_t w = 0;
+  for (std::size_t word = 0; word < bits.size(); ++word) {
+    for (std::uint64_t b = bits[word]; b != 0; b &= b - 1)
+      v[w++] = lo + static_cast<I32>(64 * word + static_cast<std::size_t>(__builtin_ctzll(b)));
+  }
+  LBMLSM_ASSERT(w == v.size());  // distinct indices
+}
+
+Eigen::Vector3d ShellCoupling::eq13_at(double x, double y, double z, bool* found) const {
+  // Candidates from the build positions within D + skin/2: every node within D now is among
+  // them while no node moved more than skin/2 since the build (prepare_step() guarantees it).
+  thread_local std::vector<I32> candidates;
+  query_candidates(x, y, z, cutoff_ + 0.5 * skin_, candidates);
+  double s = 0.0, vx = 0.0, vy = 0.0, vz = 0.0;
+  const std::size_t lanes = lanes_;
+  for (const I32 jj : candidates) {
+    const std::size_t q = blocked_[static_cast<std::size_t>(jj)];  // as load() stores it
+    const double dx = pos4_[q] - x, dy = pos4_[q + lanes] - y, dz = pos4_[q + 2 * lanes] - z;
+    const double d2 = dx * dx + dy * dy + dz * dz;
+    if (d2 <= cutoff2_) {
+      const double w = 1.0 / d2;  // Eq. (13)
+      s += w;
+      vx += w * vel4_[q];
+      vy += w * vel4_[q + lanes];
+      vz += w * vel4_[q + 2 * lanes];
+    }
+  }
+  if (found != nullptr) *found = s > 0.0;
+  if (!(s > 0.0)) return Eigen::Vector3d::Zero();
+  return Eigen::Vector3d(vx / s, vy / s, vz / s);
+}
+
+Eigen::Vector3d ShellCoupling::wall_velocity_at(const Eigen::Vector3d& point, bool* found) const {
+  LBMLSM_CHECK(initialized_, "ShellCoupling::wall_velocity_at(): call initialize() first");
+  return eq13_at(point.x(), point.y(), point.z(), found);
+}
+
+
+// ---- Verlet lists ------------------------------------------------------------------------------
+
+void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
+  // Lists for the links `which` (ascending), appended to blocks_. Consecutive links of one fluid
+  // node form a group: one cell-list query per group (radius + √2/2 around the node), then a
+  // filter per link. Groups are split into contiguous blocks, one per thread, and the threads'
+  // blocks appended in order: blocks_ is the same for any thread count.
+  const std::vector<BoundaryLink>& links = lattice_.boundary_links();
+  group_begin_.clear();
+  for (std::size_t k = 0; k < which.size(); ++k) {
+    if (k == 0 || links[static_cast<std::size_t>(which[k])].node !=
+                      links[static_cast<std::size_t>(which[k - 1])].node)
+      group_begin_.push_back(static_cast<std::int64_t>(k));
+  }
+  group_begin_.push_back(static_cast<std::int64_t>(which.size()));
+  const auto groups = static_cast<std::int64_t>(group_begin_.size()) - 1;
+  const double radius = cutoff_ + 0.5 * skin_;
+  const double r2 = radius * radius;
+  const int threads = groups > 64 ? std::max(1, omp_get_max_threads()) : 1;
+  if (static_cast<int>(thread_blocks_.size()) < threads)
+    thread_blocks_.resize(static_cast<std::size_t>(threads));
+  const std::size_t start = blocks_.size();
+#pragma omp parallel num_threads(threads)
+  {
+    const int t = omp_get_thread_num(), nt = omp_get_num_threads();
+    const std::int64_t g0 = groups * t / nt, g1 = groups * (t + 1) / nt;
+    std::vector<I32>& blocks = thread_blocks_[static_cast<std::size_t>(t)];
+    blocks.clear();
+    std::vector<I32> candidates, group_block;
+    AlignedDoubles group_pos;  // 24 per block: x, y, z of its 8 lanes
+    // lanes_ is 4 or 8: slot / lanes as a shift (a 64-bit division was a tenth of the filter).
+    const int lane_bits = lanes_ == 8 ? 3 : 2;
+    const std::size_t lane_mask = lanes_ - 1;
+    LBMLSM_ASSERT(lanes_ == (std::size_t{1} << lane_bits));
+    const V8 r2v = splat8(r2);
+    for (std::int64_t g = g0; g < g1; ++g) {
+      const std::int64_t k0 = group_begin_[static_cast<std::size_t>(g)];
+      const std::int64_t k1 = group_begin_[static_cast<std::size_t>(g + 1)];
+      const Eigen::Vector3d r =
+          grid_.position(links[static_cast<std::size_t>(which[static_cast<std::size_t>(k0)])].node);
+      query_candidates(r.x(), r.y(), r.z(), radius + kHalfDiagonal, candidates);
+      // The group's candidates gathered once into their blocks (build positions; a lane that
+      // holds no candidate stays at +inf, beyond any radius): the blocks ascend with the
+      // candidates, since slots ascend with the internal index.
+      group_block.clear();
+      group_pos.clear();
+      for (const I32 jj : candidates) {
+        const auto j = static_cast<std::size_t>(jj);
+        const auto slot = static_cast<std::size_t>(slot_[j]);
+        const auto block = static_cast<I32>(slot >> lane_bits);
+        if (group_block.empty() || group_block.back() != block) {
+          group_block.push_back(block);
+          group_pos.resize(group_pos.size() + 24, kInf);
+        }
+        double* p = group_pos.data() + group_pos.size() - 24 + (slot & lane_mask);
+        p[0] = bx_[j], p[8] = by_[j], p[16] = bz_[j];
+      }
+      const std::size_t m = group_block.size();
+      for (std::int64_t k = k0; k < k1; ++k) {
+        const auto u = static_cast<std::size_t>(which[static_cast<std::size_t>(k)]);
+        const Eigen::Vector3d& mid = links[u].midpoint;
+        const V8 mx = splat8(mid.x()), my = splat8(mid.y()), mz = splat8(mid.z());
+        // The blocks that hold a candidate within radius of the midpoint, ascending, and the
+        // number of such candidates: d² is the expression of query_candidates() in each lane
+        // (no FMA: -ffp-contract=off), so the list is the one a filter per candidate makes.
+        // The other nodes of a listed block are more than D + skin/2 from the midpoint at the
+        // build, hence more than D now: they contribute +0, like the candidates beyond D.
+        const std::size_t base = blocks.size();
+        blocks.resize(base + m);
+        I32* out = blocks.data() + base;
+        I32 count = 0, kept = 0;
+        for (std::size_t c = 0; c < m; ++c) {
+          const double* p = group_pos.data() + 24 * c;
+          const V8 dx = load8(p) - mx, dy = load8(p + 8) - my, dz = load8(p + 16) - mz;
+          const unsigned in = within8(dx * dx + dy * dy + dz * dz, r2v);
+          out[count] = group_block[c];  // kept only if a lane is within (no branch)
+          count += in != 0 ? 1 : 0;
+          kept += __builtin_popcount(in);
+        }
+        blocks.resize(base + static_cast<std::size_t>(count));
+        block_offset_[u] = static_cast<std::int64_t>(base);
+        block_count_[u] = count;
+        candidate_count_[u] = kept;
+      }
+    }
+#pragma omp barrier
+#pragma omp single
+    {
+      std::size_t total = start;
+      for (int k = 0; k < nt; ++k) total += thread_blocks_[static_cast<std::size_t>(k)].size();
+      blocks_.resize(total);
+    }
+    std::size_t base = start;
+    for (int k = 0; k < t; ++k) base += thread_blocks_[static_cast<std::size_t>(k)].size();
+    std::copy(blocks.begin(), blocks.end(), blocks_.begin() + static_cast<std::ptrdiff_t>(base));
+    const std::int64_t k0 = group_begin_[static_cast<std::size_t>(g0)];
+    const std::int64_t k1 = group_begin_[static_cast<std::size_t>(g1)];
+    for (std::int64_t k = k0; k < k1; ++k)
+      block_offset_[static_cast<std::size_t>(which[static_cast<std::size_t>(k)])] +=
+          static_cast<std::int64_t>(base);
+  }
+}
+
+void ShellCoupling::rebuild_lists() {
+  // Build positions and the cell list are current (the caller copied them).
+  const auto L = static_cast<std::int64_t>(lattice_.boundary_links().size());
+  block_offset_.resize(static_cast<std::size_t>(L));
+  block_count_.resize(static_cast<std::size_t>(L));
+  candidate_count_.resize(static_cast<std::size_t>(L));
+  which_.resize(static_cast<std::size_t>(L));
+  std::iota(which_.begin(), which_.end(), std::int64_t{0});
+  blocks_.clear();
+  append_lists(which_);
+  live_blocks_ = static_cast<std::int64_t>(blocks_.size());
+  reserve_for_appends(blocks_, live_blocks_);
+  if (path_ == MappingPath::PerNode) build_groups(true);
+  partition_nodes();
+  ++list_rebuilds_;
+}
+
+std::int64_t ShellCoupling::update_lists_for_new_links() {
+  const std::vector<Index>& origins = lattice_.link_origins();
+  std::swap(old_block_offset_, block_offset_);
+  std::swap(old_block_count_, block_count_);
+  std::swap(old_candidate_count_, candidate_count_);
+  const auto L = static_cast<std::int64_t>(origins.size());
+  block_offset_.resize(static_cast<std::size_t>(L));
+  block_count_.resize(static_cast<std::size_t>(L));
+  candidate_count_.resize(static_cast<std::size_t>(L));
+  which_.clear();
+  for (std::int64_t b = 0; b < L; ++b) {
+    const auto u = static_cast<std::size_t>(b);
+    const Index origin = origins[u];
+    if (origin >= 0) {  // same (node, direction), same midpoint: the list stays valid
+      const auto o = static_cast<std::size_t>(origin);
+      block_offset_[u] = old_block_offset_[o];
+      block_count_[u] = old_block_count_[o];
+      candidate_count_[u] = old_candidate_count_[o];
+    } else {
+      which_.push_back(b);
+    }
+  }
+  append_lists(which_);
+  live_blocks_ = std::accumulate(block_count_.begin(), block_count_.end(), std::int64_t{0});
+  // Lists of removed links are garbage in blocks_: compact when they are the majority.
+  if (static_cast<std::int64_t>(blocks_.size()) > 2 * live_blocks_ + 4096) compact_lists();
+  const auto added = static_cast<std::int64_t>(which_.size());
+  if (path_ == MappingPath::PerNode) build_groups(false);  // uses which_ as scratch
+  return added;
+}
+
+void ShellCoupling::reserve_for_appends(std::vector<I32>& v, std::int64_t live) {
+  // Appends grow a list array up to 2 live + 4096 entries plus one update's lists before it is
+  // compacted; room for that up front, so that it is never reallocated in between. A
+  // reallocation copied the whole array into fresh pages (e.g. 18 M entries, 72 MB, at one
+  // step of the breathing period), the spikes of the list maintenance.
+  // 4 live when below 2.5 live: the live size drifts over a period (links come and go), and
+  // each growth copies the array into fresh pages (a page fault costs ≈ 10 µs on this VM).
+  const auto need = static_cast<std::size_t>(2 * live + live / 2 + 4096);
+  if (v.capacity() < need) v.reserve(static_cast<std::size_t>(4 * live + 4096));
+}
+
+void ShellCoupling::compact_lists() {
+  std::vector<I32>& next = blocks_spare_;  // the array of the last compaction: no new pages
+  next.clear();
+  reserve_for_appends(next, live_blocks_);
+  for (std::size_t b = 0; b < block_offset_.size(); ++b) {
+    const std::int64_t o = block_offset_[b];
+    block_offset_[b] = static_cast<std::int64_t>(next.size());
+    next.insert(next.end(), blocks_.begin() + o, blocks_.begin() + o + block_count_[b]);
+  }
+  blocks_.swap(next);
+}
+
+void ShellCoupling::partition_nodes() const {
+  // Contiguous ranges of blocks (so that no vector block straddles two threads) with equal
+  // numbers of (link, block) evaluations.
+  const int threads = std::max(1, omp_get_max_threads());
+  const auto nblocks = static_cast<std::size_t>(slots_) / lanes_;
+  std::vector<std::int64_t> count(nblocks, 0);
+  if (path_ == MappingPath::PerNode) {  // a group's block costs one evaluation per link
+    for (std::size_t g = 0; g < group_count_.size(); ++g) {
+      const I32* list = group_blocks_.data() + group_offset_[g];
+      const std::int64_t links = group_first_[g + 1] - group_first_[g];
+      for (I32 k = 0; k < group_count_[g]; ++k) count[static_cast<std::size_t>(list[k])] += links;
+    }
+  } else {
+    for (std::size_t b = 0; b < block_offset_.size(); ++b) {
+      const I32* list = blocks_.data() + block_offset_[b];
+      for (I32 k = 0; k < block_count_[b]; ++k) ++count[static_cast<std::size_t>(list[k])];
+    }
+  }
+  const std::int64_t total = std::accumulate(count.begin(), count.end(), std::int64_t{0});
+  node_split_.assign(static_cast<std::size_t>(threads) + 1, static_cast<std::int64_t>(nblocks));
+  node_split_[0] = 0;
+  std::int64_t done = 0;
+  int t = 1;
+  for (std::size_t k = 0; k < nblocks && t < threads; ++k) {
+    while (t < threads && done >= total * t / threads)
+      node_split_[static_cast<std::size_t>(t++)] = static_cast<std::int64_t>(k);
+    done += count[k];
+  }
+}
+
+std::int64_t ShellCoupling::candidate_pairs() const {
+  return std::accumulate(candidate_count_.begin(), candidate_count_.end(), std::int64_t{0});
+}
+
+std::int64_t ShellCoupling::candidate_blocks() const {
+  return live_blocks_;
+}
+
+
+}  // namespace lbmlsm::fluid
