@@ -14,7 +14,10 @@
 //  - bond arithmetic: the bond formula of Eq. (9) (3 differences, |d|², sqrt, division, 6
 //    multiply-adds into both ends) on L1-resident runs of 64 bonds, i.e. without memory or
 //    run-boundary cost: bond_count() evaluations at that rate are the arithmetic floor.
+#include <fcntl.h>
 #include <omp.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -52,12 +55,15 @@ struct Options {
   int substeps = 0;  // 0: chosen by check_stability
   int membrane = 0;  // 1: shell.surface_correction = MEMBRANE (surface_correction.hpp)
   int stability_check = 0;  // 1: check_stability's Lanczos estimate (minutes on a busy machine)
+  int coupled = 0;  // 1: only the solid's part of a coupled step (coupled_step())
+  double young = 67.5;
 };
 
 void usage(const char* argv0) {
   std::printf(
       "usage: %s [--threads N] [--radius R] [--thickness H] [--steps N] [--repetitions N]\n"
-      "          [--substeps N] [--membrane 0|1] [--stability-check 0|1]\n"
+      "          [--substeps N] [--membrane 0|1] [--stability-check 0|1] [--coupled 0|1]\n"
+      "          [--young E]\n"
       "Times the lattice spring solver (velocity Verlet, paper Eq. 11) on a spherical shell\n"
       "with E = 67.5, rho_s = 11.25 (paper Sec. III A).\n"
       "  --threads N      OpenMP threads (default: OpenMP default)\n"
@@ -71,7 +77,13 @@ void usage(const char* argv0) {
       "                   1: choose/check the substeps as solid_solver does (check_stability:\n"
       "                   Lanczos estimate of omega_max, ~1-2 min at R = 50 on a loaded\n"
       "                   machine); 0 (default): from the rigorous bound min(Gershgorin,\n"
-      "                   12k/M), which is what decides for the paper's shell anyway\n",
+      "                   12k/M), which is what decides for the paper's shell anyway\n"
+      "  --coupled 0|1    1: only the solid's part of a coupled step, as solid_solver does it\n"
+      "                   (forces in from a shared file mapping, advance() with the energy and\n"
+      "                   the interface r, v into a shared mapping, observables), with the\n"
+      "                   caches flushed between steps as the fluid's step does; CPU time per\n"
+      "                   part (use --young 1.5625: the filled scene's shell, 1 substep)\n"
+      "  --young E        Young's modulus (default 67.5, the in-vacuo scene)\n",
       argv0);
 }
 
@@ -92,12 +104,15 @@ Options parse(int argc, char** argv) {
     const bool integral = std::abs(v) < 1e9 && v == std::floor(v);
     const bool known = arg == "--radius" || arg == "--thickness" || arg == "--threads" ||
                        arg == "--steps" || arg == "--repetitions" || arg == "--substeps" ||
-                       arg == "--membrane" || arg == "--stability-check";
+                       arg == "--membrane" || arg == "--stability-check" ||
+                       arg == "--coupled" || arg == "--young";
     LBMLSM_CHECK(known, "unknown option " << arg << " (see --help)");
     if (arg == "--radius") {
       o.radius = v;
     } else if (arg == "--thickness") {
       o.thickness = v;
+    } else if (arg == "--young") {
+      o.young = v;
     } else {
       LBMLSM_CHECK(integral, "option " << arg << ": '" << value << "' is not an integer");
       if (arg == "--threads") {
@@ -109,6 +124,9 @@ Options parse(int argc, char** argv) {
       } else if (arg == "--stability-check") {
         LBMLSM_CHECK(v == 0 || v == 1, "--stability-check " << v << " must be 0 or 1");
         o.stability_check = static_cast<int>(v);
+      } else if (arg == "--coupled") {
+        LBMLSM_CHECK(v == 0 || v == 1, "--coupled " << v << " must be 0 or 1");
+        o.coupled = static_cast<int>(v);
       } else if (arg == "--membrane") {
         LBMLSM_CHECK(v == 0 || v == 1, "--membrane " << v << " must be 0 or 1");
         o.membrane = static_cast<int>(v);
@@ -351,11 +369,135 @@ lbmlsm::solid::StabilityReport bound_stability(const lbmlsm::solid::SpringNetwor
   return r;
 }
 
+
+// --coupled 1: the solid's part of one coupled step as solid_solver's loop does it
+// (solid_process.cpp), with the filled scene's interface (the nodes within R - h/2 + 5 + 2):
+// the fluid forces read from a MAP_SHARED file mapping in a /tmp directory (as the run's
+// shared-memory segments, shared_segment.cpp) after the participant's finite check, the
+// forces in (SolidGuards::load_forces), advance() with the elastic energy and the interface
+// r, v written into the next bank of a second shared mapping, the guards' every-100-steps check
+// and the observables. Between steps both threads stream over 128 MB, so each step starts
+// with the caches as cold as after the fluid's step. CPU time of the process per part.
+struct MappedFile {
+  explicit MappedFile(std::size_t bytes) : size(bytes) {
+    char dir_template[] = "/tmp/bench_solid-XXXXXX";
+    const char* dir = mkdtemp(dir_template);
+    LBMLSM_CHECK(dir != nullptr, "mkdtemp failed");
+    const std::string path = std::string(dir) + "/segment.shm";
+    const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_EXCL, 0600);
+    LBMLSM_CHECK(fd >= 0 && ::posix_fallocate(fd, 0, static_cast<off_t>(bytes)) == 0,
+                 "cannot create " << path);
+    void* p = ::mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+    ::close(fd);
+    ::unlink(path.c_str());
+    ::rmdir(dir);
+    LBMLSM_CHECK(p != MAP_FAILED, "cannot map " << path);
+    data = static_cast<double*>(p);
+  }
+  ~MappedFile() { ::munmap(data, size); }
+  std::size_t size;
+  double* data = nullptr;
+};
+
+int coupled_step(lbmlsm::solid::LatticeSpringSolver& solver, const Options& o,
+                 const Eigen::Vector3d& center) {
+  using namespace lbmlsm::solid;
+  const NodeArrays& X = solver.network().reference_positions();
+  const double reach = o.radius - 0.5 * o.thickness + 5.0 + 2.0;
+  std::vector<std::int64_t> ids;
+  for (std::size_t i = 0; i < X.size(); ++i) {
+    const Eigen::Vector3d d = Eigen::Vector3d(X.x[i], X.y[i], X.z[i]) - center;
+    if (d.norm() <= reach) ids.push_back(static_cast<std::int64_t>(i));
+  }
+  const std::size_t m = ids.size();
+  solver.set_gathered_nodes(ids);
+  MappedFile forces_file(((3 * m * 8) / 4096 + 1) * 4096);
+  MappedFile frames_file(((12 * m * 8) / 4096 + 1) * 4096);  // 2 banks of r and v
+  double* forces = forces_file.data;
+  for (std::size_t k = 0; k < 3 * m; ++k) forces[k] = 1e-5 * std::sin(0.001 * static_cast<double>(k));
+  SolidGuards guards(solver, ids);
+  guards.reset(0);
+  std::vector<double> flush(16u << 20);  // 128 MB
+  double sink = 0.0;
+  enum { kFinite, kForces, kLsm, kGuards, kObservables, kParts };
+  const char* names[kParts] = {"finite check", "forces in", "LSM step", "guards", "observables"};
+  std::vector<std::array<double, kParts>> reps;
+  std::int64_t step = 0;
+  for (int rep = 0; rep <= o.repetitions; ++rep) {  // rep 0: warm-up
+    std::array<double, kParts> cpu{};
+    for (int s = 0; s < o.steps; ++s) {
+      ++step;
+      const long long nf = static_cast<long long>(flush.size());
+#pragma omp parallel for schedule(static)
+      for (long long i = 0; i < nf; ++i) flush[i] = flush[i] * 0.5 + 1.0;
+      double c = cpu_seconds();
+      const auto lap = [&](int part) {
+        const double now = cpu_seconds();
+        cpu[part] += now - c;
+        c = now;
+      };
+      bool finite = true;
+      for (std::size_t k = 0; k < 3 * m; ++k) finite = finite && std::isfinite(forces[k]);
+      LBMLSM_CHECK(finite, "non-finite force");
+      lap(kFinite);
+      guards.load_forces(step, forces, solver.external_forces());
+      lap(kForces);
+      static std::vector<double> priv(12 * m);
+      double* bank = (getenv("SOLIDIO_PRIVATE") ? priv.data() : frames_file.data) + (step % 2) * 6 * m;
+      if (getenv("SOLIDIO_NOGATHER")) bank = nullptr;
+      solver.advance(!getenv("SOLIDIO_NOENERGY"), bank, bank ? bank + 3 * m : nullptr);
+      lap(kLsm);
+      guards.after_step(step, false);
+      lap(kGuards);
+      const SolidObservables obs = solver.observables(center);
+      sink += obs.elastic_energy + obs.kinetic_energy + obs.mean_radial_displacement;
+      lap(kObservables);
+    }
+    if (rep > 0) reps.push_back(cpu);
+  }
+  std::printf("coupled solid step (%zu nodes, %zu interface nodes, %d substeps, %d threads, %d "
+              "steps x %d repetitions, caches flushed between steps), ms CPU per step, median "
+              "(min) of the repetitions:\n",
+              solver.network().node_count(), m, solver.substeps(), omp_get_max_threads(), o.steps,
+              o.repetitions);
+  double total_median = 0.0;
+  for (int p = 0; p <= kParts; ++p) {
+    std::vector<double> v;
+    for (const auto& r : reps) {
+      double t = 0.0;
+      for (int q = 0; q < kParts; ++q) t += (p == kParts || p == q) ? r[q] : 0.0;
+      v.push_back(1e3 * t / o.steps);
+    }
+    std::sort(v.begin(), v.end());
+    if (p == kParts) total_median = v[v.size() / 2];
+    std::printf("  %-14s %7.3f (%7.3f)\n", p == kParts ? "total" : names[p], v[v.size() / 2],
+                v.front());
+  }
+  // The bits of the final state, the last reply and the observables (FNV-1a), to compare builds.
+  std::uint64_t hash = 14695981039346656037ull;
+  const auto add = [&](const double* p, std::size_t count) {
+    const auto* bytes = reinterpret_cast<const unsigned char*>(p);
+    for (std::size_t b = 0; b < count * sizeof(double); ++b) hash = (hash ^ bytes[b]) * 1099511628211ull;
+  };
+  for (const NodeArrays* a : {&solver.positions(), &solver.velocities(), &solver.spring_forces(),
+                              &solver.accelerations()})
+    add(a->x.data(), a->size()), add(a->y.data(), a->size()), add(a->z.data(), a->size());
+  add(frames_file.data + (step % 2) * 6 * m, 6 * m);
+  const SolidObservables obs = solver.observables(center);
+  const double values[] = {obs.elastic_energy, obs.kinetic_energy, obs.mean_radial_displacement,
+                           obs.center_of_mass.x(), obs.mean_velocity.y(), sink};
+  add(values, 6);
+  std::printf("coupled solid step: %.3f ms CPU per step (median); elastic energy %.17g; state "
+              "hash %016llx\n",
+              total_median, obs.elastic_energy, static_cast<unsigned long long>(hash));
+  return 0;
+}
+
 int run(const Options& o) {
   using namespace lbmlsm::solid;
   if (o.threads > 0) omp_set_num_threads(o.threads);
   const int threads = omp_get_max_threads();
-  const double E = 67.5, rho = 11.25;
+  const double E = o.young, rho = 11.25;
   const Eigen::Vector3d center(0.0, 0.0, 0.0);
 
   Clock::time_point t0 = Clock::now();
@@ -379,6 +521,7 @@ int run(const Options& o) {
 
   LatticeSpringSolver solver(std::move(network), stability.substeps, 1.0);
   solver.apply_radial_strain(center, 0.01);  // the paper's breathing-mode start
+  if (o.coupled == 1) return coupled_step(solver, o, center);
 
   std::vector<double> times;
   double min_cpu = 1e300;

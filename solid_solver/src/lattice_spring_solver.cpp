@@ -41,7 +41,6 @@ LatticeSpringSolver::LatticeSpringSolver(SpringNetwork network, int substeps,
   const std::size_t n = network_.node_count();
   positions_ = network_.reference_positions();
   velocities_.resize(n);
-  accelerations_.resize(n);
   external_forces_.resize(n);
   spring_forces_.resize(n);
   network_.compute_spring_forces(positions_, spring_forces_);  // zero at the reference state
@@ -54,8 +53,14 @@ void LatticeSpringSolver::check_external_forces() const {
                    << external_forces_.size() << " nodes, network has " << network_.node_count());
 }
 
-void LatticeSpringSolver::refresh_accelerations() {
+const NodeArrays& LatticeSpringSolver::accelerations() const {
+  if (!accelerations_valid_) refresh_accelerations();
+  return accelerations_;
+}
+
+void LatticeSpringSolver::refresh_accelerations() const {
   check_external_forces();
+  accelerations_.resize(network_.node_count());  // no-op (no allocation) once sized
   const double inv_m = 1.0 / network_.node_mass();
   const Index n = static_cast<Index>(network_.node_count());
   const bool parallel = static_cast<std::size_t>(n) >= SpringNetwork::kMinParallelNodes;
@@ -68,6 +73,7 @@ void LatticeSpringSolver::refresh_accelerations() {
     accelerations_.y[i] = (spring_forces_.y[i] + external_forces_.y[i]) * inv_m;
     accelerations_.z[i] = (spring_forces_.z[i] + external_forces_.z[i]) * inv_m;
   }
+  accelerations_valid_ = true;
 }
 
 void LatticeSpringSolver::set_state(const NodeArrays& positions, const NodeArrays& velocities) {
@@ -276,8 +282,13 @@ void LatticeSpringSolver::advance(bool elastic_energy, double* gathered_position
     outputs.gather_velocities = gathered_velocities;
   }
   node_energy_valid_ = false;  // the positions move; valid again below if computed with them
+  // The plane sweep does not store a(t) (accelerations() computes it when asked): 3 doubles
+  // per node less to write per coupling step; the unfused path keeps it in its loops.
+  const bool sweep = network_.plane_sweep();
+  NodeArrays* keep_accelerations = sweep ? nullptr : &accelerations_;
+  accelerations_valid_ = !sweep;
   if (!wall_) {
-    network_.velocity_verlet(positions_, velocities_, accelerations_, spring_forces_,
+    network_.velocity_verlet(positions_, velocities_, keep_accelerations, spring_forces_,
                              external_forces_, time_step_, substeps_, nullptr, &outputs);
     lsm_steps_ += substeps_;
     ++coupling_steps_;
@@ -289,13 +300,13 @@ void LatticeSpringSolver::advance(bool elastic_energy, double* gathered_position
     substeps_ = adaptive_wall_substeps();
     time_step_ = coupling_time_step_ / substeps_;
   }
-  WallSweep sweep;
-  sweep.wall = &*wall_;
-  sweep.force_x = wall_force_x_.data();
-  sweep.plane_near = plane_near_.data();
-  sweep.plane_min_x = plane_min_x_.data();
-  network_.velocity_verlet(positions_, velocities_, accelerations_, spring_forces_,
-                             external_forces_, time_step_, substeps_, &sweep, &outputs);
+  WallSweep wall_sweep;
+  wall_sweep.wall = &*wall_;
+  wall_sweep.force_x = wall_force_x_.data();
+  wall_sweep.plane_near = plane_near_.data();
+  wall_sweep.plane_min_x = plane_min_x_.data();
+  network_.velocity_verlet(positions_, velocities_, keep_accelerations, spring_forces_,
+                             external_forces_, time_step_, substeps_, &wall_sweep, &outputs);
   lsm_steps_ += substeps_;
   ++coupling_steps_;
   check_wall_guard();

@@ -37,7 +37,8 @@ namespace {
 // both ends see the same bits.
 //
 // With kEnergy the run also keeps, per bond, the two factors of its Eq. (8) energy
-// ½k_ij(|r_ij| − |r_ij⁰|)²: ea[l] = ½k_ij (|d| − r0) and eb[l] = |d| − r0, from the |d| of the
+// ½k_ij(|r_ij| − |r_ij⁰|)²: ea[l] = ½k_ij (|d| − r0) (kScaled only: with one k the node pass
+// recomputes it from eb as (½k) eb, the same expression) and eb[l] = |d| − r0, from the |d| of the
 // force (|d|² + tiny = |d|² exactly for a real bond); the node's energy is then
 // Σ_slots ea·eb in slot order (SpringNetwork::velocity_verlet, node_energy), the bits of
 // elastic_energy()'s per-node sum.
@@ -61,7 +62,7 @@ template <bool kAddI, bool kScaled, bool kEnergy = false>
     const double c = kb * (1.0 - r0 / length);
     if constexpr (kEnergy) {
       const double stretch = length - r0;
-      ea[l] = 0.5 * kb * stretch;
+      if constexpr (kScaled) ea[l] = 0.5 * kb * stretch;
       eb[l] = stretch;
     }
     if constexpr (kAddI) {
@@ -101,7 +102,7 @@ template <bool kScaled, bool kEnergy = false>
     const double c = kb * (1.0 - r0 / length);
     if constexpr (kEnergy) {
       const double stretch = length - r0;
-      ea[l] = 0.5 * kb * stretch;
+      if constexpr (kScaled) ea[l] = 0.5 * kb * stretch;
       eb[l] = stretch;
     }
     tx[l] = c * dx;
@@ -124,18 +125,25 @@ template <bool kScaled, bool kEnergy = false>
 // count, so even the compiler's vector/remainder split of each run is thread-count independent;
 // the stride is padded so the three components do not alias in the L1 cache.
 // With `energy`, also 18 rows of the same stride for the bond energy factors of one plane
-// (ea of even slot 2m in row m, eb in row 9 + m; run_disjoint).
+// (eb of even slot 2m in row m, ea in row 9 + m if the springs are scaled; run_disjoint).
+// The storage is the calling thread's and kept between calls (thread_local: OpenMP's threads
+// persist), so a sweep does not allocate and zero-fill ≈ 1 MB per thread on every advance():
+// at paper scale with one substep per coupling step that fill and its page faults were
+// ≈ 0.3 ms CPU per step. Nothing reads a buffer entry before the sweep writes it (the carry
+// and next planes are cleared per plane; an energy row entry of an absent bond is read but
+// discarded by its mask), so what earlier calls left there does not enter any result.
 struct PlaneBuffers {
   explicit PlaneBuffers(std::size_t max_plane_nodes, bool energy = false) {
+    thread_local std::vector<double> storage;
     stride = (max_plane_nodes + 7) / 8 * 8 + 8;
     if ((stride * sizeof(double)) % 4096 == 0) stride += 8;
-    storage.resize((energy ? 24 : 6) * stride + 8);
+    const std::size_t needed = (energy ? 24 : 6) * stride + 8;
+    if (storage.size() < needed) storage.resize(needed);
     const auto address = reinterpret_cast<std::uintptr_t>(storage.data());
     first = storage.data() + ((64 - address % 64) % 64) / sizeof(double);
     second = first + 3 * stride;
     if (energy) energy_factors = second + 3 * stride;
   }
-  std::vector<double> storage;
   std::size_t stride = 0;
   double* first = nullptr;
   double* second = nullptr;
@@ -192,15 +200,19 @@ void SpringNetwork::carry_into(const NodeArrays& positions, std::size_t q, doubl
   }
 }
 
-template <bool kScaled, bool kEnergy, class Finish>
+template <bool kScaled, bool kEnergy, class Prepare, class Finish>
 void SpringNetwork::sweep_planes(const NodeArrays& positions, std::size_t q_begin,
                                  std::size_t q_end, double* carry, double* next, std::size_t stride,
-                                 Finish&& finish, double* energy_factors,
+                                 Prepare&& prepare, Finish&& finish, double* energy_factors,
                                  double* node_energy) const {
   const double* px = positions.x.data();
   const double* py = positions.y.data();
   const double* pz = positions.z.data();
   const double k = spring_constant_;
+  // ½k of every bond without scales: ea = (½k)(|d| − r0), as run_disjoint would store it.
+  // Keeping only eb halves the plane's energy rows (9 × 8 B per node instead of 18 × 8 B), so
+  // they stay in the L2 cache with the force buffers.
+  const double half_k = 0.5 * k;
   const double* kh = half_constants_.data();  // used only if kScaled
   const auto half = [kh](std::int32_t node) { return kScaled ? kh + node : nullptr; };
   const std::size_t planes = plane_begin_.size() - 1;
@@ -215,6 +227,7 @@ void SpringNetwork::sweep_planes(const NodeArrays& positions, std::size_t q_begi
     // Node i of plane q: its force starts as the carry (the − ends of the springs from plane
     // q − 1, in run order), then the in-plane runs (+ and − ends, run order), then the + ends of
     // its springs into plane q + 1, whose − ends start that plane's carry in `next`.
+    prepare(q);  // e.g. the first drift of plane q + 1, whose positions this plane's runs read
     base = plane_begin_[q];
     double* f = carry;
     const std::size_t next_base = q + 1 < planes ? plane_begin_[q + 1] : node_count_;
@@ -227,8 +240,8 @@ void SpringNetwork::sweep_planes(const NodeArrays& positions, std::size_t q_begi
       double* fi = f + (static_cast<std::size_t>(b.i) - base);
       double* fj = f + (static_cast<std::size_t>(b.j) - base);
       const bool disjoint = b.j >= b.i + b.length || b.i >= b.j + b.length;
-      double* ea = energy_row(b);
-      double* eb = ea + 9 * stride;
+      double* eb = energy_row(b);
+      double* ea = kScaled && kEnergy ? eb + 9 * stride : nullptr;
       if (disjoint) {
         run_disjoint<true, kScaled, kEnergy>(b.length, k, half(b.i), half(b.j),
                                              kRestLength[b.slot], px + b.i, py + b.i, pz + b.i,
@@ -246,11 +259,12 @@ void SpringNetwork::sweep_planes(const NodeArrays& positions, std::size_t q_begi
       const BondRun& b = runs_[r];
       double* fi = f + (static_cast<std::size_t>(b.i) - base);
       double* fj = next + (static_cast<std::size_t>(b.j) - next_base);
-      double* ea = energy_row(b);
+      double* eb = energy_row(b);
+      double* ea = kScaled && kEnergy ? eb + 9 * stride : nullptr;
       run_disjoint<true, kScaled, kEnergy>(b.length, k, half(b.i), half(b.j), kRestLength[b.slot],
                                            px + b.i, py + b.i, pz + b.i, px + b.j, py + b.j,
                                            pz + b.j, fi, fi + stride, fi + 2 * stride, fj,
-                                           fj + stride, fj + 2 * stride, ea, ea + 9 * stride);
+                                           fj + stride, fj + 2 * stride, ea, eb);
     }
     if constexpr (kEnergy) {
       // Node energy: Σ over its even slots, in slot order, of ½k_ij(|r_ij| − |r_ij⁰|)² (Eq. 8),
@@ -265,8 +279,9 @@ void SpringNetwork::sweep_planes(const NodeArrays& positions, std::size_t q_begi
         const unsigned m = mask[l];
         double e = 0.0;
         for (int h = 0; h < kSlots / 2; ++h) {
-          const double a = energy_factors[static_cast<std::size_t>(h) * stride + l];
-          const double c = energy_factors[static_cast<std::size_t>(9 + h) * stride + l];
+          const double c = energy_factors[static_cast<std::size_t>(h) * stride + l];
+          const double a = kScaled ? energy_factors[static_cast<std::size_t>(9 + h) * stride + l]
+                                   : half_k * c;
           e = (m >> h) & 1u ? e + a * c : e;
         }
         out[l] = e;
@@ -301,27 +316,34 @@ void SpringNetwork::compute_spring_forces(const NodeArrays& positions, NodeArray
         std::copy(fy, fy + len, forces.y.data() + base);
         std::copy(fz, fz + len, forces.z.data() + base);
       };
+      const auto nothing = [](std::size_t) {};
       if (half_constants_.empty()) {
         sweep_planes<false, false>(positions, bounds[t], bounds[t + 1], buffers.first,
-                                   buffers.second, buffers.stride, store, nullptr, nullptr);
+                                   buffers.second, buffers.stride, nothing, store, nullptr,
+                                   nullptr);
       } else {
         sweep_planes<true, false>(positions, bounds[t], bounds[t + 1], buffers.first,
-                                  buffers.second, buffers.stride, store, nullptr, nullptr);
+                                  buffers.second, buffers.stride, nothing, store, nullptr,
+                                  nullptr);
       }
     }
   }
 }
 
 void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocities,
-                                    NodeArrays& accelerations, NodeArrays& spring_forces,
+                                    NodeArrays* accelerations, NodeArrays& spring_forces,
                                     const NodeArrays& external_forces, double dt, int substeps,
                                     const WallSweep* wall, const StepOutputs* outputs) const {
   const std::size_t n = node_count_;
-  LBMLSM_CHECK(positions.size() == n && velocities.size() == n && accelerations.size() == n &&
-                   spring_forces.size() == n && external_forces.size() == n,
+  // The unfused path keeps a(t) in its textbook loops: it needs the array.
+  LBMLSM_CHECK(sweepable_ || accelerations != nullptr,
+               "velocity Verlet: the unfused path needs the accelerations array");
+  if (accelerations != nullptr) accelerations->resize(n);  // no-op (no allocation) once sized
+  LBMLSM_CHECK(positions.size() == n && velocities.size() == n && spring_forces.size() == n &&
+                   external_forces.size() == n,
                "velocity Verlet: state arrays hold "
-                   << positions.size() << ", " << velocities.size() << ", " << accelerations.size()
-                   << ", " << spring_forces.size() << ", " << external_forces.size()
+                   << positions.size() << ", " << velocities.size() << ", "
+                   << spring_forces.size() << ", " << external_forces.size()
                    << " nodes, network has " << n);
   LBMLSM_CHECK(substeps >= 1 && std::isfinite(dt) && dt > 0.0,
                "velocity Verlet: " << substeps << " steps of dt = " << dt);
@@ -366,7 +388,7 @@ void SpringNetwork::velocity_verlet(NodeArrays& positions, NodeArrays& velocitie
 
 template <bool kWall>
 void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& velocities,
-                                          NodeArrays& accelerations, NodeArrays& spring_forces,
+                                          NodeArrays* accelerations, NodeArrays& spring_forces,
                                           const NodeArrays& external_forces, double dt,
                                           int substeps, const WallSweep& wall,
                                           double* node_energy, const StepOutputs& gather) const {
@@ -379,9 +401,10 @@ void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& vel
   double* vx = velocities.x.data();
   double* vy = velocities.y.data();
   double* vz = velocities.z.data();
-  double* ax = accelerations.x.data();
-  double* ay = accelerations.y.data();
-  double* az = accelerations.z.data();
+  // a(t) is stored only if asked for (null: the last kick uses it without keeping it).
+  double* ax = accelerations != nullptr ? accelerations->x.data() : nullptr;
+  double* ay = accelerations != nullptr ? accelerations->y.data() : nullptr;
+  double* az = accelerations != nullptr ? accelerations->z.data() : nullptr;
   double* fx = spring_forces.x.data();
   double* fy = spring_forces.y.data();
   double* fz = spring_forces.z.data();
@@ -456,6 +479,15 @@ void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& vel
   // plane, which the previous thread still reads: its drift waits for the next step's barrier.
   // The wall force of a plane needs only that plane's positions and velocities, so it is
   // evaluated in the same place, just before the plane's kick.
+  // The first half kick and drift (with a(t) from the entry spring forces and this coupling
+  // step's external forces) are pipelined the same way into the first sweep: plane q + 1 is
+  // kicked and drifted just before plane q's forces are evaluated (they read its positions), so
+  // the sweep finds its r and v in the cache instead of a pass of its own streaming the whole
+  // state first (with one substep per coupling step, the filled scene's, that pass was ≈ 1/6
+  // of the step). Only each thread's first and last planes are drifted before the barrier:
+  // the neighbouring threads read them (the carry into a thread's first plane reads the
+  // previous thread's last plane; a thread's last plane's runs read the next thread's first).
+  // Per node the arithmetic is that of a separate pass, so the bits are the same.
 #pragma omp parallel if (parallel)
   {
     const std::vector<std::size_t> bounds = plane_partition(omp_get_num_threads());
@@ -463,31 +495,35 @@ void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& vel
     const std::size_t q_begin = bounds[t], q_end = bounds[t + 1];
     const bool active = q_begin < q_end;
     const std::size_t i_begin = active ? plane_begin_[q_begin] : 0;
-    const std::size_t i_end = active ? plane_begin_[q_end] : 0;
     const std::size_t first_end = active ? plane_begin_[q_begin + 1] : 0;
     PlaneBuffers buffers(active ? max_plane_nodes_ : 0, node_energy != nullptr);
-    // First half kick and drift, with a(t) from the entry spring forces and this coupling
-    // step's external forces.
-    if constexpr (kWall) {
+    const auto first_kick_drift = [&](std::size_t q) {
+      const std::size_t b = plane_begin_[q], e = plane_begin_[q + 1];
+      if constexpr (kWall) {
 #pragma omp simd
-      for (std::size_t i = i_begin; i < i_end; ++i) {
-        vx[i] += (fx[i] + ex[i] + wx[i]) * inv_m * half_dt;
-        vy[i] += (fy[i] + ey[i]) * inv_m * half_dt;
-        vz[i] += (fz[i] + ez[i]) * inv_m * half_dt;
-        x[i] += vx[i] * dt;
-        y[i] += vy[i] * dt;
-        z[i] += vz[i] * dt;
-      }
-    } else {
+        for (std::size_t i = b; i < e; ++i) {
+          vx[i] += (fx[i] + ex[i] + wx[i]) * inv_m * half_dt;
+          vy[i] += (fy[i] + ey[i]) * inv_m * half_dt;
+          vz[i] += (fz[i] + ez[i]) * inv_m * half_dt;
+          x[i] += vx[i] * dt;
+          y[i] += vy[i] * dt;
+          z[i] += vz[i] * dt;
+        }
+      } else {
 #pragma omp simd
-      for (std::size_t i = i_begin; i < i_end; ++i) {
-        vx[i] += (fx[i] + ex[i]) * inv_m * half_dt;
-        vy[i] += (fy[i] + ey[i]) * inv_m * half_dt;
-        vz[i] += (fz[i] + ez[i]) * inv_m * half_dt;
-        x[i] += vx[i] * dt;
-        y[i] += vy[i] * dt;
-        z[i] += vz[i] * dt;
+        for (std::size_t i = b; i < e; ++i) {
+          vx[i] += (fx[i] + ex[i]) * inv_m * half_dt;
+          vy[i] += (fy[i] + ey[i]) * inv_m * half_dt;
+          vz[i] += (fz[i] + ez[i]) * inv_m * half_dt;
+          x[i] += vx[i] * dt;
+          y[i] += vy[i] * dt;
+          z[i] += vz[i] * dt;
+        }
       }
+    };
+    if (active) {
+      first_kick_drift(q_begin);
+      if (q_end - 1 != q_begin) first_kick_drift(q_end - 1);
     }
     for (int step = 0; step < substeps; ++step) {
       const bool last = step + 1 == substeps;
@@ -506,6 +542,11 @@ void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& vel
       }
 #pragma omp barrier
       if (active) {
+        // Step 0: the first kick and drift of the planes strictly between the thread's first and
+        // last, one plane ahead of the sweep.
+        const auto prepare = [&, step](std::size_t q) {
+          if (step == 0 && q + 1 > q_begin && q + 1 + 1 < q_end) first_kick_drift(q + 1);
+        };
         const auto finish = [&](std::size_t q, const double* gx, const double* gy,
                                 const double* gz) {
                        const std::size_t base = plane_begin_[q];
@@ -513,23 +554,38 @@ void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& vel
                        if constexpr (kWall) {
                          if (wall.plane_near[q]) wall_forces(base, base + len, gx);
                        }
-                       if (last) {  // keep F(r) and a(t) for the next coupling step
+                       if (last) {  // keep F(r) (and a(t) if asked) for the next coupling step
+                         if (ax != nullptr) {
+#pragma omp simd
+                           for (std::size_t l = 0; l < len; ++l) {
+                             const std::size_t i = base + l;
+                             if constexpr (kWall) {
+                               ax[i] = (gx[l] + ex[i] + wx[i]) * inv_m;
+                             } else {
+                               ax[i] = (gx[l] + ex[i]) * inv_m;
+                             }
+                             ay[i] = (gy[l] + ey[i]) * inv_m;
+                             az[i] = (gz[l] + ez[i]) * inv_m;
+                           }
+                         }
+                         // The same a(t) expressions, the kick of the step's end from them.
 #pragma omp simd
                          for (std::size_t l = 0; l < len; ++l) {
                            const std::size_t i = base + l;
                            fx[i] = gx[l];
                            fy[i] = gy[l];
                            fz[i] = gz[l];
+                           double a_x;
                            if constexpr (kWall) {
-                             ax[i] = (gx[l] + ex[i] + wx[i]) * inv_m;
+                             a_x = (gx[l] + ex[i] + wx[i]) * inv_m;
                            } else {
-                             ax[i] = (gx[l] + ex[i]) * inv_m;
+                             a_x = (gx[l] + ex[i]) * inv_m;
                            }
-                           ay[i] = (gy[l] + ey[i]) * inv_m;
-                           az[i] = (gz[l] + ez[i]) * inv_m;
-                           vx[i] += ax[i] * kick;
-                           vy[i] += ay[i] * kick;
-                           vz[i] += az[i] * kick;
+                           const double a_y = (gy[l] + ey[i]) * inv_m;
+                           const double a_z = (gz[l] + ez[i]) * inv_m;
+                           vx[i] += a_x * kick;
+                           vy[i] += a_y * kick;
+                           vz[i] += a_z * kick;
                          }
                          if constexpr (kWall) plane_min(q);  // final positions (no drift)
                          if (gather.gather_ids != nullptr) {  // the plane's gathered nodes, final
@@ -570,18 +626,18 @@ void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& vel
         if (half_constants_.empty()) {
           if (energy) {
             sweep_planes<false, true>(positions, q_begin, q_end, buffers.first, buffers.second,
-                                      buffers.stride, finish, factors, node_energy);
+                                      buffers.stride, prepare, finish, factors, node_energy);
           } else {
             sweep_planes<false, false>(positions, q_begin, q_end, buffers.first, buffers.second,
-                                       buffers.stride, finish, nullptr, nullptr);
+                                       buffers.stride, prepare, finish, nullptr, nullptr);
           }
         } else {
           if (energy) {
             sweep_planes<true, true>(positions, q_begin, q_end, buffers.first, buffers.second,
-                                     buffers.stride, finish, factors, node_energy);
+                                     buffers.stride, prepare, finish, factors, node_energy);
           } else {
             sweep_planes<true, false>(positions, q_begin, q_end, buffers.first, buffers.second,
-                                      buffers.stride, finish, nullptr, nullptr);
+                                      buffers.stride, prepare, finish, nullptr, nullptr);
           }
         }
       }

@@ -113,7 +113,11 @@ class LatticeSpringSolver {
 
   const NodeArrays& positions() const { return positions_; }          ///< r_i(t)
   const NodeArrays& velocities() const { return velocities_; }        ///< v_i(t)
-  const NodeArrays& accelerations() const { return accelerations_; }  ///< a_i(t)
+  /// a_i(t) = (spring + external [+ wall])/M from the cached spring forces and the current
+  /// external (and wall) forces. The plane sweep does not store it in advance() (nothing in a
+  /// step reads it); it is computed here on the first call after a step, with the expressions
+  /// of the step's kicks, so it has their bits.
+  const NodeArrays& accelerations() const;
   /// Spring forces, Eq. (9), at the current positions.
   const NodeArrays& spring_forces() const { return spring_forces_; }
   const SpringNetwork& network() const { return network_; }  ///< the spring network
@@ -137,7 +141,7 @@ class LatticeSpringSolver {
   SolidObservables observables(const Eigen::Vector3d& reference_center) const;
 
  private:
-  void refresh_accelerations();  // a = (F_spring + F_external [+ F_wall])/M, cached forces
+  void refresh_accelerations() const;  // a = (F_spring + F_external [+ F_wall])/M, cached forces
   void check_external_forces() const;
   void evaluate_wall_forces();   // F_wall at the current positions and velocities, all nodes
   void mark_planes_near_wall();  // plane_near_ from plane_min_x_
@@ -160,7 +164,9 @@ class LatticeSpringSolver {
   std::vector<double> wall_force_x_;
   std::vector<std::uint8_t> plane_near_;
   std::vector<double> plane_min_x_;
-  NodeArrays positions_, velocities_, accelerations_, external_forces_, spring_forces_;
+  NodeArrays positions_, velocities_, external_forces_, spring_forces_;
+  mutable NodeArrays accelerations_;  // valid if accelerations_valid_ (accelerations())
+  mutable bool accelerations_valid_ = false;
   // Each node's Eq. (8) energy at the current positions, if node_energy_valid_ (advance(true));
   // every other change of the positions clears the flag.
   std::vector<double> node_energy_;

@@ -157,8 +157,10 @@ class SpringNetwork {
   /// updates (one sweep over the nodes per step, leapfrog form: the two half kicks between two
   /// force evaluations are one kick of Δt). On entry spring_forces must be the spring forces at
   /// the entry positions; on return positions and velocities are at t + substeps·Δt,
-  /// spring_forces = F(positions) (bit for bit compute_spring_forces) and accelerations =
-  /// (spring_forces + external_forces)/M. Algebraically identical to the textbook velocity Verlet
+  /// spring_forces = F(positions) (bit for bit compute_spring_forces) and, if accelerations is
+  /// not null, *accelerations = (spring_forces + external_forces)/M (null: not stored, which
+  /// saves writing 3 doubles per node; the path without the plane sweep needs the array).
+  /// Algebraically identical to the textbook velocity Verlet
   /// (r += vΔt + ½aΔt², v += ½aΔt, a = F/M, v += ½aΔt), equal to it to round-off.
   ///
   /// With a wall (wall non-null): the wall force (x only) joins the spring and external forces
@@ -173,7 +175,7 @@ class SpringNetwork {
   /// of it is elastic_energy(positions)), and the gather arrays the final positions and
   /// velocities of the gathered nodes. The last step's sweep computes them from the bond lengths
   /// of its force evaluation and the nodes it has just updated, so they cost no pass of their own.
-  void velocity_verlet(NodeArrays& positions, NodeArrays& velocities, NodeArrays& accelerations,
+  void velocity_verlet(NodeArrays& positions, NodeArrays& velocities, NodeArrays* accelerations,
                        NodeArrays& spring_forces, const NodeArrays& external_forces, double dt,
                        int substeps, const WallSweep* wall = nullptr,
                        const StepOutputs* outputs = nullptr) const;
@@ -232,7 +234,7 @@ class SpringNetwork {
   };
   template <bool kWall>
   void velocity_verlet_steps(NodeArrays& positions, NodeArrays& velocities,
-                             NodeArrays& accelerations, NodeArrays& spring_forces,
+                             NodeArrays* accelerations, NodeArrays& spring_forces,
                              const NodeArrays& external_forces, double dt, int substeps,
                              const WallSweep& wall, double* node_energy,
                              const StepOutputs& gather) const;
@@ -240,14 +242,15 @@ class SpringNetwork {
   void fill_node_energies(const NodeArrays& positions, double* e) const;
   /// Threads' plane ranges: thread t sweeps planes [bounds[t], bounds[t + 1]).
   std::vector<std::size_t> plane_partition(int threads) const;
-  /// Sweeps planes [q_begin, q_end): for each plane, its forces in `force` (plane-local, 3
-  /// components of stride `stride`), then finish(q, fx, fy, fz). carry must hold the carry into
+  /// Sweeps planes [q_begin, q_end): for each plane, prepare(q), then its forces in `force`
+  /// (plane-local, 3 components of stride `stride`), then finish(q, fx, fy, fz). carry must hold the carry into
   /// plane q_begin (see carry_into()); `next` is scratch of the same size. With kEnergy, also
   /// node_energy[i] for the planes' nodes (Eq. 8, as fill_node_energies), through
   /// energy_factors (18 plane-local rows of `stride`).
-  template <bool kScaled, bool kEnergy, class Finish>
+  template <bool kScaled, bool kEnergy, class Prepare, class Finish>
   void sweep_planes(const NodeArrays& positions, std::size_t q_begin, std::size_t q_end,
-                    double* carry, double* next, std::size_t stride, Finish&& finish,
+                    double* carry, double* next, std::size_t stride, Prepare&& prepare,
+                    Finish&& finish,
                     double* energy_factors, double* node_energy) const;
   /// carry = minus the forces of the springs from plane q − 1 into plane q (zero for q = 0), in
   /// the order the sweep accumulates them.
