@@ -7,6 +7,7 @@ add_library(lbmlsm_solid
   src/solid_guards.cpp
   src/spring_network.cpp
   src/spring_network_sweep.cpp
+  src/spring_network_verlet.cpp
   src/lattice_spring_solver.cpp
   src/time_step_stability.cpp
   src/equivalent_strain.cpp

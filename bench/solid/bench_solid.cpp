@@ -442,10 +442,8 @@ int coupled_step(lbmlsm::solid::LatticeSpringSolver& solver, const Options& o,
       lap(kFinite);
       guards.load_forces(step, forces, solver.external_forces());
       lap(kForces);
-      static std::vector<double> priv(12 * m);
-      double* bank = (getenv("SOLIDIO_PRIVATE") ? priv.data() : frames_file.data) + (step % 2) * 6 * m;
-      if (getenv("SOLIDIO_NOGATHER")) bank = nullptr;
-      solver.advance(!getenv("SOLIDIO_NOENERGY"), bank, bank ? bank + 3 * m : nullptr);
+      double* bank = frames_file.data + (step % 2) * 6 * m;
+      solver.advance(true, bank, bank + 3 * m);
       lap(kLsm);
       guards.after_step(step, false);
       lap(kGuards);

@@ -21,18 +21,22 @@ inline constexpr std::size_t kSumBlock = 2048;
 /// Below this many nodes, per-node loops run on one thread (see SpringNetwork::kMinParallelNodes).
 inline constexpr std::size_t kMinParallelNodes = SpringNetwork::kMinParallelNodes;
 
+/// The K sums of block b of deterministic_sums (nodes [b kSumBlock, (b + 1) kSumBlock) ∩ [0, n)).
+template <std::size_t K, class Term>
+std::array<double, K> block_sums(std::size_t b, std::size_t n, const Term& term) {
+  std::array<double, K> acc{};
+  const std::size_t end = (b + 1) * kSumBlock < n ? (b + 1) * kSumBlock : n;
+  for (std::size_t i = b * kSumBlock; i < end; ++i) term(i, acc);
+  return acc;
+}
+
 /// Returns K sums over i in [0, n): term(i, acc) adds node i's contributions into acc[0..K).
 template <std::size_t K, class Term>
 std::array<double, K> deterministic_sums(std::size_t n, const Term& term) {
   const std::size_t blocks = (n + kSumBlock - 1) / kSumBlock;
   std::vector<std::array<double, K>> partial(blocks);
 #pragma omp parallel for schedule(static) if (n >= kMinParallelNodes)
-  for (std::size_t b = 0; b < blocks; ++b) {
-    std::array<double, K> acc{};
-    const std::size_t end = (b + 1) * kSumBlock < n ? (b + 1) * kSumBlock : n;
-    for (std::size_t i = b * kSumBlock; i < end; ++i) term(i, acc);
-    partial[b] = acc;
-  }
+  for (std::size_t b = 0; b < blocks; ++b) partial[b] = block_sums<K>(b, n, term);
   std::array<double, K> total{};
   for (std::size_t b = 0; b < blocks; ++b) {
     for (std::size_t c = 0; c < K; ++c) total[c] += partial[b][c];

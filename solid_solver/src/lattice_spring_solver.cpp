@@ -275,6 +275,14 @@ void LatticeSpringSolver::advance(bool elastic_energy, double* gathered_position
                "lattice spring solver: gather positions and velocities, or neither");
   StepOutputs outputs;
   outputs.node_energy = elastic_energy ? &node_energy_ : nullptr;
+  if (elastic_energy) {  // with the observables' first sums (observables())
+    const std::size_t blocks = (network_.node_count() + detail::kSumBlock - 1) / detail::kSumBlock;
+    block_sums_.resize(8 * blocks);  // no-op (no allocation) once sized
+    block_done_.resize(blocks);
+    outputs.node_block_sums = block_sums_.data();
+    outputs.block_done = block_done_.data();
+    outputs.sum_block = detail::kSumBlock;
+  }
   if (gathered_positions != nullptr && !gathered_.empty()) {
     outputs.gather_ids = gathered_.data();
     outputs.gather_plane_first = gathered_plane_first_.data();
@@ -334,7 +342,7 @@ SolidObservables LatticeSpringSolver::observables(const Eigen::Vector3d& referen
   // pass: the same bits as kinetic_energy()/elastic_energy(), one pass over the nodes less).
   const bool energies = node_energy_valid_;
   const double* e = node_energy_.data();
-  const auto first = detail::deterministic_sums<8>(n, [&](std::size_t i, std::array<double, 8>& a) {
+  const auto term = [&](std::size_t i, std::array<double, 8>& a) {
     a[0] += positions_.x[i];
     a[1] += positions_.y[i];
     a[2] += positions_.z[i];
@@ -344,7 +352,25 @@ SolidObservables LatticeSpringSolver::observables(const Eigen::Vector3d& referen
     a[6] += velocities_.x[i] * velocities_.x[i] + velocities_.y[i] * velocities_.y[i] +
             velocities_.z[i] * velocities_.z[i];
     if (energies) a[7] += e[i];
-  });
+  };
+  // After advance(true) the sweep has formed these block sums from the nodes it had just
+  // updated (StepOutputs::node_block_sums, the same terms in the same order); only the blocks
+  // two threads shared (one per thread boundary) are formed here, and all are combined in block
+  // order as deterministic_sums() does: the same bits without reading the state again.
+  std::array<double, 8> first{};
+  if (energies && block_sums_.size() == 8 * block_done_.size() && !block_done_.empty()) {
+    for (std::size_t b = 0; b < block_done_.size(); ++b) {
+      std::array<double, 8> p;
+      if (block_done_[b]) {
+        std::copy(block_sums_.begin() + 8 * b, block_sums_.begin() + 8 * b + 8, p.begin());
+      } else {
+        p = detail::block_sums<8>(b, n, term);
+      }
+      for (std::size_t c = 0; c < 8; ++c) first[c] += p[c];
+    }
+  } else {
+    first = detail::deterministic_sums<8>(n, term);
+  }
   const double inv_n = 1.0 / static_cast<double>(n);
   SolidObservables obs;
   obs.center_of_mass = Eigen::Vector3d(first[0], first[1], first[2]) * inv_n;

@@ -90,6 +90,21 @@ void expect_outputs_match(const LatticeSpringSolver& start, const std::string& w
     EXPECT_EQ(a.mean_velocity, b.mean_velocity);
     EXPECT_EQ(a.wall_force, b.wall_force);
     EXPECT_EQ(a.wall_energy, b.wall_energy);
+    // a(t), no longer stored by the sweep, computed on demand with the kicks' expression.
+    const NodeArrays& acc = fused.accelerations();
+    const NodeArrays& f = fused.spring_forces();
+    const NodeArrays& e = fused.external_forces();
+    const double inv_m = 1.0 / fused.network().node_mass();
+    const std::vector<double>& w = fused.wall_forces();
+    bool same = true;
+    for (std::size_t i = 0; i < acc.size(); ++i) {
+      const double ax = w.empty() ? (f.x[i] + e.x[i]) * inv_m : (f.x[i] + e.x[i] + w[i]) * inv_m;
+      const double ay = (f.y[i] + e.y[i]) * inv_m, az = (f.z[i] + e.z[i]) * inv_m;
+      same = same && std::memcmp(&ax, &acc.x[i], sizeof ax) == 0 &&
+             std::memcmp(&ay, &acc.y[i], sizeof ay) == 0 &&
+             std::memcmp(&az, &acc.z[i], sizeof az) == 0;
+    }
+    EXPECT_TRUE(same) << "step " << step;
   }
   // Any other change of the state drops the kept energy (the pass is used again).
   NodeArrays x = test::perturbed(fused.positions(), 0.02, 5);
@@ -172,6 +187,20 @@ TEST(SolidStepOutputs, NodeEnergiesDoNotDependOnTheThreadCount) {
       EXPECT_EQ(std::memcmp(&e, &energies[0], sizeof e), 0) << t << " threads";
       EXPECT_TRUE(same_bits(gx, positions)) << t << " threads";
     }
+    // The observables' first sums come from the sweep except the blocks two threads share
+    // (which move with the thread count): the separate pass's bits for any count.
+    LatticeSpringSolver plain = start;
+    plain.advance();
+    const SolidObservables a = plain.observables(Eigen::Vector3d::Zero());
+    const SolidObservables b = s.observables(Eigen::Vector3d::Zero());
+    EXPECT_EQ(std::memcmp(&a.kinetic_energy, &b.kinetic_energy, sizeof(double)), 0) << t;
+    EXPECT_EQ(std::memcmp(&a.elastic_energy, &b.elastic_energy, sizeof(double)), 0) << t;
+    EXPECT_EQ(std::memcmp(&a.mean_radial_displacement, &b.mean_radial_displacement,
+                          sizeof(double)),
+              0)
+        << t;
+    EXPECT_EQ(a.center_of_mass, b.center_of_mass) << t;
+    EXPECT_EQ(a.mean_velocity, b.mean_velocity) << t;
   }
   omp_set_num_threads(threads);
 }

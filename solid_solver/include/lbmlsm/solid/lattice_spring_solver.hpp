@@ -171,6 +171,10 @@ class LatticeSpringSolver {
   // every other change of the positions clears the flag.
   std::vector<double> node_energy_;
   bool node_energy_valid_ = false;
+  // With node_energy_valid_: the observables' first block sums from the same sweep
+  // (StepOutputs::node_block_sums; block_done_[b] = 0: block b is formed by observables()).
+  std::vector<double> block_sums_;
+  std::vector<std::uint8_t> block_done_;
   std::vector<std::int64_t> gathered_;
   std::vector<std::size_t> gathered_plane_first_;  // SpringNetwork::plane_ranges(gathered_)
   // |X_i − C| of the reference positions about reference_radius_center_ (observables(); a

@@ -44,6 +44,15 @@ struct StepOutputs {
   /// 3m values each, written [x0, y0, z0, x1, ...] for gather_ids[0], [1], ...
   double* gather_positions = nullptr;
   double* gather_velocities = nullptr;
+  /// If non-null (with node_energy): per block b of `sum_block` nodes ([b B, (b + 1) B)), the
+  /// sums that observables need of the final state, each added in node order from 0:
+  /// node_block_sums[8b + c] = Σ x, y, z, v_x, v_y, v_z, |v|² (v_x² + v_y² + v_z²), e (the node
+  /// energy), c = 0..7; block_done[b] = 1 if the sweep formed block b, 0 if not (a block whose
+  /// nodes two threads sweep, or without the plane sweep), for the caller to form itself.
+  /// (LatticeSpringSolver::observables: the same sums, in the same order, as its own pass.)
+  double* node_block_sums = nullptr;
+  std::uint8_t* block_done = nullptr;
+  std::size_t sum_block = 0;
 };
 
 /// A lattice spring network built from a set of simple-cubic lattice sites.
