@@ -193,7 +193,8 @@ void FluidModel::track_center(const Eigen::Vector3d& centroid) {
   center_node_ = lattice_->grid().index(c[0], c[1], c[2]);
 }
 
-void FluidModel::step(const double* positions, const double* velocities, double* forces) {
+void FluidModel::step(const double* positions, const double* velocities, double* forces,
+                      FluidMoments* moments) {
   ++steps_done_;
   // The box must hold the capsule (docs/scenarios.md): stop before the fluid reaches a face.
   // check_inside_box() names the node when the test fails.
@@ -203,7 +204,11 @@ void FluidModel::step(const double* positions, const double* velocities, double*
   }
   last_report_ = coupling_->prepare_step(positions, velocities);
   Stopwatch part;
-  lattice_->step();
+  if (moments != nullptr) {
+    *moments = lattice_->step_with_moments();
+  } else {
+    lattice_->step();
+  }
   seconds_lattice_ = part.seconds();
   part.restart();
   coupling_->spread_forces(forces);
@@ -454,17 +459,18 @@ int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_
               step = snapshot.steps_done();
             }
           }
+          // One reading of the moments of the state after the step, for the guards and the
+          // observables when either wants it, fused into the lattice step: the pass over the
+          // 19 populations then reads them from the caches, right behind the collision.
+          const bool last = s.step() == setup.scenario().steps();
+          std::optional<FluidMoments> moments;
+          if (s.want_observables() || guards.check_due(s.step(), last)) moments.emplace();
           try {
-            model.step(positions.data(), velocities.data(), forces);
+            model.step(positions.data(), velocities.data(), forces, moments ? &*moments : nullptr);
           } catch (const Error& e) {
             throw Error(guards.diagnose(s.step(), e.what()));  // names Mach, density, node
           }
           step = s.step();
-          // One reading of the moments for the guards and the observables when both want it.
-          const bool last = step == setup.scenario().steps();
-          std::optional<FluidMoments> moments;
-          if (s.want_observables() || guards.check_due(step, last))
-            moments = model.lattice().fluid_moments();
           const std::string warning = guards.after_step(step, model.last_report(), last,
                                                         moments ? &*moments : nullptr);
           if (!warning.empty()) std::fprintf(stderr, "fluid_solver: %s\n", warning.c_str());

@@ -36,10 +36,14 @@ class FluidModel {
   /// collide, forces (Eqs. 14–16) into `forces` (3n).
   /// @throws lbmlsm::Error (check_inside_box()) if an interface LSM node is within one node of a
   ///         face of the box: the run stops at that step instead of wrapping the fluid around.
-  void step(const double* positions, const double* velocities, double* forces);
+  /// With `moments`, also lattice().fluid_moments() of the state after the step into it, fused
+  /// into the lattice step (FluidLattice::step_with_moments(), the same bits).
+  void step(const double* positions, const double* velocities, double* forces,
+            FluidMoments* moments = nullptr);
   /// The parts of the last step() in seconds (StepTiming.compute_parts): "classification"
   /// (input, coverage, creation/destruction, geometry, link lists), "eq13" (wall velocities),
-  /// "lattice" (stream, bounce-back, collide), "eq16" (force spreading).
+  /// "lattice" (stream, bounce-back, collide; with the fused moments when step() was asked for
+  /// them), "eq16" (force spreading).
   void add_compute_parts(proto::StepTiming* timing) const;
 
   /// The observables of the current state, from `moments` = lattice().fluid_moments() of it (read

@@ -261,6 +261,29 @@ FastFluidLattice::FastFluidLattice(const Grid& grid, double reference_density,
       data[static_cast<std::size_t>(i) * stride + k] = 0.0;
     }
   }
+  // The rows each block of the fused moments reads (do_step_with_moments()). After a step, the
+  // moments of node r read the slots that the collisions of its neighbours r − e_i wrote (or the
+  // link pass of r itself, where r − e_i is a wall node): rows (y + dy, z + dz), |dy|, |dz| ≤ 1.
+  const Index nx = grid.nx(), ny = grid.ny(), nz = grid.nz();
+  constexpr Index kBlock = FluidMoments::kBlock;
+  block_rows_.resize(static_cast<std::size_t>((n + kBlock - 1) / kBlock));
+  for (std::size_t b = 0; b < block_rows_.size(); ++b) {
+    const Index begin = static_cast<Index>(b) * kBlock, end = std::min(n, begin + kBlock);
+    Index low = ny * nz, high = -1;
+    bool wraps = false;
+    for (Index row = begin / nx; row <= (end - 1) / nx; ++row) {
+      const Index y = row % ny, z = row / ny;
+      wraps = wraps || z == 0 || z == nz - 1;
+      for (Index dz = -1; dz <= 1; ++dz)
+        for (Index dy = -1; dy <= 1; ++dy) {
+          const Index r = (y + dy + ny) % ny + ny * ((z + dz + nz) % nz);
+          low = std::min(low, r), high = std::max(high, r);
+        }
+    }
+    block_rows_[b] = wraps ? std::array<Index, 2>{-1, ny * nz} : std::array<Index, 2>{low, high};
+  }
+  block_partial_.resize(block_rows_.size());
+  block_done_.assign(block_rows_.size(), 0);
   update_geometry();
 }
 
@@ -371,7 +394,8 @@ void FastFluidLattice::partition_threads(int threads) {
   partition_threads_ = threads;
 }
 
-void FastFluidLattice::step_segments(std::size_t first, std::size_t last, bool odd) {
+void FastFluidLattice::step_segments(std::size_t first, std::size_t last, bool odd,
+                                     MomentsCursor* moments) {
   const double omega = 1.0 + relaxation_.lambda, omega_bulk = 1.0 + relaxation_.lambda_bulk;
   double* data = data_.get();
   // p[k]: where the collision reads f_k and writes f_opposite(k)* (collide_block). Even steps,
@@ -419,6 +443,24 @@ void FastFluidLattice::step_segments(std::size_t first, std::size_t last, bool o
       links_after_even(link, link_end);
     }
     link = link_end;
+    // Every row below the next segment's is finished (by this thread, within the cursor's rows).
+    if (moments != nullptr && s + 1 < last) moments_up_to(*moments, segments_[s + 1].begin / grid_.nx());
+  }
+  if (moments != nullptr) moments_up_to(*moments, moments->high_row);
+}
+
+void FastFluidLattice::moments_up_to(MomentsCursor& cursor, Index done_row) {
+  while (cursor.next < cursor.end) {
+    const auto b = static_cast<std::size_t>(cursor.next);
+    const std::array<Index, 2>& rows = block_rows_[b];
+    if (rows[0] > cursor.low_row && rows[1] < cursor.high_row) {
+      // Blocks in order: a block not ready yet waits (later blocks read later rows, up to the
+      // y wrap of a plane's first row, which only delays them).
+      if (rows[1] >= done_row) return;
+      block_partial_[b] = block_moments(cursor.next, cursor.swapped);
+      block_done_[b] = 1;
+    }  // else it reads another thread's rows, or wraps in z: after the barrier
+    ++cursor.next;
   }
 }
 
@@ -462,18 +504,56 @@ void FastFluidLattice::links_after_odd(std::size_t link_begin, std::size_t link_
   }
 }
 
-void FastFluidLattice::do_step() {
+void FastFluidLattice::do_step() { sweep(nullptr); }
+
+bool FastFluidLattice::do_step_with_moments(FluidMoments& moments) {
+  sweep(&moments);
+  return true;
+}
+
+void FastFluidLattice::sweep(FluidMoments* moments) {
   const int threads = omp_get_max_threads();
   if (partition_threads_ != threads) partition_threads(threads);
   const bool odd = swapped_;
+  const auto blocks = static_cast<Index>(block_rows_.size());
+  const Index nx = grid_.nx(), rows = grid_.ny() * grid_.nz();
+  const std::size_t segment_count = segments_.size();
 #pragma omp parallel num_threads(threads) if (fluid_node_count() > kParallelThreshold)
   {
     const auto t = static_cast<std::size_t>(omp_get_thread_num());
     const std::size_t first = omp_in_parallel() ? thread_begin_[t] : 0;
-    const std::size_t last = omp_in_parallel() ? thread_begin_[t + 1] : segments_.size();
-    step_segments(first, last, odd);
+    const std::size_t last = omp_in_parallel() ? thread_begin_[t + 1] : segment_count;
+    if (moments == nullptr) {
+      step_segments(first, last, odd);
+    } else {
+      // This thread's blocks run from the block of its first segment to the block of the next
+      // thread's first (disjoint and covering over the threads, for any partition); its rows
+      // are those that no other thread's segment touches. Whatever it cannot sum while its
+      // sweep runs is summed after the barrier. Each block is summed once, by block_moments(),
+      // whichever thread does it: the same bits as fluid_moments().
+      const auto block_of = [&](std::size_t s) {
+        return s == 0 ? Index{0} : s >= segment_count ? blocks : segments_[s].begin / FluidMoments::kBlock;
+      };
+      MomentsCursor cursor{block_of(first), last == 0 ? Index{0} : block_of(last),
+                           first == 0 ? Index{-1} : segments_[first - 1].begin / nx,
+                           last >= segment_count ? rows : segments_[last].begin / nx, !odd};
+      step_segments(first, last, odd, &cursor);
+#pragma omp barrier
+#pragma omp for schedule(dynamic, 4)
+      for (Index b = 0; b < blocks; ++b) {
+        if (block_done_[static_cast<std::size_t>(b)] == 0)
+          block_partial_[static_cast<std::size_t>(b)] = block_moments(b, !odd);
+      }
+    }
   }
   swapped_ = !swapped_;
+  if (moments != nullptr) {
+    FluidMoments all;  // the block sums in block order, as fluid_moments()
+    for (const FluidMoments& block : block_partial_) all.add_block(block);
+    *moments = all;
+    moments_blocks_in_sweep_ = static_cast<Index>(std::count(block_done_.begin(), block_done_.end(), 1));
+    std::fill(block_done_.begin(), block_done_.end(), 0);
+  }
 }
 
 }  // namespace lbmlsm::fluid

@@ -260,40 +260,39 @@ void add_piece(const double* const* p, Index begin, Index end, FluidMoments& blo
 
 }  // namespace
 
-FluidMoments FastFluidLattice::fluid_moments() const {
+FluidMoments FastFluidLattice::block_moments(Index b, bool swapped) const {
   // Where f_i of the nodes of a segment live, as a base pointer indexed by the node: slot i of
   // the node itself (natural layout), or slot opposite(i) of r − e_i = r + e_opposite(i)
   // (swapped layout), the segment's constant offset.
-  const Index size = grid_.size();
-  const Index blocks = (size + kBlock - 1) / kBlock;
-  std::vector<FluidMoments> partial(static_cast<std::size_t>(blocks));
+  const Index block_begin = b * kBlock, block_end = std::min(grid_.size(), block_begin + kBlock);
   const double* data = data_.get();
-  const std::vector<Segment>& segments = segments_;
-  const std::size_t stride = stride_;
+  // Segments are ordered by node index (row, then x) and disjoint: the first one that reaches
+  // into the block.
+  auto s = std::partition_point(segments_.begin(), segments_.end(),
+                                [&](const Segment& seg) { return seg.end <= block_begin; });
+  FluidMoments block;
+  std::array<const double*, Q> p{};
+  for (; s != segments_.end() && s->begin < block_end; ++s) {
+    for (int i = 0; i < Q; ++i) {
+      const auto ui = static_cast<std::size_t>(i);
+      if (!swapped) {
+        p[ui] = data + ui * stride_;
+      } else {
+        const auto k = static_cast<std::size_t>(D3Q19::opposite[ui]);
+        p[ui] = data + k * stride_ + s->offset[k];
+      }
+    }
+    add_piece(p.data(), std::max(s->begin, block_begin), std::min(s->end, block_end), block);
+  }
+  return block;
+}
+
+FluidMoments FastFluidLattice::fluid_moments() const {
+  const Index blocks = (grid_.size() + kBlock - 1) / kBlock;
+  std::vector<FluidMoments> partial(static_cast<std::size_t>(blocks));
   const bool swapped = swapped_;
 #pragma omp parallel for schedule(dynamic, 4) if (fluid_node_count() > parallel_threshold)
-  for (Index b = 0; b < blocks; ++b) {
-    const Index block_begin = b * kBlock, block_end = std::min(size, block_begin + kBlock);
-    // Segments are ordered by node index (row, then x) and disjoint: the first one that
-    // reaches into the block.
-    auto s = std::partition_point(segments.begin(), segments.end(),
-                                  [&](const Segment& seg) { return seg.end <= block_begin; });
-    FluidMoments block;
-    std::array<const double*, Q> p{};
-    for (; s != segments.end() && s->begin < block_end; ++s) {
-      for (int i = 0; i < Q; ++i) {
-        const auto ui = static_cast<std::size_t>(i);
-        if (!swapped) {
-          p[ui] = data + ui * stride;
-        } else {
-          const auto k = static_cast<std::size_t>(D3Q19::opposite[ui]);
-          p[ui] = data + k * stride + s->offset[k];
-        }
-      }
-      add_piece(p.data(), std::max(s->begin, block_begin), std::min(s->end, block_end), block);
-    }
-    partial[static_cast<std::size_t>(b)] = block;
-  }
+  for (Index b = 0; b < blocks; ++b) partial[static_cast<std::size_t>(b)] = block_moments(b, swapped);
   FluidMoments all;
   for (const FluidMoments& block : partial) all.add_block(block);
   return all;

@@ -323,4 +323,19 @@ void FluidLattice::step() {
   ++time_;
 }
 
+FluidMoments FluidLattice::step_with_moments() {
+  LBMLSM_CHECK(geometry_up_to_date_,
+               "step(): node types changed since the last update_geometry(); call it first");
+  FluidMoments moments;
+  const bool fused = do_step_with_moments(moments);
+  ++time_;
+  if (!fused) moments = fluid_moments();
+  return moments;
+}
+
+bool FluidLattice::do_step_with_moments(FluidMoments& /*moments*/) {
+  do_step();
+  return false;
+}
+
 }  // namespace lbmlsm::fluid

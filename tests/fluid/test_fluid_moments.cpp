@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <random>
 
@@ -80,6 +81,108 @@ TEST(FluidMoments, FastPassEqualsTheReferenceInBothLayoutsForAnyThreadCount) {
     EXPECT_GT(reference.momentum.norm(), 1.0);  // random states carry momentum: compared for real
     box.lattice.step();
   }
+}
+
+/// The 19 distributions of every FLUID node and every link force, compared exactly.
+void expect_same_state(const FastFluidLattice& a, const FastFluidLattice& b, const std::string& what) {
+  ASSERT_EQ(a.swapped_layout(), b.swapped_layout()) << what;
+  std::size_t differences = 0;
+  double fa[19], fb[19];
+  for (Index n = 0; n < a.grid().size(); ++n) {
+    if (a.node_type(n) != NodeType::FLUID) continue;
+    a.get_distributions(n, fa);
+    b.get_distributions(n, fb);
+    for (int i = 0; i < 19; ++i) differences += std::memcmp(&fa[i], &fb[i], sizeof(double)) != 0;
+  }
+  for (std::size_t l = 0; l < a.boundary_links().size(); ++l)
+    differences += std::memcmp(a.boundary_links()[l].force.data(), b.boundary_links()[l].force.data(),
+                               3 * sizeof(double)) != 0;
+  EXPECT_EQ(differences, 0u) << what;
+}
+
+/// A sphere of fluid in a SOLID box (the paper's geometry, small; 41 k fluid nodes, above
+/// FastFluidLattice::parallel_threshold): no fluid near the faces, so the fused moments sum
+/// most blocks inside the sweeps.
+struct Sphere {
+  Grid grid{48, 48, 48};
+  FastFluidLattice lattice{grid, 1.0, RelaxationParameters{-1.0, -1.0}};
+  Sphere() {
+    for (Index n = 0; n < grid.size(); ++n) {
+      const auto c = grid.coordinates(n);
+      const double dx = c[0] - 23.5, dy = c[1] - 24.0, dz = c[2] - 23.0;
+      if (dx * dx + dy * dy + dz * dz >= 21.5 * 21.5) lattice.set_node_type(n, NodeType::SOLID);
+    }
+    lattice.update_geometry();
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> w(-0.02, 0.02);
+    for (BoundaryLink& link : lattice.boundary_links())
+      link.wall_velocity = Eigen::Vector3d(w(rng), w(rng), w(rng));
+    test::randomise(lattice, 5);
+  }
+};
+
+/// step_with_moments() against step() then fluid_moments() on an identical lattice: the same
+/// state and the same moments, bit for bit, for 1–3 threads (different seams between the
+/// threads' rows), both step parities, a planted NaN (non_finite_node) and both geometries.
+template <class Lattice>
+void check_fused(const std::string& name, bool expect_sweep_blocks) {
+  const int threads_before = omp_get_max_threads();
+  for (int threads = 1; threads <= 3; ++threads) {
+    omp_set_num_threads(threads);
+    Lattice fused, separate;
+    for (int step = 0; step < 5; ++step) {
+      if (step == 3) {  // a NaN: the moments of the next state name the first non-finite node
+        for (FastFluidLattice* l : {&fused.lattice, &separate.lattice}) {
+          Index node = 0;  // the middle fluid node
+          for (Index k = 0; k <= l->fluid_node_count() / 2; ++node)
+            k += l->node_type(node) == NodeType::FLUID;
+          --node;
+          double f[19];
+          l->get_distributions(node, f);
+          f[7] = NAN;
+          l->set_distributions(node, f);
+        }
+      }
+      const std::string what = name + ", " + std::to_string(threads) + " threads, step " + std::to_string(step);
+      const FluidMoments m = fused.lattice.step_with_moments();
+      separate.lattice.step();
+      expect_same_state(fused.lattice, separate.lattice, what);
+      expect_identical(m, separate.lattice.fluid_moments(), what);
+      expect_identical(m, separate.lattice.reference_fluid_moments(), what + " (reference)");
+      EXPECT_EQ(fused.lattice.time(), separate.lattice.time()) << what;
+      if (step == 3) {
+        EXPECT_GE(m.non_finite_node, 0) << what;
+      }
+      if (expect_sweep_blocks) {  // 1–3 threads
+        EXPECT_GT(fused.lattice.moments_blocks_in_sweep(), 0) << what;
+      }
+    }
+  }
+  omp_set_num_threads(threads_before);
+}
+
+/// Below FastFluidLattice::parallel_threshold: the step and the moments on one thread.
+struct SmallBox {
+  Grid grid{17, 13, 11};
+  FastFluidLattice lattice{grid, 1.0, RelaxationParameters{-1.2, -0.9}};
+  SmallBox() {
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (Index n = 0; n < grid.size(); ++n)
+      if (u(rng) < 0.15) lattice.set_node_type(n, NodeType::SOLID);
+    lattice.update_geometry();
+    test::randomise(lattice, 9);
+  }
+};
+
+TEST(FluidMoments, StepWithMomentsEqualsStepThenThePass) {
+  {
+    Sphere s;
+    ASSERT_GT(s.lattice.fluid_node_count(), FastFluidLattice::parallel_threshold);
+  }
+  check_fused<Box>("periodic box", true);
+  check_fused<Sphere>("sphere", true);
+  check_fused<SmallBox>("small box", false);
 }
 
 TEST(FluidMoments, ExtremesAndNonFiniteNodesAreFoundInTheSwappedLayout) {

@@ -62,9 +62,18 @@ class FastFluidLattice final : public FluidLattice {
 
   /// True after an odd number of steps (the AA "swapped" layout); for tests and diagnostics.
   bool swapped_layout() const { return swapped_; }
+  /// Blocks of FluidMoments that the last step_with_moments() summed inside the threads' sweeps
+  /// (the rest after its barrier); for tests and diagnostics.
+  Index moments_blocks_in_sweep() const { return moments_blocks_in_sweep_; }
 
  protected:
   void do_step() override;
+  /// The step with fluid_moments() of the state it leaves, fused (bit for bit the separate
+  /// pass): each thread sums a block of FluidMoments as soon as its sweep has finished every row
+  /// the block's moments read (the block's rows and their y/z neighbour rows), from data still in
+  /// L2/L3 about two planes behind the collision; the blocks that read another thread's rows
+  /// (at the partition's seams) or wrap around the z faces follow after a barrier.
+  bool do_step_with_moments(FluidMoments& moments) override;
   void on_geometry_changed() override;
   void on_geometry_changed_incremental(const std::vector<Index>& changed_nodes) override;
   /// The AA layout after an even number of steps is the plain one, after an odd number the
@@ -91,7 +100,23 @@ class FastFluidLattice final : public FluidLattice {
   /// One step's work on segments [first, last): collision (and, odd steps, streaming) of
   /// their nodes, each segment followed at once by the bounce-back of its links (while its
   /// slots are still in cache).
-  void step_segments(std::size_t first, std::size_t last, bool odd);
+  /// What a thread's sweep may sum of the fused moments (do_step_with_moments()): blocks
+  /// [next, end) in order, each one only if every row it reads lies in (low_row, high_row), the
+  /// rows that hold no other thread's segment.
+  struct MomentsCursor {
+    Index next, end;
+    Index low_row, high_row;
+    bool swapped;  ///< the layout the step leaves
+  };
+  void step_segments(std::size_t first, std::size_t last, bool odd,
+                     MomentsCursor* moments = nullptr);
+  /// The sweep, with the fused moments into `moments` if not null.
+  void sweep(FluidMoments* moments);
+  /// Sums the cursor's blocks whose rows all lie below `done_row` (finished by this thread).
+  void moments_up_to(MomentsCursor& cursor, Index done_row);
+  /// FluidMoments of block b (lattice nodes [b·kBlock, (b+1)·kBlock)) in the given layout: one
+  /// block of fluid_moments() (fast_fluid_moments.cpp).
+  FluidMoments block_moments(Index b, bool swapped) const;
   /// The link pass of one segment's links after an even / odd collision (Eqs. 12, 14, 15).
   void links_after_even(std::size_t link_begin, std::size_t link_end);
   void links_after_odd(std::size_t link_begin, std::size_t link_end);
@@ -111,6 +136,13 @@ class FastFluidLattice final : public FluidLattice {
   std::vector<std::size_t>
       thread_begin_;  ///< thread t owns segments [thread_begin_[t], thread_begin_[t+1])
   int partition_threads_ = 0;
+  /// Per block of FluidMoments: the lowest and highest x-row (y + ny·z) its moments read, the
+  /// block's rows and their y/z neighbours with periodic wrap; {−1, rows} for a block whose
+  /// neighbour rows wrap around the z faces (summed after the barrier). Fixed by the grid.
+  std::vector<std::array<Index, 2>> block_rows_;
+  std::vector<FluidMoments> block_partial_;  ///< the fused moments' block sums
+  std::vector<unsigned char> block_done_;     ///< whether a thread's sweep summed the block
+  Index moments_blocks_in_sweep_ = 0;
   std::array<double, D3Q19::Q> rest_;  ///< ρ_0 a_i, for the force subtraction of Eq. (15)
   /// What the link passes need of a link's direction i, in one 64-byte record: e_i, 2ρ_0 a_i/c_f²
   /// (Eq. 12), ρ_0 a_i/c_f², 2ρ_0 a_i (Eq. 15), and the offsets of the rows of slot i and slot

@@ -150,11 +150,20 @@ class FluidLattice {
   /// Advances one time step (Eq. 1 with Eq. 12 at the links), then time() += 1.
   /// @throws lbmlsm::Error if the geometry is not up to date.
   void step();
+  /// step(), then fluid_moments() of the new state, bit for bit. A kernel may compute the
+  /// moments during its step, from data still in its caches (FastFluidLattice does); the
+  /// default runs the separate pass.
+  /// @throws lbmlsm::Error if the geometry is not up to date.
+  FluidMoments step_with_moments();
 
  protected:
   /// The kernel's step: collide, stream, bounce back with links_[·].wall_velocity, write
   /// links_[·].force.
   virtual void do_step() = 0;
+  /// do_step() that also computes fluid_moments() of the state it leaves into `moments` and
+  /// returns true; or returns false after do_step() alone (the default), and step_with_moments()
+  /// then runs fluid_moments().
+  virtual bool do_step_with_moments(FluidMoments& moments);
   /// Called by update_geometry() after links_ was rebuilt over the whole box.
   virtual void on_geometry_changed() = 0;
   /// Called by an incremental update_geometry() instead of on_geometry_changed(), with the
