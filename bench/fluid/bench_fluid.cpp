@@ -31,6 +31,7 @@ namespace {
 
 using lbmlsm::fluid::FastFluidLattice;
 using lbmlsm::fluid::FluidLattice;
+using lbmlsm::fluid::FluidMoments;
 using lbmlsm::fluid::Grid;
 using lbmlsm::fluid::Index;
 using lbmlsm::fluid::ReferenceFluidLattice;
@@ -49,13 +50,15 @@ struct Options {
   int sphere_radius = 45;
   int sphere_box = 110;
   double sphere_evict_mb = 0.0;  // > 0: a pass over this many MB before each timed step
+  bool sphere_moments = false;   // also: step() + fluid_moments() against step_with_moments()
 };
 
 void print_help() {
   std::printf(
       "Usage: bench_fluid [--sizes N,N,...] [--repetitions R] [--reference-size N]\n"
       "                   [--stream-gib G] [--stream19 NODES]\n"
-      "                   [--sphere [--sphere-radius R] [--sphere-box N] [--sphere-evict MB]]\n"
+      "                   [--sphere [--sphere-radius R] [--sphere-box N] [--sphere-evict MB]\n"
+      "                    [--sphere-moments]]\n"
       "                   [--help]\n\n"
       "Measures the fast D3Q19 kernel (lbmlsm::fluid::FastFluidLattice) on a fully fluid\n"
       "periodic N^3 box (default N = 128 and 256), lambda = lambda_B = -1, after a warm-up, as\n"
@@ -85,6 +88,11 @@ void print_help() {
       "steps (FNV-1a of the fluid nodes' distributions and the link forces: equal fingerprints\n"
       "mean bit-identical kernels), then the CPU time of an incremental\n"
       "update_geometry() after 256 surface nodes were destroyed or re-created (median of 2R).\n"
+      "--sphere-moments: then R pairs of runs (order ABBA) of the step followed by the separate\n"
+      "moments pass (step(); fluid_moments(): what the fluid process did before the fused pass)\n"
+      "and of step_with_moments() (the fused pass), same steps, same --sphere-evict; prints\n"
+      "  sphere moments: separate <ms> ms CPU (<ms> wall), fused <ms> ms CPU (<ms> wall) per step;\n"
+      "  fused/separate CPU per pair: ...\n"
       "Threads: OpenMP (OMP_NUM_THREADS; set OMP_PROC_BIND=close OMP_PLACES=cores to pin).\n");
 }
 
@@ -134,6 +142,8 @@ Options parse(int argc, char** argv) {
     } else if (arg == "--sphere-evict") {
       o.sphere_evict_mb = std::atof(value().c_str());
       LBMLSM_CHECK(o.sphere_evict_mb >= 0.0, "--sphere-evict must be >= 0 (MB)");
+    } else if (arg == "--sphere-moments") {
+      o.sphere_moments = true;
     } else if (arg == "--stream-gib") {
       o.stream_gib = std::atof(value().c_str());
       LBMLSM_CHECK(o.stream_gib > 0.0, "--stream-gib must be positive");
@@ -375,6 +385,43 @@ void bench_sphere(const Options& options) {
               static_cast<unsigned long long>(fingerprint), static_cast<long long>(steps_done));
   std::printf("sphere update_geometry (incremental, 256 nodes changed): %.3f ms CPU (median of %zu)\n",
               median(update_ms), update_ms.size());
+  if (!options.sphere_moments) return;
+  // The fluid process's step with its observables: the separate moments pass after the step
+  // (before the fused pass) against step_with_moments(), alternated ABBA in this process.
+  std::vector<double> cpu_of[2], wall_of[2];
+  double sink = 0.0;
+  for (int r = 0; r < 2 * options.repetitions; ++r) {
+    const int fused = (r % 2) ^ ((r / 2) % 2);
+    double wall = 0.0, cpu = 0.0;
+    for (int s = 0; s < steps; ++s) {
+      if (!evict.empty()) evict_caches();
+      const double cpu0 = process_cpu_seconds();
+      const auto start = Clock::now();
+      FluidMoments m;
+      if (fused != 0) {
+        m = lattice.step_with_moments();
+      } else {
+        lattice.step();
+        m = lattice.fluid_moments();
+      }
+      wall += seconds_since(start);
+      cpu += process_cpu_seconds() - cpu0;
+      sink += m.mass;
+    }
+    cpu_of[fused].push_back(1e3 * cpu / steps);
+    wall_of[fused].push_back(1e3 * wall / steps);
+  }
+  std::printf("sphere moments: separate %.3f ms CPU (%.3f wall), fused %.3f ms CPU (%.3f wall) per "
+              "step (medians of %d x %d steps each; mass sum %.6g)\n",
+              median(cpu_of[0]), median(wall_of[0]), median(cpu_of[1]), median(wall_of[1]),
+              options.repetitions, steps, sink);
+  std::printf("sphere moments: fused/separate CPU per pair:");
+  for (int r = 0; r < options.repetitions; ++r)
+    std::printf(" %.3f", cpu_of[1][static_cast<std::size_t>(r)] / cpu_of[0][static_cast<std::size_t>(r)]);
+  std::printf("; wall:");
+  for (int r = 0; r < options.repetitions; ++r)
+    std::printf(" %.3f", wall_of[1][static_cast<std::size_t>(r)] / wall_of[0][static_cast<std::size_t>(r)]);
+  std::printf("\n");
 }
 
 }  // namespace

@@ -32,7 +32,8 @@ struct FluidGuardReading {
 ///
 /// Cost: one read of every fluid node's 19 distributions (FluidLattice::fluid_moments(), about half
 /// the memory traffic of a lattice step), so the pass runs only every `check_every` steps; on
-/// the steps whose observables are wanted the process reads the moments once for both. The mass
+/// the steps whose observables are wanted the process reads the moments once for both, fused
+/// into the lattice step (FluidLattice::step_with_moments(), the same bits). The mass
 /// balance is accumulated every step (O(1)). The default interval keeps the guards below 1 % of
 /// the fluid's time (docs/stability.md gives the measurement). Reductions use fixed node blocks
 /// (FluidMoments): bit-identical for any thread count.
