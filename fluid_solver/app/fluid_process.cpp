@@ -246,6 +246,15 @@ proto::FluidObservables FluidModel::observables(const FluidMoments& m) const {
                            ? lattice_->density(center_node_)
                            : NAN);
   const auto& links = lattice_->boundary_links();
+  // The midpoints change only when update_geometry() rebuilds the links, which most steps do not
+  // (none in 300 paper-scale breathing steps): read them from a compact copy, 3.5 MB instead of
+  // the 14 MB of link structs at paper scale. The same Eigen::Vector3d values, so the same bits.
+  if (midpoints_version_ != lattice_->geometry_version() || link_midpoints_.size() != links.size()) {
+    link_midpoints_.resize(links.size());
+    for (std::size_t l = 0; l < links.size(); ++l) link_midpoints_[l] = links[l].midpoint;
+    midpoints_version_ = lattice_->geometry_version();
+  }
+  const Eigen::Vector3d* midpoints = link_midpoints_.data();
   // Σ |midpoint − C| in fixed blocks of links, OpenMP over the blocks, the block sums added in
   // block order: bit-identical for any thread count (one serial sum cost ~0.4 ms at paper
   // scale, 145 k links).
@@ -259,7 +268,7 @@ proto::FluidObservables FluidModel::observables(const FluidMoments& m) const {
     double sum = 0;
     const std::int64_t end = std::min(link_count, (b + 1) * kLinkBlock);
     for (std::int64_t l = b * kLinkBlock; l < end; ++l)
-      sum += (links[static_cast<std::size_t>(l)].midpoint - centre).norm();
+      sum += (midpoints[l] - centre).norm();
     partial[static_cast<std::size_t>(b)] = sum;
   }
   double radius = 0;

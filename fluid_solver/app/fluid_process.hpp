@@ -84,6 +84,10 @@ class FluidModel {
   CouplingStepReport last_report_;
   double seconds_lattice_ = 0, seconds_eq16_ = 0;  // of the last step()
   Eigen::Vector3d last_force_ = Eigen::Vector3d::Zero();
+  /// The links' midpoints, copied from boundary_links() at lattice geometry version
+  /// midpoints_version_ (observables(): 24 B per link to read instead of the 96 B link).
+  mutable std::vector<Eigen::Vector3d> link_midpoints_;
+  mutable std::uint64_t midpoints_version_ = ~std::uint64_t{0};
   /// Mean interface position (index order).
   Eigen::Vector3d centroid(const double* positions) const;
   /// Whether every position lies inside the box with check_inside_box()'s margin (vectorised).

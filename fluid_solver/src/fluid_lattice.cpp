@@ -242,6 +242,7 @@ void FluidLattice::update_geometry(GeometryUpdate mode) {
   pending_changes_.clear();
   pending_overflow_ = false;
   geometry_up_to_date_ = true;
+  ++geometry_version_;
 }
 
 std::vector<BoundaryLink>& FluidLattice::boundary_links() {

@@ -117,6 +117,9 @@ class FluidLattice {
   /// @throws lbmlsm::Error if the geometry is not up to date.
   std::vector<BoundaryLink>& boundary_links();
   const std::vector<BoundaryLink>& boundary_links() const;
+  /// Counts the update_geometry() calls: while it stays the same, boundary_links() keeps its
+  /// links (node, direction, wall node, midpoint); only wall velocities and forces change.
+  std::uint64_t geometry_version() const { return geometry_version_; }
   /// Sets every link's wall_velocity to velocity(midpoint), for prescribed motions.
   void set_wall_velocities(const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& velocity);
   /// Σ over links of F̄_b (Eq. 15) of the last step.
@@ -198,6 +201,7 @@ class FluidLattice {
   std::vector<Index> pending_changes_;  ///< nodes whose type changed since the last update
   bool pending_overflow_ = true;        ///< too many changes (or never built): full rebuild
   bool last_update_incremental_ = false;
+  std::uint64_t geometry_version_ = 0;
   std::vector<BoundaryLink> scratch_links_;  ///< the previous list during an update
   std::vector<Index> link_origins_;
   std::vector<Index> affected_;  ///< scratch: changed nodes and their neighbours
