@@ -226,5 +226,42 @@ TEST(BoxGuard, StopsAtTheFirstStepAnInterfaceNodeComesWithinOneNodeOfAFace) {
   EXPECT_GT(expected, 100);  // travel ≥ 10 nodes: the centre tracking was exercised
 }
 
+TEST(FluidObservables, MeanLinkRadiusFollowsTheLinksAsTheGeometryChanges) {
+  // observables() reads the link midpoints from a copy that it refreshes when the lattice's
+  // geometry version changes. A shell driven along +x at 0.1 per step changes the geometry every
+  // few steps: each step's mean link radius must be that of the current links about the current
+  // centre (C = the start centre + the travel, to round-off), not that of stale midpoints (off
+  // by up to the travel since the copy, ≥ 0.1). Here every geometry change also changes the link
+  // count, so the count check alone would refresh the copy too; the version covers the rest.
+  const OneThread one_thread;
+  const proto::Scenario s = scene(std::string(kSmall) +
+                                  "steps: 40 shell { model: PRESCRIBED } "
+                                  "fluid { initial_velocity { x: 0.1 } "
+                                  "box { origin { x: -14 y: -14 z: -14 } nx: 39 ny: 29 nz: 29 } }");
+  const Eigen::Vector3d v(0.1, 0, 0), c0 = Eigen::Vector3d::Zero();  // kSmall's centre
+  const proto::InterfaceNodes interface = shell_interface(s, Eigen::Vector3d::Zero());
+  FluidModel model(s, interface);
+  const int n = interface.node_ids_size();
+  std::vector<double> x(3 * n), u(3 * n), f(3 * n);
+  const std::uint64_t version0 = model.lattice().geometry_version();
+  for (int step = 1; step <= 40; ++step) {
+    for (int k = 0; k < n; ++k)
+      for (int a = 0; a < 3; ++a) {
+        x[3 * k + a] = interface.initial_positions(3 * k + a) + v[a] * step;
+        u[3 * k + a] = v[a];
+      }
+    model.step(x.data(), u.data(), f.data());
+    const proto::FluidObservables o = model.observables();
+    const auto& links = model.lattice().boundary_links();
+    double sum = 0;
+    for (const BoundaryLink& link : links) sum += (link.midpoint - (c0 + v * step)).norm();
+    const double direct = sum / static_cast<double>(links.size());
+    ASSERT_EQ(o.boundary_links(), static_cast<std::int64_t>(links.size())) << "step " << step;
+    // ~1000 links of radius ~10: round-off of the sums and of C ~1e-12; bound 1e-9.
+    ASSERT_NEAR(o.mean_link_radius(), direct, 1e-9) << "step " << step;
+  }
+  EXPECT_GE(model.lattice().geometry_version() - version0, 5u);  // the copy was refreshed (8 times)
+}
+
 }  // namespace
 }  // namespace lbmlsm::fluid
