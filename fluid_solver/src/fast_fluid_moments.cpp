@@ -199,7 +199,11 @@ void add_piece(const double* const* p, Index begin, Index end, FluidMoments& blo
     const Index count = std::min(kChunk, end - c);
     // Whole vectors of kLanes nodes, the last one running past the piece: those lanes read
     // other nodes' slots (inside the allocation: rows are padded) and are masked out of the
-    // reductions and never summed, so no scalar remainder loop is needed.
+    // reductions and never summed, so no scalar remainder loop is needed. In the fused moments
+    // of a step (FastFluidLattice::do_step_with_moments()) such a slot past a row's end may be
+    // one that another thread's sweep is writing at the time: a read whose value is discarded
+    // (benign on x86, though a data race for the C++ model and for TSan). The AVX-512 loop above
+    // does not read those lanes (masked loads).
     const Index padded = (count + kLanes - 1) / kLanes * kLanes;
     double chunk_min = std::numeric_limits<double>::infinity(), chunk_max = -1.0;
     int bad = 0;
