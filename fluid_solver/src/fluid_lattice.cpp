@@ -264,6 +264,7 @@ void FluidLattice::update_geometry(GeometryUpdate mode) {
   pending_overflow_ = false;
   fluid_set_changed_ = false;
   geometry_up_to_date_ = true;
+  ++geometry_version_;
 }
 
 std::vector<BoundaryLink>& FluidLattice::boundary_links() {
@@ -343,6 +344,21 @@ void FluidLattice::step() {
                "step(): node types changed since the last update_geometry(); call it first");
   do_step();
   ++time_;
+}
+
+FluidMoments FluidLattice::step_with_moments() {
+  LBMLSM_CHECK(geometry_up_to_date_,
+               "step(): node types changed since the last update_geometry(); call it first");
+  FluidMoments moments;
+  const bool fused = do_step_with_moments(moments);
+  ++time_;
+  if (!fused) moments = fluid_moments();
+  return moments;
+}
+
+bool FluidLattice::do_step_with_moments(FluidMoments& /*moments*/) {
+  do_step();
+  return false;
 }
 
 }  // namespace lbmlsm::fluid

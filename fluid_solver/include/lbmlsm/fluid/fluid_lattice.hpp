@@ -119,6 +119,9 @@ class FluidLattice {
   /// @throws lbmlsm::Error if the geometry is not up to date.
   std::vector<BoundaryLink>& boundary_links();
   const std::vector<BoundaryLink>& boundary_links() const;
+  /// Counts the update_geometry() calls: while it stays the same, boundary_links() keeps its
+  /// links (node, direction, wall node, midpoint); only wall velocities and forces change.
+  std::uint64_t geometry_version() const { return geometry_version_; }
   /// Sets every link's wall_velocity to velocity(midpoint), for prescribed motions.
   void set_wall_velocities(const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& velocity);
   /// Σ over links of F̄_b (Eq. 15) of the last step.
@@ -152,11 +155,20 @@ class FluidLattice {
   /// Advances one time step (Eq. 1 with Eq. 12 at the links), then time() += 1.
   /// @throws lbmlsm::Error if the geometry is not up to date.
   void step();
+  /// step(), then fluid_moments() of the new state, bit for bit. A kernel may compute the
+  /// moments during its step, from data still in its caches (FastFluidLattice does); the
+  /// default runs the separate pass.
+  /// @throws lbmlsm::Error if the geometry is not up to date.
+  FluidMoments step_with_moments();
 
  protected:
   /// The kernel's step: collide, stream, bounce back with links_[·].wall_velocity, write
   /// links_[·].force.
   virtual void do_step() = 0;
+  /// do_step() that also computes fluid_moments() of the state it leaves into `moments` and
+  /// returns true; or returns false after do_step() alone (the default), and step_with_moments()
+  /// then runs fluid_moments().
+  virtual bool do_step_with_moments(FluidMoments& moments);
   /// Called by update_geometry() after links_ was rebuilt over the whole box.
   virtual void on_geometry_changed() = 0;
   /// Called by an incremental update_geometry() instead of on_geometry_changed(), with the
@@ -193,6 +205,7 @@ class FluidLattice {
   bool pending_overflow_ = true;        ///< too many changes (or never built): full rebuild
   bool last_update_incremental_ = false;
   bool fluid_set_changed_ = false;      ///< a node became or stopped being FLUID since the update
+  std::uint64_t geometry_version_ = 0;
   std::vector<BoundaryLink> scratch_links_;  ///< the previous list during an update
   std::vector<Index> link_origins_;
   std::vector<Index> affected_;  ///< scratch: changed nodes and their neighbours
