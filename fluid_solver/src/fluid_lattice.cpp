@@ -184,7 +184,11 @@ void FluidLattice::rebuild_links_incremental() {
       link_origins_.push_back(static_cast<Index>(k));
     }
   };
-  links_.reserve(old.size() + 18 * affected_.size());
+  // A new link (r, i) has r or r + e_i among the changed nodes: at most 2 × 18 per changed node.
+  // (18 per affected node, the earlier bound, asked for up to ≈ 8× the list at 3 000 changed
+  // nodes: beyond glibc's mmap threshold, so each growth faulted in fresh pages, 100 ms wall at
+  // one step of bench_classify.)
+  links_.reserve(old.size() + 36 * pending_changes_.size());
   link_origins_.reserve(links_.capacity());
   std::size_t o = 0;
   for (const Index node : affected_) {

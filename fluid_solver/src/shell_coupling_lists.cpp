@@ -119,12 +119,14 @@ void ShellCoupling::query_candidates(double x, double y, double z, double radius
       const double w = std::sqrt(reach2 - gyz2);
       const double l = std::floor((x - w - cell_origin_[0]) / cs);
       const double h = std::floor((x + w - cell_origin_[0]) / cs);
-      const int a = std::max(lo[0], l < 0.0 ? 0 : static_cast<int>(l));
-      const int b = std::min(hi[0], h > d0 - 1 ? d0 - 1 : static_cast<int>(h));
+      // (Compared before the casts: both stay within [-1, hi + 1].)
+      const int a =
+          l < 0.0 ? lo[0] : (l > hi[0] ? hi[0] + 1 : std::max(lo[0], static_cast<int>(l)));
+      const int b = h > hi[0] ? hi[0] : (h < 0.0 ? -1 : static_cast<int>(h));
       if (a > b) continue;
-      const std::size_t row =
-          static_cast<std::size_t>(d0) *
-          (static_cast<std::size_t>(cy) + static_cast<std::size_t>(d1) * static_cast<std::size_t>(cz));
+      const std::size_t row = static_cast<std::size_t>(d0) *
+                              (static_cast<std::size_t>(cy) +
+                               static_cast<std::size_t>(d1) * static_cast<std::size_t>(cz));
       const auto k0 = static_cast<std::size_t>(cell_start_[row + static_cast<std::size_t>(a)]);
       const auto k1 = static_cast<std::size_t>(cell_start_[row + static_cast<std::size_t>(b) + 1]);
       std::size_t w_out = out.size();
@@ -198,7 +200,6 @@ Eigen::Vector3d ShellCoupling::wall_velocity_at(const Eigen::Vector3d& point, bo
   LBMLSM_CHECK(initialized_, "ShellCoupling::wall_velocity_at(): call initialize() first");
   return eq13_at(point.x(), point.y(), point.z(), found);
 }
-
 
 // ---- Verlet lists ------------------------------------------------------------------------------
 
@@ -357,7 +358,7 @@ void ShellCoupling::reserve_for_appends(std::vector<I32>& v, std::int64_t live) 
   // reallocation copied the whole array into fresh pages (e.g. 18 M entries, 72 MB, at one
   // step of the breathing period), the spikes of the list maintenance.
   // 4 live when below 2.5 live: the live size drifts over a period (links come and go), and
-  // each growth copies the array into fresh pages (a page fault costs ≈ 10 µs on this VM).
+  // each growth copies the array into fresh pages (dear on this VM: docs/performance.md).
   const auto need = static_cast<std::size_t>(2 * live + live / 2 + 4096);
   if (v.capacity() < need) v.reserve(static_cast<std::size_t>(4 * live + 4096));
 }
@@ -411,6 +412,5 @@ std::int64_t ShellCoupling::candidate_pairs() const {
 std::int64_t ShellCoupling::candidate_blocks() const {
   return live_blocks_;
 }
-
 
 }  // namespace lbmlsm::fluid

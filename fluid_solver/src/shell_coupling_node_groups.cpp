@@ -343,7 +343,8 @@ void ShellCoupling::build_groups(bool rebuilt) {
   }
   live_group_blocks_ = std::accumulate(group_count_.begin(), group_count_.end(), std::int64_t{0});
   // The live and near lists of Eq. (13) are sized as group_blocks_: the same room for all three.
-  for (auto* v : {&group_blocks_, &group_live_, &group_near_}) reserve_for_appends(*v, live_group_blocks_);
+  for (auto* v : {&group_blocks_, &group_live_, &group_near_})
+    reserve_for_appends(*v, live_group_blocks_);
   // Unions of dropped groups are garbage in group_blocks_: compact when they are the majority.
   if (static_cast<std::int64_t>(group_blocks_.size()) > 2 * live_group_blocks_ + 4096) {
     std::vector<I32>& next = group_blocks_spare_;  // the array of the last compaction

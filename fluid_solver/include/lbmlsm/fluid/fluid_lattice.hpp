@@ -192,7 +192,7 @@ class FluidLattice {
   std::vector<Index> pending_changes_;  ///< nodes whose type changed since the last update
   bool pending_overflow_ = true;        ///< too many changes (or never built): full rebuild
   bool last_update_incremental_ = false;
-  bool fluid_set_changed_ = false;      ///< a node became or stopped being FLUID since the update
+  bool fluid_set_changed_ = false;  ///< a node became or stopped being FLUID since the update
   std::vector<BoundaryLink> scratch_links_;  ///< the previous list during an update
   std::vector<Index> link_origins_;
   std::vector<Index> affected_;  ///< scratch: changed nodes and their neighbours

@@ -112,7 +112,7 @@ struct CacheLineAllocator {
 /// Neighbour searches: the coverage test (√3/2) marks the ≤ 8 lattice nodes around each LSM node
 /// directly, with a per-node coverage count updated only for LSM nodes whose marked set changed
 /// (O(n) per step, no box pass). Eqs. (13) and (16) use one Verlet list per link, built with a
-/// cell list of the LSM nodes (cell edge ≥ D + skin): the LSM nodes within D + skin/2 of the
+/// cell list of the LSM nodes (cell edge (D + skin)/2): the LSM nodes within D + skin/2 of the
 /// link's midpoint at the build (r_b is fixed, so an LSM node within D of r_b now has moved less
 /// than skin/2 since the build and was within D + skin/2). The LSM nodes are kept in a spatial
 /// order internally, so a list is stored as the aligned vector blocks that hold a candidate
@@ -302,7 +302,8 @@ class ShellCoupling {
   // internal] = the caller's index; slot_[internal] = the node's slot in pos4_ / vel4_ /
   // force4_ (ascending with the internal index); slots_ = number of slots, a multiple of 8.
   std::vector<I32> order_, slot_;
-  std::vector<std::uint32_t> blocked_;  // per internal node: its x in pos4_, 3 B (slot / B) + slot mod B
+  // Per internal node: where its x sits in pos4_ / vel4_ / force4_, 3 B (slot / B) + slot mod B.
+  std::vector<std::uint32_t> blocked_;
   Index slots_ = 0;
   /// Computes order_, slot_, slots_ for path_ and sizes pos4_, vel4_, force4_.
   void arrange_nodes();
