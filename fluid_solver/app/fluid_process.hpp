@@ -36,10 +36,14 @@ class FluidModel {
   /// collide, forces (Eqs. 14–16) into `forces` (3n).
   /// @throws lbmlsm::Error (check_inside_box()) if an interface LSM node is within one node of a
   ///         face of the box: the run stops at that step instead of wrapping the fluid around.
-  void step(const double* positions, const double* velocities, double* forces);
+  /// With `moments`, also lattice().fluid_moments() of the state after the step into it, fused
+  /// into the lattice step (FluidLattice::step_with_moments(), the same bits).
+  void step(const double* positions, const double* velocities, double* forces,
+            FluidMoments* moments = nullptr);
   /// The parts of the last step() in seconds (StepTiming.compute_parts): "classification"
   /// (input, coverage, creation/destruction, geometry, link lists), "eq13" (wall velocities),
-  /// "lattice" (stream, bounce-back, collide), "eq16" (force spreading).
+  /// "lattice" (stream, bounce-back, collide; with the fused moments when step() was asked for
+  /// them), "eq16" (force spreading).
   void add_compute_parts(proto::StepTiming* timing) const;
 
   /// The observables of the current state, from `moments` = lattice().fluid_moments() of it (read
@@ -80,6 +84,10 @@ class FluidModel {
   CouplingStepReport last_report_;
   double seconds_lattice_ = 0, seconds_eq16_ = 0;  // of the last step()
   Eigen::Vector3d last_force_ = Eigen::Vector3d::Zero();
+  /// The links' midpoints, copied from boundary_links() at lattice geometry version
+  /// midpoints_version_ (observables(): 24 B per link to read instead of the 96 B link).
+  mutable std::vector<Eigen::Vector3d> link_midpoints_;
+  mutable std::uint64_t midpoints_version_ = ~std::uint64_t{0};
   /// Mean interface position (index order).
   Eigen::Vector3d centroid(const double* positions) const;
   /// Whether every position lies inside the box with check_inside_box()'s margin (vectorised).

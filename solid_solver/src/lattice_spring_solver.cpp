@@ -41,7 +41,6 @@ LatticeSpringSolver::LatticeSpringSolver(SpringNetwork network, int substeps,
   const std::size_t n = network_.node_count();
   positions_ = network_.reference_positions();
   velocities_.resize(n);
-  accelerations_.resize(n);
   external_forces_.resize(n);
   spring_forces_.resize(n);
   network_.compute_spring_forces(positions_, spring_forces_);  // zero at the reference state
@@ -54,8 +53,14 @@ void LatticeSpringSolver::check_external_forces() const {
                    << external_forces_.size() << " nodes, network has " << network_.node_count());
 }
 
-void LatticeSpringSolver::refresh_accelerations() {
+const NodeArrays& LatticeSpringSolver::accelerations() const {
+  if (!accelerations_valid_) refresh_accelerations();
+  return accelerations_;
+}
+
+void LatticeSpringSolver::refresh_accelerations() const {
   check_external_forces();
+  accelerations_.resize(network_.node_count());  // no-op (no allocation) once sized
   const double inv_m = 1.0 / network_.node_mass();
   const Index n = static_cast<Index>(network_.node_count());
   const bool parallel = static_cast<std::size_t>(n) >= SpringNetwork::kMinParallelNodes;
@@ -68,6 +73,7 @@ void LatticeSpringSolver::refresh_accelerations() {
     accelerations_.y[i] = (spring_forces_.y[i] + external_forces_.y[i]) * inv_m;
     accelerations_.z[i] = (spring_forces_.z[i] + external_forces_.z[i]) * inv_m;
   }
+  accelerations_valid_ = true;
 }
 
 void LatticeSpringSolver::set_state(const NodeArrays& positions, const NodeArrays& velocities) {
@@ -269,6 +275,14 @@ void LatticeSpringSolver::advance(bool elastic_energy, double* gathered_position
                "lattice spring solver: gather positions and velocities, or neither");
   StepOutputs outputs;
   outputs.node_energy = elastic_energy ? &node_energy_ : nullptr;
+  if (elastic_energy) {  // with the observables' first sums (observables())
+    const std::size_t blocks = (network_.node_count() + detail::kSumBlock - 1) / detail::kSumBlock;
+    block_sums_.resize(8 * blocks);  // no-op (no allocation) once sized
+    block_done_.resize(blocks);
+    outputs.node_block_sums = block_sums_.data();
+    outputs.block_done = block_done_.data();
+    outputs.sum_block = detail::kSumBlock;
+  }
   if (gathered_positions != nullptr && !gathered_.empty()) {
     outputs.gather_ids = gathered_.data();
     outputs.gather_plane_first = gathered_plane_first_.data();
@@ -276,8 +290,13 @@ void LatticeSpringSolver::advance(bool elastic_energy, double* gathered_position
     outputs.gather_velocities = gathered_velocities;
   }
   node_energy_valid_ = false;  // the positions move; valid again below if computed with them
+  // The plane sweep does not store a(t) (accelerations() computes it when asked): 3 doubles
+  // per node less to write per coupling step; the unfused path keeps it in its loops.
+  const bool sweep = network_.plane_sweep();
+  NodeArrays* keep_accelerations = sweep ? nullptr : &accelerations_;
+  accelerations_valid_ = !sweep;
   if (!wall_) {
-    network_.velocity_verlet(positions_, velocities_, accelerations_, spring_forces_,
+    network_.velocity_verlet(positions_, velocities_, keep_accelerations, spring_forces_,
                              external_forces_, time_step_, substeps_, nullptr, &outputs);
     lsm_steps_ += substeps_;
     ++coupling_steps_;
@@ -289,13 +308,13 @@ void LatticeSpringSolver::advance(bool elastic_energy, double* gathered_position
     substeps_ = adaptive_wall_substeps();
     time_step_ = coupling_time_step_ / substeps_;
   }
-  WallSweep sweep;
-  sweep.wall = &*wall_;
-  sweep.force_x = wall_force_x_.data();
-  sweep.plane_near = plane_near_.data();
-  sweep.plane_min_x = plane_min_x_.data();
-  network_.velocity_verlet(positions_, velocities_, accelerations_, spring_forces_,
-                             external_forces_, time_step_, substeps_, &sweep, &outputs);
+  WallSweep wall_sweep;
+  wall_sweep.wall = &*wall_;
+  wall_sweep.force_x = wall_force_x_.data();
+  wall_sweep.plane_near = plane_near_.data();
+  wall_sweep.plane_min_x = plane_min_x_.data();
+  network_.velocity_verlet(positions_, velocities_, keep_accelerations, spring_forces_,
+                             external_forces_, time_step_, substeps_, &wall_sweep, &outputs);
   lsm_steps_ += substeps_;
   ++coupling_steps_;
   check_wall_guard();
@@ -323,7 +342,7 @@ SolidObservables LatticeSpringSolver::observables(const Eigen::Vector3d& referen
   // pass: the same bits as kinetic_energy()/elastic_energy(), one pass over the nodes less).
   const bool energies = node_energy_valid_;
   const double* e = node_energy_.data();
-  const auto first = detail::deterministic_sums<8>(n, [&](std::size_t i, std::array<double, 8>& a) {
+  const auto term = [&](std::size_t i, std::array<double, 8>& a) {
     a[0] += positions_.x[i];
     a[1] += positions_.y[i];
     a[2] += positions_.z[i];
@@ -333,7 +352,25 @@ SolidObservables LatticeSpringSolver::observables(const Eigen::Vector3d& referen
     a[6] += velocities_.x[i] * velocities_.x[i] + velocities_.y[i] * velocities_.y[i] +
             velocities_.z[i] * velocities_.z[i];
     if (energies) a[7] += e[i];
-  });
+  };
+  // After advance(true) the sweep has formed these block sums from the nodes it had just
+  // updated (StepOutputs::node_block_sums, the same terms in the same order); only the blocks
+  // two threads shared (one per thread boundary) are formed here, and all are combined in block
+  // order as deterministic_sums() does: the same bits without reading the state again.
+  std::array<double, 8> first{};
+  if (energies && block_sums_.size() == 8 * block_done_.size() && !block_done_.empty()) {
+    for (std::size_t b = 0; b < block_done_.size(); ++b) {
+      std::array<double, 8> p;
+      if (block_done_[b]) {
+        std::copy(block_sums_.begin() + 8 * b, block_sums_.begin() + 8 * b + 8, p.begin());
+      } else {
+        p = detail::block_sums<8>(b, n, term);
+      }
+      for (std::size_t c = 0; c < 8; ++c) first[c] += p[c];
+    }
+  } else {
+    first = detail::deterministic_sums<8>(n, term);
+  }
   const double inv_n = 1.0 / static_cast<double>(n);
   SolidObservables obs;
   obs.center_of_mass = Eigen::Vector3d(first[0], first[1], first[2]) * inv_n;

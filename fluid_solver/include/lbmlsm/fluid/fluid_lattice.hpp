@@ -100,7 +100,9 @@ class FluidLattice {
   /// Both give the same boundary_links() and the same kernel lists.
   enum class GeometryUpdate { Automatic, Full };
   /// Rebuilds boundary_links() and the kernel's node lists after node types changed. All link
-  /// wall velocities are reset to zero and forces to zero.
+  /// wall velocities are reset to zero and forces to zero. If no node became or stopped being
+  /// FLUID (only SOLID <-> INACTIVE), Automatic keeps the list and the kernel's lists as they
+  /// are (they are what a rebuild would make) and link_origins() is the identity.
   void update_geometry(GeometryUpdate mode = GeometryUpdate::Automatic);
   /// After update_geometry(): for each link of boundary_links(), the index of the link with the
   /// same (node, direction) in the list before that update, or −1 if the link is new. Lets a
@@ -117,6 +119,9 @@ class FluidLattice {
   /// @throws lbmlsm::Error if the geometry is not up to date.
   std::vector<BoundaryLink>& boundary_links();
   const std::vector<BoundaryLink>& boundary_links() const;
+  /// Counts the update_geometry() calls: while it stays the same, boundary_links() keeps its
+  /// links (node, direction, wall node, midpoint); only wall velocities and forces change.
+  std::uint64_t geometry_version() const { return geometry_version_; }
   /// Sets every link's wall_velocity to velocity(midpoint), for prescribed motions.
   void set_wall_velocities(const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& velocity);
   /// Σ over links of F̄_b (Eq. 15) of the last step.
@@ -150,16 +155,26 @@ class FluidLattice {
   /// Advances one time step (Eq. 1 with Eq. 12 at the links), then time() += 1.
   /// @throws lbmlsm::Error if the geometry is not up to date.
   void step();
+  /// step(), then fluid_moments() of the new state, bit for bit. A kernel may compute the
+  /// moments during its step, from data still in its caches (FastFluidLattice does); the
+  /// default runs the separate pass.
+  /// @throws lbmlsm::Error if the geometry is not up to date.
+  FluidMoments step_with_moments();
 
  protected:
   /// The kernel's step: collide, stream, bounce back with links_[·].wall_velocity, write
   /// links_[·].force.
   virtual void do_step() = 0;
+  /// do_step() that also computes fluid_moments() of the state it leaves into `moments` and
+  /// returns true; or returns false after do_step() alone (the default), and step_with_moments()
+  /// then runs fluid_moments().
+  virtual bool do_step_with_moments(FluidMoments& moments);
   /// Called by update_geometry() after links_ was rebuilt over the whole box.
   virtual void on_geometry_changed() = 0;
   /// Called by an incremental update_geometry() instead of on_geometry_changed(), with the
   /// sorted, unique nodes whose type changed since the previous update. The default does the
-  /// full on_geometry_changed().
+  /// full on_geometry_changed(). Not called when no node became or stopped being FLUID: a
+  /// kernel's lists may depend on which nodes are FLUID, not on SOLID against INACTIVE.
   virtual void on_geometry_changed_incremental(const std::vector<Index>& changed_nodes);
 
   /// Called by restore_time() after time() changed; a kernel whose layout depends on the step
@@ -189,6 +204,8 @@ class FluidLattice {
   std::vector<Index> pending_changes_;  ///< nodes whose type changed since the last update
   bool pending_overflow_ = true;        ///< too many changes (or never built): full rebuild
   bool last_update_incremental_ = false;
+  bool fluid_set_changed_ = false;      ///< a node became or stopped being FLUID since the update
+  std::uint64_t geometry_version_ = 0;
   std::vector<BoundaryLink> scratch_links_;  ///< the previous list during an update
   std::vector<Index> link_origins_;
   std::vector<Index> affected_;  ///< scratch: changed nodes and their neighbours
