@@ -75,7 +75,8 @@ proto::SolverPlan fluid_plan(const proto::Scenario& scenario) {
   return plan;
 }
 
-FluidModel::FluidModel(const proto::Scenario& scenario, const proto::InterfaceNodes& interface)
+FluidModel::FluidModel(const proto::Scenario& scenario, const proto::InterfaceNodes& interface,
+                       double verlet_skin)
     : scenario_(scenario), center_(to_eigen(scenario.shell().center())) {
   const Grid grid = scene_grid(scenario);
   const RelaxationParameters relaxation = scene_relaxation(scenario);
@@ -95,7 +96,7 @@ FluidModel::FluidModel(const proto::Scenario& scenario, const proto::InterfaceNo
   std::vector<double> reference(interface.reference_positions().begin(),
                                 interface.reference_positions().end());
   coupling_ = std::make_unique<ShellCoupling>(*lattice_, std::move(reference),
-                                              scenario.coupling().cutoff(), center_);
+                                              scenario.coupling().cutoff(), center_, verlet_skin);
   coupling_->initialize(interface.initial_positions().data());
   node_ids_.assign(interface.node_ids().begin(), interface.node_ids().end());
   if (node_ids_.size() != static_cast<std::size_t>(n3 / 3)) {  // a participant without ids
@@ -412,12 +413,13 @@ const std::vector<std::string>& fluid_capabilities() {
   return capabilities;
 }
 
-int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_seconds) {
+int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_seconds,
+                          double verlet_skin) {
   return run_participant(
       "fluid_solver", proto::ROLE_FLUID, coupler, fluid_capabilities(),
       connect_timeout_seconds,
-      [](Participant& link, const proto::Setup& setup, std::int64_t& step) {
-        FluidModel model(setup.scenario(), setup.interface());
+      [verlet_skin](Participant& link, const proto::Setup& setup, std::int64_t& step) {
+        FluidModel model(setup.scenario(), setup.interface(), verlet_skin);
         const int n3 = setup.interface().reference_positions_size();
         if (!setup.restart_file().empty()) {
           model.restore_checkpoint(setup.restart_file(), setup.restart_step());

@@ -21,6 +21,12 @@ class FieldSeriesFile;
 
 namespace lbmlsm::fluid {
 
+/// Verlet skin of the fluid process's ShellCoupling lists (lattice units). The lists are rebuilt
+/// when an LSM node has moved more than skin/2; a larger skin means fewer rebuilds and longer
+/// unions, but Eqs. (13)/(16) mostly run over the near and live lists, which do not depend on
+/// it (docs/performance.md, "The Verlet skin").
+inline constexpr double kDefaultVerletSkin = 1.0;
+
 /// λ and λ_B of Eq. (7) for the scene's fluid; throws SceneFieldError when out of (−2, 0).
 RelaxationParameters scene_relaxation(const proto::Scenario& scenario);
 
@@ -30,7 +36,9 @@ proto::SolverPlan fluid_plan(const proto::Scenario& scenario);
 /// A scene's fluid, built and initialised from the solid's interface nodes.
 class FluidModel {
  public:
-  FluidModel(const proto::Scenario& scenario, const proto::InterfaceNodes& interface);
+  /// verlet_skin: of the ShellCoupling's candidate lists (work only, never the results).
+  FluidModel(const proto::Scenario& scenario, const proto::InterfaceNodes& interface,
+             double verlet_skin = kDefaultVerletSkin);
 
   /// One coupling step (Fig. 2): reclassify, v_b (Eq. 13), stream + bounce-back (Eq. 12),
   /// collide, forces (Eqs. 14–16) into `forces` (3n).
@@ -114,6 +122,7 @@ class FluidModel {
 const std::vector<std::string>& fluid_capabilities();
 
 /// Runs the participant loop against the coupler at `endpoint`; returns the exit code.
-int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_seconds);
+int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_seconds,
+                          double verlet_skin = kDefaultVerletSkin);
 
 }  // namespace lbmlsm::fluid

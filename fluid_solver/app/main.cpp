@@ -18,6 +18,10 @@ int main(int argc, char** argv) {
                   "scene's fluid (viscosity range, box) and prints the plan as JSON.");
   add_participant_options(cli, "fluid");
   cli.add_option("threads", "N", "OpenMP threads (default: OMP_NUM_THREADS or all cores)", "");
+  cli.add_option("verlet-skin", "S",
+                 "Verlet skin of the Eq. (13)/(16) candidate lists, lattice units; work only: the "
+                 "results are the same bits for any skin (docs/performance.md)",
+                 std::to_string(fluid::kDefaultVerletSkin).substr(0, 3));
   try {
     if (!cli.parse(argc, argv)) return kExitSuccess;
     if (!cli.get("threads").empty()) omp_set_num_threads(static_cast<int>(cli.get_int("threads")));
@@ -47,7 +51,14 @@ int main(int argc, char** argv) {
       return kExitSuccess;
     }
     require_usage(cli.has("coupler"), "fluid_solver: --coupler ENDPOINT or --check SCENE is required");
-    return fluid::run_fluid_participant(coupler_address_from(cli), cli.get_double("connect-timeout"));
+    const double skin = cli.get_double("verlet-skin");
+    if (!(skin > 0.0 && skin <= 10.0)) {
+      std::fprintf(stderr, "fluid_solver: --verlet-skin %s: must be a number in (0, 10]\n",
+                   cli.get("verlet-skin").c_str());
+      return kExitUsage;
+    }
+    return fluid::run_fluid_participant(coupler_address_from(cli), cli.get_double("connect-timeout"),
+                                        skin);
   } catch (const UsageError& e) {
     std::fprintf(stderr, "%s\n", e.what());
     return kExitUsage;
