@@ -16,11 +16,12 @@
 2. Prescribed radial oscillation: fluid nodes are created and destroyed as the wall moves; the
    fluid's mass, its mean density times the cavity's volume, stays constant to 0.8 %.
 """
+import subprocess
 import unittest
 
 import numpy as np
 
-from lbmlsm_testing import SCENARIOS, lbmlsm, observables, scratch, summary
+from lbmlsm_testing import BUILD, SCENARIOS, lbmlsm, observables, scratch, summary
 
 ETA = 0.02
 
@@ -159,6 +160,36 @@ class MomentumBalance(unittest.TestCase):
         np.testing.assert_allclose(dp, expected, rtol=0, atol=1e-9 * scale)
         # The fluid is dragged along +x.
         self.assertGreater(p[-1, 0], 0)
+
+
+class VerletSkin(unittest.TestCase):
+    """fluid_solver --verlet-skin changes the work of the Eq. (13)/(16) lists, never the results:
+    a translating shell (lists rebuilt, links created and destroyed) gives the same bits for
+    skins 1 (default) and 3, and a skin out of range is refused before the run."""
+
+    def test_the_skin_changes_no_bit_of_a_translating_run(self):
+        scene = ("steps: 120 shell { middle_radius: 12 thickness: 4 prescribed { "
+                 "kind: TRANSLATION velocity { x: 0.02 } } } fluid { initial_velocity { x: 0 } }")
+        runs = {}
+        for skin in ("1", "3"):
+            out = scratch(f"skin{skin}")
+            r = lbmlsm("run", f"{SCENARIOS}/prescribed_oscillation.textproto", "--out", out,
+                       "--quiet", "--set", scene, "--fluid-command",
+                       f"{BUILD}/bin/fluid_solver --verlet-skin {skin}")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            runs[skin] = observables(out)
+        a, b = runs["1"], runs["3"]
+        self.assertGreater(int(np.sum(a["created_nodes"])), 0)  # the geometry did change
+        self.assertGreater(int(np.sum(a["destroyed_nodes"])), 0)
+        self.assertEqual(sorted(a), sorted(b))
+        for name in a:
+            np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+
+    def test_a_skin_out_of_range_is_refused(self):
+        r = subprocess.run([f"{BUILD}/bin/fluid_solver", "--coupler", "ipc:///nonexistent/x",
+                            "--verlet-skin", "-1"], capture_output=True, text=True, timeout=60)
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("--verlet-skin -1: must be a number in (0, 10]", r.stderr)
 
 
 if __name__ == "__main__":
