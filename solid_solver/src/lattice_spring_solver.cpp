@@ -357,8 +357,11 @@ SolidObservables LatticeSpringSolver::observables(const Eigen::Vector3d& referen
   // updated (StepOutputs::node_block_sums, the same terms in the same order); only the blocks
   // two threads shared (one per thread boundary) are formed here, and all are combined in block
   // order as deterministic_sums() does: the same bits without reading the state again.
+  // (Without the plane sweep none is formed: the parallel pass then.)
   std::array<double, 8> first{};
-  if (energies && block_sums_.size() == 8 * block_done_.size() && !block_done_.empty()) {
+  const bool swept = energies && block_sums_.size() == 8 * block_done_.size() &&
+                     std::find(block_done_.begin(), block_done_.end(), 1) != block_done_.end();
+  if (swept) {
     for (std::size_t b = 0; b < block_done_.size(); ++b) {
       std::array<double, 8> p;
       if (block_done_[b]) {

@@ -182,7 +182,8 @@ class SpringNetwork {
   /// With outputs (StepOutputs): on return outputs->node_energy holds each node's Eq. (8)
   /// energy at the final positions, bit for bit what elastic_energy() sums (sum_node_energies()
   /// of it is elastic_energy(positions)), and the gather arrays the final positions and
-  /// velocities of the gathered nodes. The last step's sweep computes them from the bond lengths
+  /// velocities of the gathered nodes, and node_block_sums the observables' first sums. The last
+  /// step's sweep computes them from the bond lengths
   /// of its force evaluation and the nodes it has just updated, so they cost no pass of their own.
   void velocity_verlet(NodeArrays& positions, NodeArrays& velocities, NodeArrays* accelerations,
                        NodeArrays& spring_forces, const NodeArrays& external_forces, double dt,
