@@ -117,7 +117,8 @@ template <bool kScaled, bool kEnergy = false>
 // With `energy`, also 18 rows of the same stride for the bond energy factors of one plane
 // (eb of even slot 2m in row m, ea in row 9 + m if the springs are scaled; run_disjoint).
 // The storage is the calling thread's and kept between calls (thread_local: OpenMP's threads
-// persist), so a sweep does not allocate and zero-fill ≈ 1 MB per thread on every advance():
+// persist), so a sweep does not allocate and zero-fill ≈ 0.6 MB per thread (paper scale: planes
+// of up to ≈ 3 150 nodes) on every advance():
 // at paper scale with one substep per coupling step that fill and its page faults were
 // ≈ 0.3 ms CPU per step. Nothing reads a buffer entry before the sweep writes it (the carry
 // and next planes are cleared per plane; an energy row entry of an absent bond is read but
@@ -157,7 +158,7 @@ void SpringNetwork::sweep_planes(const NodeArrays& positions, std::size_t q_begi
   const double k = spring_constant_;
   // ½k of every bond without scales: ea = (½k)(|d| − r0), as run_disjoint would store it.
   // Keeping only eb halves the plane's energy rows (9 × 8 B per node instead of 18 × 8 B), so
-  // they stay in the L2 cache with the force buffers.
+  // each bond of the last sweep stores one double instead of two.
   const double half_k = 0.5 * k;
   const double* kh = half_constants_.data();  // used only if kScaled
   const auto half = [kh](std::int32_t node) { return kScaled ? kh + node : nullptr; };
