@@ -306,7 +306,8 @@ proto::SolverPlan FluidModel::plan() const {
   std::ostringstream s;
   s << plan.description() << "; " << lattice_->fluid_node_count() << " fluid nodes, "
     << lattice_->boundary_links().size() << " boundary links, "
-    << coupling_->interface_node_count() << " interface LSM nodes";
+    << coupling_->interface_node_count() << " interface LSM nodes, Verlet skin "
+    << coupling_->skin();
   plan.set_description(s.str());
   return plan;
 }

@@ -177,6 +177,8 @@ class VerletSkin(unittest.TestCase):
                        "--quiet", "--set", scene, "--fluid-command",
                        f"{BUILD}/bin/fluid_solver --verlet-skin {skin}")
             self.assertEqual(r.returncode, 0, r.stderr)
+            # The option reached the lists (the plan names the skin the fluid used).
+            self.assertIn(f"Verlet skin {skin}", summary(out)["plan"]["fluid_solver"]["description"])
             runs[skin] = observables(out)
         a, b = runs["1"], runs["3"]
         self.assertGreater(int(np.sum(a["created_nodes"])), 0)  # the geometry did change
