@@ -16,6 +16,30 @@ namespace lbmlsm::solid {
 
 namespace detail {
 
+// One bond l of a run (the arithmetic both run kinds below share): its vector
+// d = r_{j+l} − r_{i+l} into (dx, dy, dz) and its force coefficient c = k_ij (1 − r0/|d|), so that
+// t = c d is the force on i + l; with kEnergy also its energy rows ea[l], eb[l] (run_disjoint).
+template <bool kScaled, bool kEnergy>
+[[gnu::always_inline]] inline double bond_coefficient(
+    std::int32_t l, double k, const double* ki, const double* kj, double r0, const double* xi,
+    const double* yi, const double* zi, const double* xj, const double* yj, const double* zj,
+    double* ea, double* eb, double& dx, double& dy, double& dz) {
+  dx = xj[l] - xi[l];
+  dy = yj[l] - yi[l];
+  dz = zj[l] - zi[l];
+  const double r2 = dx * dx + dy * dy + dz * dz + kTinySquaredLength;
+  double kb = k;
+  if constexpr (kScaled) kb = ki[l] + kj[l];
+  const double length = std::sqrt(r2);
+  const double c = kb * (1.0 - r0 / length);
+  if constexpr (kEnergy) {
+    const double stretch = length - r0;
+    if constexpr (kScaled) ea[l] = 0.5 * kb * stretch;
+    eb[l] = stretch;
+  }
+  return c;
+}
+
 // Eq. (9) for the bonds (i + l, j + l) of one run, l < len: t = k (1 − r0/|d|) d with
 // d = r_{j+l} − r_{i+l} is the force on i + l and −t the force on j + l. The arithmetic is that
 // of the reference kernel at the i end (tiny term included), so each bond force has the same
@@ -42,19 +66,9 @@ template <bool kAddI, bool kScaled, bool kEnergy = false>
     double* __restrict fjz, double* __restrict ea = nullptr, double* __restrict eb = nullptr) {
 #pragma omp simd
   for (std::int32_t l = 0; l < len; ++l) {
-    const double dx = xj[l] - xi[l];
-    const double dy = yj[l] - yi[l];
-    const double dz = zj[l] - zi[l];
-    const double r2 = dx * dx + dy * dy + dz * dz + kTinySquaredLength;
-    double kb = k;
-    if constexpr (kScaled) kb = ki[l] + kj[l];
-    const double length = std::sqrt(r2);
-    const double c = kb * (1.0 - r0 / length);
-    if constexpr (kEnergy) {
-      const double stretch = length - r0;
-      if constexpr (kScaled) ea[l] = 0.5 * kb * stretch;
-      eb[l] = stretch;
-    }
+    double dx, dy, dz;
+    const double c = bond_coefficient<kScaled, kEnergy>(l, k, ki, kj, r0, xi, yi, zi, xj, yj, zj,
+                                                        ea, eb, dx, dy, dz);
     if constexpr (kAddI) {
       fix[l] += c * dx;
       fiy[l] += c * dy;
@@ -82,19 +96,9 @@ template <bool kScaled, bool kEnergy = false>
   alignas(64) double tx[kMaxRun], ty[kMaxRun], tz[kMaxRun];
 #pragma omp simd
   for (std::int32_t l = 0; l < len; ++l) {
-    const double dx = xj[l] - xi[l];
-    const double dy = yj[l] - yi[l];
-    const double dz = zj[l] - zi[l];
-    const double r2 = dx * dx + dy * dy + dz * dz + kTinySquaredLength;
-    double kb = k;
-    if constexpr (kScaled) kb = ki[l] + kj[l];
-    const double length = std::sqrt(r2);
-    const double c = kb * (1.0 - r0 / length);
-    if constexpr (kEnergy) {
-      const double stretch = length - r0;
-      if constexpr (kScaled) ea[l] = 0.5 * kb * stretch;
-      eb[l] = stretch;
-    }
+    double dx, dy, dz;
+    const double c = bond_coefficient<kScaled, kEnergy>(l, k, ki, kj, r0, xi, yi, zi, xj, yj, zj,
+                                                        ea, eb, dx, dy, dz);
     tx[l] = c * dx;
     ty[l] = c * dy;
     tz[l] = c * dz;
