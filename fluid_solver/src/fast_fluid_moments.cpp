@@ -11,6 +11,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 #include "lbmlsm/fluid/fast_fluid_lattice.hpp"
@@ -197,20 +198,24 @@ void add_piece(const double* const* p, Index begin, Index end, FluidMoments& blo
       u2[kChunk];
   for (Index c = begin; c < end; c += kChunk) {
     const Index count = std::min(kChunk, end - c);
-    // Whole vectors of kLanes nodes, the last one running past the piece: those lanes read
-    // other nodes' slots (inside the allocation: rows are padded) and are masked out of the
-    // reductions and never summed, so no scalar remainder loop is needed. In the fused moments
-    // of a step (FastFluidLattice::do_step_with_moments()) such a slot past a row's end may be
-    // one that another thread's sweep is writing at the time: a read whose value is discarded
-    // (benign on x86, though a data race for the C++ model and for TSan). The AVX-512 loop above
-    // does not read those lanes (masked loads).
-    const Index padded = (count + kLanes - 1) / kLanes * kLanes;
+    // Whole vectors of kLanes nodes. In the last vector of a piece that ends inside one, the
+    // lanes past the piece re-read the piece's last node; they are masked out of the
+    // reductions and never summed. (Reading the slots past the piece instead would read, in the
+    // fused moments of a step (FastFluidLattice::do_step_with_moments()), slots that another
+    // thread's sweep may be writing at the time: a data race for the C++ model and for TSan,
+    // even with the value discarded. The AVX-512 loop above uses masked loads.)
+    const Index whole = count / kLanes * kLanes;
     double chunk_min = std::numeric_limits<double>::infinity(), chunk_max = -1.0;
     int bad = 0;
-    for (Index v = 0; v < padded; v += kLanes) {
-#pragma omp simd reduction(min : chunk_min) reduction(max : chunk_max) reduction(+ : bad)
+    // One vector of nodes c + v … c + v + kLanes − 1; Tail clamps the lanes to the piece.
+    auto vector_of_nodes = [&](Index v, auto tail) {
+      constexpr bool kTail = decltype(tail)::value;
+      double vmin = std::numeric_limits<double>::infinity(), vmax = -1.0;
+      int vbad = 0;
+#pragma omp simd reduction(min : vmin) reduction(max : vmax) reduction(+ : vbad)
       for (Index l = 0; l < kLanes; ++l) {
-        const Index k = v + l, n = c + k;
+        const Index k = v + l;
+        const Index n = c + (kTail ? std::min(k, count - 1) : k);
         // ρ: f_0 … f_18 in order. j: the f_i with e_ia = ±1 in order of i (d3q19.hpp):
         // x: 1 2 7 8 9 10 11 12 13 14; y: 3 4 7 8 9 10 15 16 17 18; z: 5 6 11 12 13 14 15 16 17 18.
         // Written in order of i, each f_i used at once by the sums it enters (each sum keeps
@@ -246,11 +251,18 @@ void add_piece(const double* const* p, Index begin, Index end, FluidMoments& blo
         // A NaN |u|² (ρ² underflowing) would compare differently in a reduction than in the
         // node-order test: counted as bad too.
         const bool in = k < count;
-        bad += (in && !(std::isfinite(r) && std::isfinite(s) && v2 == v2)) ? 1 : 0;
-        chunk_min = std::min(chunk_min, in ? r : std::numeric_limits<double>::infinity());
-        chunk_max = std::max(chunk_max, in ? v2 : -1.0);
+        vbad += (in && !(std::isfinite(r) && std::isfinite(s) && v2 == v2)) ? 1 : 0;
+        vmin = std::min(vmin, in ? r : std::numeric_limits<double>::infinity());
+        vmax = std::max(vmax, in ? v2 : -1.0);
       }
-    }
+      // min and max are exact in any order, and the count is an integer: merging per vector
+      // changes no bit.
+      chunk_min = std::min(chunk_min, vmin);
+      chunk_max = std::max(chunk_max, vmax);
+      bad += vbad;
+    };
+    for (Index v = 0; v < whole; v += kLanes) vector_of_nodes(v, std::false_type{});
+    if (whole < count) vector_of_nodes(whole, std::true_type{});
     if (bad != 0) {  // node by node, exactly as FluidMoments::add_node
       for (Index k = 0; k < count; ++k)
         block.add_node(c + k, rho[k], jx[k], jy[k], jz[k], j2[k], ke[k], u2[k]);
