@@ -16,9 +16,15 @@ Parts (per step, from summary.json):
                        eq13, lattice, eq16) and the rest (observables, force sum, copies)
   exchange             the coupler's channels during the loop (timing.coupler.loop_exchange_
                        seconds: serialising, sending, receiving, parsing), its NaN checks
-                       (check_seconds) and the participants' own exchange_seconds
+                       (check_seconds, printed apart) and the participants' own exchange_seconds
+                       (receiving and checking each request, sending each reply)
   waiting              transit and wake-up: for each participant, the coupler's time blocked on
-                       it (coupler_wait_seconds) minus the participant's compute and exchange
+                       it (coupler_wait_seconds) minus the participant's compute and exchange.
+                       Over ipc that is ZeroMQ's hand-over through both I/O threads: three thread
+                       wake-ups per message, four messages per step (docs/performance.md,
+                       "Exchange and waiting"). A participant preempted inside a send (its
+                       exchange) while the coupler already runs makes it read low on a loaded
+                       machine; the sum of the parts is unaffected
   recording            the trace hooks (timing.coupler.record_seconds; 0 without --record)
 The whole step is timing.coupler.loop_seconds / steps (the step loop, without the set-up). The
 parts are measured independently of it; what neither covers (observables.h5, the running
@@ -113,6 +119,7 @@ def split(summary):
         parts["fluid"] = 0.0
     participants_exchange = sum(timing[p]["exchange_seconds"] for p in peers)
     parts["exchange_coupler"] = per(coupler["loop_exchange_seconds"] + coupler["check_seconds"])
+    parts["exchange_coupler_checks"] = per(coupler["check_seconds"])
     parts["exchange_participants"] = per(participants_exchange)
     parts["exchange"] = parts["exchange_coupler"] + parts["exchange_participants"]
     parts["waiting"] = per(sum(timing[p]["coupler_wait_seconds"] - timing[p]["compute_seconds"]
@@ -189,7 +196,8 @@ def main(argv, executable, repo):
         if name in fluid_parts:
             print(f"    {label:<22} {ms(fluid_parts[name]):9.3f} ms")
     print(f"  exchange                 {ms(parts['exchange']):9.3f} ms")
-    print(f"    coupler                {ms(parts['exchange_coupler']):9.3f} ms")
+    print(f"    coupler                {ms(parts['exchange_coupler']):9.3f} ms "
+          f"(NaN checks {ms(parts['exchange_coupler_checks']):.3f} ms)")
     print(f"    participants           {ms(parts['exchange_participants']):9.3f} ms")
     print(f"  waiting                  {ms(parts['waiting']):9.3f} ms")
     print(f"  recording                {ms(parts['recording']):9.3f} ms")

@@ -57,9 +57,12 @@ class CoSimulation {
   /// co_simulation_implicit.cpp): step `step` iterated until the interface forces converge.
   void advance_implicit(std::int64_t step, bool want_observables, bool checkpoint);
   /// SolidStep(step, iteration) with `forces` → the checked SolidState reply with its arrays.
-  CouplingMessage exchange_solid(std::int64_t step, int iteration, ArrayFrame forces, bool want_observables,
-                                 bool checkpoint);
-  /// FluidStep(step, iteration) with the solid's arrays → the checked FluidForces reply.
+  /// `forces_checked`: `forces` are values of a reply this coupler has checked for NaN/Inf (the
+  /// request then says so, SolidStep.arrays_checked, and the solid need not read them again).
+  CouplingMessage exchange_solid(std::int64_t step, int iteration, ArrayFrame forces, bool forces_checked,
+                                 bool want_observables, bool checkpoint);
+  /// FluidStep(step, iteration) with the solid's arrays (checked by exchange_solid, and so
+  /// marked: FluidStep.arrays_checked) → the checked FluidForces reply.
   CouplingMessage exchange_fluid(std::int64_t step, int iteration, ArrayFrame positions, ArrayFrame velocities,
                                  bool want_observables, bool checkpoint);
   /// Checks and records the observables of a step's (last) replies.
@@ -95,6 +98,7 @@ class CoSimulation {
   std::int64_t steps_done_ = 0;
   double wall_seconds_ = 0;
   ArrayFrame forces_;  // the last FluidForces frame, forwarded to the next SolidStep
+  bool forces_checked_ = true;  // forces_ checked for NaN/Inf (false: read from a checkpoint)
   proto::ObservablesHistory history_;  // kept only when checkpointing
   std::int64_t restart_step_ = 0;
   std::vector<std::string> checkpoints_;  // written so far

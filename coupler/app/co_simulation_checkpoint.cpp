@@ -84,6 +84,7 @@ void CoSimulation::read_restart() {
   const std::vector<double> forces = file.read_doubles("coupler/forces");
   if (acceleration_) acceleration_->restore_state(file.read_doubles("coupler/acceleration"));
   forces_ = ArrayFrame(forces.data(), forces.size());
+  forces_checked_ = false;  // from a file: the solid checks the first step's forces itself
   LBMLSM_CHECK(history_.ParseFromString(file.read_bytes("coupler/observables_history")),
                "the checkpoint '" << path << "' holds an unreadable observables history");
   const auto directory = std::filesystem::absolute(path).parent_path();

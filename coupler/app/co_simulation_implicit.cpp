@@ -24,7 +24,10 @@ void CoSimulation::advance_implicit(std::int64_t step, bool want_observables, bo
     // from their state at the step start when k > 0. Observables and the checkpoint are asked
     // of every iteration: only the participants' last answer (the accepted iteration) counts,
     // and which one that is is known only afterwards.
-    state_message = exchange_solid(step, iteration, ArrayFrame(input.data(), n), want_observables, checkpoint);
+    // The relaxed forces are the acceleration's own values, not a checked reply: the solid
+    // checks them itself (arrays_checked false).
+    state_message =
+        exchange_solid(step, iteration, ArrayFrame(input.data(), n), false, want_observables, checkpoint);
     forces_message = exchange_fluid(step, iteration, std::move(state_message.arrays[0]),
                                     std::move(state_message.arrays[1]), want_observables, checkpoint);
     const double* output = forces_message.arrays[0].data();

@@ -21,13 +21,14 @@ std::chrono::milliseconds CoSimulation::reply_timeout() const {
 }
 
 CouplingMessage CoSimulation::exchange_solid(std::int64_t step, int iteration, ArrayFrame forces,
-                                             bool want_observables, bool checkpoint) {
+                                             bool forces_checked, bool want_observables, bool checkpoint) {
   // 1. LSM iteration (Fig. 2): elastic + fluid forces, velocity Verlet.
   CouplingMessage request;
   proto::SolidStep* solid_step = request.envelope.mutable_solid_step();
   solid_step->set_step(step);
   solid_step->set_iteration(iteration);
   solid_step->set_want_observables(want_observables);
+  solid_step->set_arrays_checked(forces_checked);
   request.arrays.push_back(std::move(forces));
   if (checkpoint) solid_step->set_checkpoint_file(participant_checkpoint(step, "solid"));
   const proto::SolidStep sent_solid_step = *solid_step;  // header only, for the trace
@@ -63,6 +64,8 @@ CouplingMessage CoSimulation::exchange_fluid(std::int64_t step, int iteration, A
   fluid_step->set_step(step);
   fluid_step->set_iteration(iteration);
   fluid_step->set_want_observables(want_observables);
+  // check_solid_arrays has read these very values in exchange_solid (a fluid is present).
+  fluid_step->set_arrays_checked(true);
   if (checkpoint) fluid_step->set_checkpoint_file(participant_checkpoint(step, "fluid"));
   const proto::FluidStep sent_fluid_step = *fluid_step;
   fluid_request.arrays.push_back(std::move(positions));
@@ -100,7 +103,8 @@ void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkp
   // The paper's explicit scheme (Fig. 2). The forces of step n − 1 go to the solid as the
   // frame the fluid sent (moved, not copied).
   CouplingMessage state_message =
-      exchange_solid(step, 0, fluid_ ? std::move(forces_) : ArrayFrame(), want_observables, checkpoint);
+      exchange_solid(step, 0, fluid_ ? std::move(forces_) : ArrayFrame(), forces_checked_, want_observables,
+                     checkpoint);
   CouplingMessage forces_message;
   if (fluid_) {
     // The solid's frames, forwarded as they came (no parsing, no re-serialising).
@@ -108,6 +112,7 @@ void CoSimulation::advance(std::int64_t step, bool want_observables, bool checkp
                                     want_observables, checkpoint);
     // 3. Forces on the interface nodes go to the next LSM iteration.
     forces_ = std::move(forces_message.arrays[0]);
+    forces_checked_ = true;  // by check_fluid_forces in exchange_fluid
   }
   if (want_observables)
     record_step_observables(step, state_message.envelope.solid_state(),

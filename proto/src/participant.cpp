@@ -128,10 +128,21 @@ void Participant::send_goodbye(std::int64_t steps) noexcept {
   }
 }
 
+bool Participant::checked_step_request(const CouplingMessage& message, proto::Envelope::BodyCase body,
+                                       const StepPosition& position) {
+  // The request's checks (order, kind, and the NaN/Inf pass unless arrays_checked) are part of
+  // receiving it: counted in this step's exchange, not left to show up as the coupler's
+  // "waiting" (scripts/lbmlsm_bench.py).
+  Stopwatch checking;
+  const bool step = check_step_request(message, body, position);
+  last_exchange_ += checking.seconds();
+  return step;
+}
+
 std::optional<CouplingMessage> Participant::next_step(proto::Envelope::BodyCase body,
                                                      std::int64_t steps_done) {
   CouplingMessage message = next_request();
-  if (!check_step_request(message, body, steps_done)) {  // Shutdown
+  if (!checked_step_request(message, body, StepPosition{steps_done, 0, false})) {  // Shutdown
     send_goodbye(steps_done);
     return std::nullopt;
   }
@@ -141,7 +152,7 @@ std::optional<CouplingMessage> Participant::next_step(proto::Envelope::BodyCase 
 std::optional<CouplingMessage> Participant::next_step(proto::Envelope::BodyCase body,
                                                      const StepPosition& position) {
   CouplingMessage message = next_request();
-  if (!check_step_request(message, body, position)) {  // Shutdown
+  if (!checked_step_request(message, body, position)) {  // Shutdown
     send_goodbye(position.steps_done);
     return std::nullopt;
   }

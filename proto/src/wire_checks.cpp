@@ -127,11 +127,16 @@ bool check_step_request(const CouplingMessage& message, proto::Envelope::BodyCas
                                                                            << ", coupler sent step " << step);
   }
   // A NaN/Inf input would silently turn the solver's state into garbage: refuse it here, once
-  // for every participant, naming the value.
+  // for every participant, naming the value, unless the coupler says it has checked exactly
+  // these values already (arrays_checked: it stops the run itself, naming the node, on a NaN in
+  // any reply it forwards), so that no array is read twice on the step's critical path.
   const auto& names = array_field_names(body);
   LBMLSM_CHECK(message.arrays.size() == names.size(),
                "protocol error: " << body_name(body) << " with " << message.arrays.size()
                                   << " arrays, expected " << names.size());
+  const bool checked = body == proto::Envelope::kSolidStep ? request.solid_step().arrays_checked()
+                                                           : request.fluid_step().arrays_checked();
+  if (checked) return true;
   for (std::size_t k = 0; k < names.size(); ++k)
     check_finite_input((body_name(body) + "." + names[k]).c_str(), message.arrays[k], step);
   return true;

@@ -141,6 +141,30 @@ TEST(WireChecks, StepRequestOfWrongKindStepOrWithNaNIsRefused) {
   EXPECT_FALSE(check_step_request(shutdown, proto::Envelope::kSolidStep, 0));
 }
 
+// arrays_checked (docs/protocol.md, "What a participant checks"): the coupler has read these
+// very values already, so the participant's NaN/Inf pass is skipped; order and kind are still
+// checked, and without the flag (any other coupler, replay) the NaN is refused as before.
+TEST(WireChecks, ArraysCheckedSkipsOnlyTheFinitePass) {
+  for (const auto body : {proto::Envelope::kSolidStep, proto::Envelope::kFluidStep}) {
+    CouplingMessage request;
+    if (body == proto::Envelope::kSolidStep) {
+      request.envelope.mutable_solid_step()->set_step(2);
+      for (int i = 0; i < 6; ++i) request.envelope.mutable_solid_step()->add_fluid_forces(i == 4 ? kNaN : 1.0);
+    } else {
+      request.envelope.mutable_fluid_step()->set_step(2);
+      for (int i = 0; i < 6; ++i) request.envelope.mutable_fluid_step()->add_positions(1.0);
+      for (int i = 0; i < 6; ++i) request.envelope.mutable_fluid_step()->add_velocities(i == 4 ? kNaN : 0.0);
+    }
+    arrays_from_fields(request);
+    const std::string e = error_of([&] { check_step_request(request, body, 1); });
+    EXPECT_TRUE(contains(e, "[4] = nan (interface node 1, component y) at step 2")) << e;
+    if (body == proto::Envelope::kSolidStep) request.envelope.mutable_solid_step()->set_arrays_checked(true);
+    else request.envelope.mutable_fluid_step()->set_arrays_checked(true);
+    EXPECT_TRUE(check_step_request(request, body, 1));
+    EXPECT_TRUE(contains(error_of([&] { check_step_request(request, body, 2); }), "expected step 3, coupler sent step 2"));
+  }
+}
+
 // Implicit coupling's sub-iterations (docs/protocol.md, "Sub-iterations"): iteration k > 0 of
 // the step just computed, in order, and only to a participant that can repeat a step.
 TEST(WireChecks, SubIterationsComeInOrderAndOnlyToARepeatableParticipant) {

@@ -4,7 +4,8 @@ participants in Python:
 - negotiation: Welcome.raw_arrays answers the Hello capability "raw_arrays", and only it;
 - forwarding: the bytes of the solid's position/velocity frames reach the fluid unchanged, and
   the fluid's force frame reaches the solid's next request unchanged (bit for bit: values chosen
-  to expose any conversion: −0.0, subnormals, 1/3, huge), the header declaring the counts;
+  to expose any conversion: −0.0, subnormals, 1/3, huge), the header declaring the counts and
+  that the coupler has checked them (arrays_checked);
 - mixing: a raw solid with a fluid that did not ask for raw arrays gets the same doubles in the
   repeated fields (the coupler converts at the edge);
 - refusal: a frame whose byte length differs from the header's count, a missing frame, and a
@@ -37,6 +38,8 @@ class RawFrames(ScriptedRun, unittest.TestCase):
             self.assertEqual(len(request.solid_step.fluid_forces), 0, "raw: the repeated field stays empty")
             # Step 1: the zero forces before the first fluid step; step 2: the fluid's frame.
             self.assertEqual(frames[0], pack([0.0] * 6) if step == 1 else pack(forces))
+            # The coupler made or checked these values (docs/protocol.md, arrays_checked).
+            self.assertTrue(request.solid_step.arrays_checked)
             positions, velocities = [x + step for x in XYZ], ODD
             send_frames(self.solid, [pack(positions), pack(velocities)],
                         solid_state=pb.SolidState(step=step, positions_values=6, velocities_values=6))
@@ -44,6 +47,7 @@ class RawFrames(ScriptedRun, unittest.TestCase):
             self.assertEqual((request.fluid_step.step, request.fluid_step.positions_values,
                               request.fluid_step.velocities_values), (step, 6, 6))
             self.assertEqual(frames, [pack(positions), pack(velocities)])  # the same bytes
+            self.assertTrue(request.fluid_step.arrays_checked)  # checked before forwarding
             send_frames(self.fluid, [pack(forces)], fluid_forces=pb.FluidForces(step=step, forces_values=6))
         self.finish_scripted(0)
 

@@ -78,6 +78,10 @@ class Participant {
   Channel& channel() { return channel_; }
 
  private:
+  /// check_step_request, its time added to this step's exchange.
+  bool checked_step_request(const CouplingMessage& message, proto::Envelope::BodyCase body,
+                            const StepPosition& position);
+
   proto::Role role_;
   std::string implementation_;
   std::vector<std::string> capabilities_;

@@ -35,8 +35,11 @@ CouplingMessage decode_coupling_message(const zmq::message_t& header, std::vecto
 
 /// Participant side: checks the request of step `steps_done + 1` of kind `body` (solid_step or
 /// fluid_step). Returns false for Shutdown. Another message kind, another step or a NaN/Inf in
-/// the request's arrays throws lbmlsm::Error. (Array sizes are each solver's check: only it
-/// knows its interface.)
+/// the request's arrays throws lbmlsm::Error; the NaN/Inf pass is skipped for a request whose
+/// `arrays_checked` says the coupler has already checked these very values (lbmlsm's coupler
+/// does for every array it forwards from a checked reply: reading 15 MB a second time per
+/// paper-scale step cost the participants ≈ 0.4 ms of it, docs/performance.md). (Array sizes are
+/// each solver's check: only it knows its interface.)
 bool check_step_request(const CouplingMessage& request, proto::Envelope::BodyCase body,
                         std::int64_t steps_done);
 
