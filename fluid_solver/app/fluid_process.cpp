@@ -431,6 +431,8 @@ int run_fluid_participant(const CouplerAddress& coupler, double connect_timeout_
         proto::Ready ready;
         *ready.mutable_plan() = model.plan();
         *ready.mutable_fluid_observables() = model.observables();
+        // The reply's force frame: its segment made and first touched now (Channel::reserve_arrays).
+        link.channel().reserve_arrays(static_cast<std::size_t>(n3), 1);
         link.send_ready(ready);
         const int fields_every = setup.scenario().output().fields_every();
         std::unique_ptr<FieldSeriesFile> fields;

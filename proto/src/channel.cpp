@@ -219,6 +219,10 @@ ArrayFrame Channel::new_array(std::size_t values) {
   return writer_ ? writer_->allocate(values) : ArrayFrame(values);
 }
 
+void Channel::reserve_arrays(std::size_t values, std::size_t arrays) {
+  if (writer_) writer_->reserve(values, arrays);
+}
+
 void Channel::send(CouplingMessage message) {
   Stopwatch clock;
   poll_monitor();

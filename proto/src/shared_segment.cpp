@@ -187,6 +187,17 @@ ArrayFrame SharedArrayWriter::allocate(std::size_t values) {
   return shared_array_frame(segment_, offset, values, 0);
 }
 
+void SharedArrayWriter::reserve(std::size_t values, std::size_t arrays) {
+  if (values == 0 || arrays == 0) return;
+  const std::size_t bytes = values * sizeof(double);
+  if (!segment_) grow(bytes);  // the segment the first allocate() would make
+  // The message as allocate() lays it out: each array from a cache line.
+  const std::size_t message = arrays * round_up(bytes, kAlign);
+  if (SharedSegment::kBankHeaderBytes + message > segment_->bank_bytes()) grow(message);
+  for (std::size_t k = 0; k < SharedSegment::kBanks; ++k)
+    std::memset(segment_->base() + segment_->bank_offset(k) + SharedSegment::kBankHeaderBytes, 0, message);
+}
+
 std::vector<proto::SharedArray> SharedArrayWriter::place_message(std::vector<ArrayFrame>& frames) {
   const std::uint64_t sequence = sequence_ + 1;
   std::vector<proto::SharedArray> out;

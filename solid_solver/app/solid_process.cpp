@@ -306,6 +306,9 @@ int run_solid_participant(const CouplerAddress& coupler, double connect_timeout_
         *ready.mutable_solid_observables() = solid_observables(model);
         SolidGuards guards(*model.solver, model.interface_nodes);  // docs/stability.md
         guards.reset(step);
+        // The reply's two interface frames: their segment made and first touched now, not in
+        // steps 1 and 2 (Channel::reserve_arrays).
+        link.channel().reserve_arrays(3 * model.interface_nodes.size(), 2);
         link.send_ready(ready);
 
         const int fields_every = setup.scenario().output().fields_every();

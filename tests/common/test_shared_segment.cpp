@@ -1,8 +1,8 @@
 // Shared-memory arrays (shared_segment.hpp, docs/protocol.md "Shared-memory arrays"): a writer
 // and a reader in one process on a private directory. Double buffering (message m in bank
 // m mod 2, the previous message's bytes untouched), the sequence check that catches a kept
-// frame, the next generation when a message outgrows the bank, unlinking once the peer answered,
-// and when shared arrays are allowed at all.
+// frame, the next generation when a message outgrows the bank, the set-up's reserve, unlinking
+// once the peer answered, and when shared arrays are allowed at all.
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -97,6 +97,38 @@ TEST(SharedArrays, ALargerMessageGoesToTheNextGeneration) {
   proto::SharedArray wrong = large[0];
   wrong.set_generation(1);
   EXPECT_EQ(error_of(reader, wrong, 1000000), "ctx names generation 1 of segment w.g2.shm, which holds generation 2");
+}
+
+// reserve() (set-up): the segment the first message would have made, already touched; the
+// messages then land in it unchanged (same generation, same offsets as without the reserve),
+// and the zeros it wrote are never a message (sequence 0 in both banks).
+TEST(SharedArrays, ReserveMakesTheFirstMessagesSegmentAhead) {
+  PrivateDirectory dir;
+  SharedArrayWriter plain(dir.path, "p"), reserved(dir.path, "r");
+  reserved.reserve(300000, 2);
+  ASSERT_TRUE(std::filesystem::exists(dir.path + "/r.g1.shm"));
+  SharedArrayReader reader(dir.path);
+  proto::SharedArray unsent;
+  unsent.set_segment("r.g1.shm");
+  unsent.set_generation(1);
+  unsent.set_offset(SharedSegment::kHeaderBytes + SharedSegment::kBankHeaderBytes);
+  unsent.set_length(8 * 300000);
+  unsent.set_sequence(1);
+  EXPECT_NE(error_of(reader, unsent, 300000).find("holds sequence 0"), std::string::npos);
+  for (int m = 1; m <= 3; ++m) {
+    const auto a = send(plain, {300000, 300000}, 10.0 * m);
+    const auto b = send(reserved, {300000, 300000}, 10.0 * m);
+    for (std::size_t k = 0; k < 2; ++k) {
+      EXPECT_EQ(a[k].generation(), 1u);
+      EXPECT_EQ(b[k].generation(), 1u);  // no regrowth after the reserve
+      EXPECT_EQ(a[k].offset(), b[k].offset());
+      EXPECT_EQ(b[k].sequence(), static_cast<std::uint64_t>(m));
+      const ArrayFrame f = reader.resolve(b[k], 300000, "ctx");
+      EXPECT_EQ(f.data()[299999], 10.0 * m + 299999.0);
+    }
+  }
+  reserved.reserve(0, 2);  // nothing to reserve: no new segment
+  EXPECT_FALSE(std::filesystem::exists(dir.path + "/r.g2.shm"));
 }
 
 TEST(SharedArrays, FilesArePrivateAndUnlinkedOnceThePeerAnswered) {

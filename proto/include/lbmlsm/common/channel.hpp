@@ -95,6 +95,11 @@ class Channel {
   /// otherwise.
   ArrayFrame new_array(std::size_t values);
 
+  /// Set-up, with shared arrays on: SharedArrayWriter::reserve (the segment of the step replies,
+  /// `arrays` frames of `values` doubles, made and touched before the first step). Otherwise
+  /// nothing.
+  void reserve_arrays(std::size_t values, std::size_t arrays);
+
   /// Sends one message; its array frames are moved into ZeroMQ (no copy) when raw arrays are
   /// on, copied into the repeated fields otherwise. A message whose `arrays` is empty sends the
   /// repeated fields' values (converted to frames when raw). On the coupler side a peer must

@@ -103,6 +103,13 @@ class SharedArrayWriter {
   /// reply there directly: no copy at sending).
   ArrayFrame allocate(std::size_t values);
 
+  /// Set-up: makes the segment the step messages of `arrays` arrays of `values` doubles each
+  /// will use (the one their first allocate() would create) and writes both banks' data area
+  /// once, so that the first touch of its pages is paid before the first step rather than in
+  /// steps 1 and 2 (on this project's VM ≈ 24 ms per 10 MB written, docs/performance.md,
+  /// "Exchange and waiting"). The sequence words stay 0: no reader takes the zeros for a message.
+  void reserve(std::size_t values, std::size_t arrays);
+
   /// Sending one message: the descriptor of each array (`frames` whose data is already in a
   /// segment the peer can map, in `directory`, are described as they are; the others are
   /// copied into this writer's bank first), then the bank's sequence word is stamped and the
