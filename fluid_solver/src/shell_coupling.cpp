@@ -21,6 +21,8 @@ namespace {
 constexpr int Q = D3Q19::Q;
 // Below these sizes the loops run on one thread (OpenMP start-up would dominate).
 constexpr std::int64_t kParallelNodes = 4096;
+/// Nodes ahead that load() prefetches the caller's arrays.
+constexpr std::int64_t kLoadAhead = 32;
 // Created nodes per layer above which their Eq. (13) velocities (a cell-list query each) and
 // densities are computed in parallel.
 constexpr std::int64_t kParallelCreated = 64;
@@ -79,6 +81,14 @@ void ShellCoupling::load(const double* positions, const double* velocities) {
 #pragma omp parallel for schedule(static) reduction(+ : bad) if (n > kParallelNodes)
   for (std::int64_t j = 0; j < n; ++j) {
     const auto u = static_cast<std::size_t>(j);
+    // The caller's arrays are read in brick order (2 × 2 interleaved runs of the caller's node
+    // order), and another process has just written them: without prefetching, the loop waits on
+    // the velocity loads (perf annotate of the coupled run).
+    if (j + kLoadAhead < n) {
+      const std::int64_t ahead = order_[u + kLoadAhead];
+      __builtin_prefetch(positions + 3 * ahead);
+      if (velocities != nullptr) __builtin_prefetch(velocities + 3 * ahead);
+    }
     const std::int64_t c = order_[u];  // the caller's index
     const std::size_t q = blocked_[u];
     pos[q] = positions[3 * c];
