@@ -12,6 +12,7 @@ add_library(lbmlsm_fluid
   src/reference_fluid_lattice.cpp
   src/relaxation.cpp
   src/shell_coupling.cpp
+  src/shell_coupling_bricks.cpp
   src/shell_coupling_lists.cpp
   src/shell_coupling_mapping.cpp
   src/shell_coupling_node_groups.cpp
@@ -21,7 +22,8 @@ add_library(lbmlsm::fluid ALIAS lbmlsm_fluid)
 target_include_directories(lbmlsm_fluid PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(lbmlsm_fluid PUBLIC lbmlsm::coupling Eigen3::Eigen OpenMP::OpenMP_CXX)
 # Eqs. (13)/(16) must compute bit-identical squared distances in both passes (no FMA contraction).
-set_source_files_properties(src/shell_coupling.cpp src/shell_coupling_lists.cpp
+set_source_files_properties(src/shell_coupling.cpp src/shell_coupling_bricks.cpp
+                            src/shell_coupling_lists.cpp
                             src/shell_coupling_mapping.cpp src/shell_coupling_node_groups.cpp
                             src/shell_coupling_scan.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 # The two implementations of FluidLattice::fluid_moments() must round |j|² alike (bit-identical).

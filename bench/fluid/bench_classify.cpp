@@ -11,6 +11,11 @@
 // ε_0 = 0.01 and the measured filled-mode frequency ω = 0.0171631 (docs/validation.md). The
 // lattice is stepped and the forces spread between prepare_step() calls, as in a run.
 //
+// --velocity VX adds a rigid translation along x, x += (VX t, 0, 0), v += (VX, 0, 0): with
+// --strain 0 --velocity -0.02 the shell moves as the impact scene's before contact
+// (scenarios/impact_hard_filled.textproto: shell and fluid start at v_x = -0.02); the box is
+// longer in x by the distance travelled, the shell starting at the end it moves away from.
+//
 // Times: wall seconds of each part (CouplingStepReport) and process CPU seconds of the whole
 // prepare_step() minus the Eq. (13) share (run with OMP_WAIT_POLICY=passive: waiting threads do
 // not count). The machine may be shared: compare runs alternated in one window, or use
@@ -79,6 +84,8 @@ void usage() {
       "  --radius B     inner radius of the shell (default 45)\n"
       "  --strain E     initial radial strain (default 0.01, the scene's)\n"
       "  --omega W      breathing angular frequency (default 0.0171631, the filled mode)\n"
+      "  --velocity VX  rigid translation along x (lattice units per step) on top of the\n"
+      "                 breathing; --strain 0 --velocity -0.02 is the impact scene's shell\n"
       "  --no-lattice   do not step the lattice or spread forces (the classification alone)\n"
       "  --verbose      one line per step with a geometry change or a list rebuild\n"
       "  --checksum     hash every step's results (list sizes, Eq. 13 sums and velocities,\n"
@@ -95,7 +102,7 @@ int main(int argc, char** argv) try {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
   int steps = 60;
-  double radius = 45.0, strain = 0.01, omega = 0.0171631;
+  double radius = 45.0, strain = 0.01, omega = 0.0171631, velocity = 0.0;
   bool lattice_steps = true, verbose = false, checksum = false;
   for (int a = 1; a < argc; ++a) {
     const std::string arg = argv[a];
@@ -110,6 +117,8 @@ int main(int argc, char** argv) try {
       strain = std::atof(argv[++a]);
     } else if (arg == "--omega" && a + 1 < argc) {
       omega = std::atof(argv[++a]);
+    } else if (arg == "--velocity" && a + 1 < argc) {
+      velocity = std::atof(argv[++a]);
     } else if (arg == "--no-lattice") {
       lattice_steps = false;
     } else if (arg == "--verbose") {
@@ -121,11 +130,18 @@ int main(int argc, char** argv) try {
       return 2;
     }
   }
-  LBMLSM_CHECK(steps >= 1 && radius >= 8.0 && std::isfinite(strain) && std::isfinite(omega),
-               "bench_classify: need --steps >= 1, --radius >= 8, finite --strain and --omega");
+  LBMLSM_CHECK(steps >= 1 && radius >= 8.0 && std::isfinite(strain) && std::isfinite(omega) &&
+                   std::isfinite(velocity) && std::abs(velocity) < 0.5,
+               "bench_classify: need --steps >= 1, --radius >= 8, finite --strain and --omega, "
+               "|--velocity| < 0.5");
   const double D = 5.0, h = 10.0;
   const int box = static_cast<int>(std::ceil(2.0 * (radius + h))) + 8;
-  const Eigen::Vector3d centre = Eigen::Vector3d::Constant(std::floor(0.5 * box));
+  // The distance travelled lengthens the box in x (none without --velocity: the breathing
+  // bench's box and centre as before).
+  const int travel = static_cast<int>(std::ceil(std::abs(velocity) * steps));
+  const int box_x = box + travel;
+  Eigen::Vector3d centre = Eigen::Vector3d::Constant(std::floor(0.5 * box));
+  if (velocity < 0.0) centre.x() += travel;
   std::vector<Eigen::Vector3d> offsets;
   const double reach = radius + D + 2.0;
   const int m = static_cast<int>(std::ceil(reach));
@@ -144,6 +160,11 @@ int main(int argc, char** argv) try {
         x[3 * j + c] = centre[c] + offsets[j][c] * (1.0 + e);
         v[3 * j + c] = offsets[j][c] * rate;
       }
+    if (velocity != 0.0)
+      for (std::size_t j = 0; j < offsets.size(); ++j) {
+        x[3 * j] += velocity * t;
+        v[3 * j] += velocity;
+      }
   };
   std::vector<double> x, v, forces(3 * offsets.size());
   positions(0.0, x, v);
@@ -151,15 +172,15 @@ int main(int argc, char** argv) try {
   for (std::size_t j = 0; j < offsets.size(); ++j)
     for (int c = 0; c < 3; ++c) reference[3 * j + c] = centre[c] + offsets[j][c];
 
-  const Grid grid(box, box, box);
+  const Grid grid(box_x, box, box);
   FastFluidLattice lattice(grid, 1.0, RelaxationParameters{-1.0, -1.0});
   ShellCoupling coupling(lattice, reference, D, centre);
   double t0 = omp_get_wtime();
   coupling.initialize(x.data());
   coupling.prepare_step(x.data(), v.data());  // as FluidModel: the set-up step
-  std::printf("threads %d, box %d^3, interface nodes %zu, fluid nodes %lld, links %zu; "
+  std::printf("threads %d, box %d x %d^2, interface nodes %zu, fluid nodes %lld, links %zu; "
               "initialize %.2f s\n",
-              omp_get_max_threads(), box, offsets.size(),
+              omp_get_max_threads(), box_x, box, offsets.size(),
               static_cast<long long>(lattice.fluid_node_count()), lattice.boundary_links().size(),
               omp_get_wtime() - t0);
 

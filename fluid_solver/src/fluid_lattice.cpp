@@ -7,6 +7,7 @@
 
 #include "lbmlsm/common/check.hpp"
 #include "lbmlsm/fluid/collision.hpp"
+#include "sorted_unique.hpp"
 
 namespace lbmlsm::fluid {
 
@@ -168,8 +169,7 @@ void FluidLattice::rebuild_links_incremental() {
     affected_.push_back(node);
     for (int i = 1; i < D3Q19::Q; ++i) affected_.push_back(nb[static_cast<std::size_t>(i)]);
   }
-  std::sort(affected_.begin(), affected_.end());
-  affected_.erase(std::unique(affected_.begin(), affected_.end()), affected_.end());
+  detail::sort_unique_nodes(affected_, grid_.size(), node_marks_);
 
   // Kept links are copied with wall velocity and force reset (update_geometry()'s contract) in
   // the same pass: the list is the largest array touched here (96 B per link), so one pass
@@ -243,9 +243,7 @@ void FluidLattice::update_geometry(GeometryUpdate mode) {
   link_origins_.clear();
   if (incremental) {
     rebuild_links_incremental();  // resets wall velocities and forces
-    std::sort(pending_changes_.begin(), pending_changes_.end());
-    pending_changes_.erase(std::unique(pending_changes_.begin(), pending_changes_.end()),
-                           pending_changes_.end());
+    detail::sort_unique_nodes(pending_changes_, grid_.size(), node_marks_);
     on_geometry_changed_incremental(pending_changes_);
   } else {
     rebuild_links_full();

@@ -13,6 +13,7 @@
 
 #include "lbmlsm/common/check.hpp"
 #include "lbmlsm/fluid/d3q19.hpp"
+#include "sorted_unique.hpp"
 
 namespace lbmlsm::fluid {
 
@@ -149,6 +150,7 @@ void ShellCoupling::set_build_positions(const double* positions) {
     bz_[u] = positions[3 * c + 2];
   }
   build_cell_list();
+  build_brick_list();
 }
 
 // Cell list, point queries (eq13_at) and the Verlet lists of the links: shell_coupling_lists.cpp.
@@ -248,8 +250,7 @@ CouplingStepReport ShellCoupling::prepare_step(const double* positions, const do
   // Reclassification (Sec. II C).
   touched_.clear();
   apply_coverage_changes();
-  std::sort(touched_.begin(), touched_.end());
-  touched_.erase(std::unique(touched_.begin(), touched_.end()), touched_.end());
+  detail::sort_unique_nodes(touched_, grid_.size(), node_marks_);
   freed_.clear();
   bool changed = false;
   for (const Index node : touched_) {

@@ -176,11 +176,9 @@ Eigen::Vector3d ShellCoupling::eq13_at(double x, double y, double z, bool* found
   // Candidates from the build positions within D + skin/2: every node within D now is among
   // them while no node moved more than skin/2 since the build (prepare_step() guarantees it).
   thread_local std::vector<I32> candidates;
-  query_candidates(x, y, z, cutoff_ + 0.5 * skin_, candidates);
   double s = 0.0, vx = 0.0, vy = 0.0, vz = 0.0;
   const std::size_t lanes = lanes_;
-  for (const I32 jj : candidates) {
-    const std::size_t q = blocked_[static_cast<std::size_t>(jj)];  // as load() stores it
+  const auto add = [&](std::size_t q) {  // q: where load() stored the node's x
     const double dx = pos4_[q] - x, dy = pos4_[q + lanes] - y, dz = pos4_[q + 2 * lanes] - z;
     const double d2 = dx * dx + dy * dy + dz * dz;
     if (d2 <= cutoff2_) {
@@ -190,6 +188,20 @@ Eigen::Vector3d ShellCoupling::eq13_at(double x, double y, double z, bool* found
       vy += w * vel4_[q + lanes];
       vz += w * vel4_[q + 2 * lanes];
     }
+  };
+  if (use_bricks_) {
+    // The same candidates by blocks, in the same (ascending slot) order: the same sums.
+    thread_local AlignedDoubles lanes_pos;
+    query_blocks(x, y, z, cutoff_ + 0.5 * skin_, candidates, lanes_pos);
+    for (std::size_t k = 0; k < candidates.size(); ++k) {
+      const double* p = lanes_pos.data() + 24 * k;
+      const std::size_t base = 3 * lanes * static_cast<std::size_t>(candidates[k]);
+      for (std::size_t l = 0; l < lanes; ++l)
+        if (p[l] != kInf) add(base + l);
+    }
+  } else {
+    query_candidates(x, y, z, cutoff_ + 0.5 * skin_, candidates);
+    for (const I32 jj : candidates) add(blocked_[static_cast<std::size_t>(jj)]);
   }
   if (found != nullptr) *found = s > 0.0;
   if (!(s > 0.0)) return Eigen::Vector3d::Zero();
@@ -220,15 +232,18 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
   const double radius = cutoff_ + 0.5 * skin_;
   const double r2 = radius * radius;
   const int threads = groups > 64 ? std::max(1, omp_get_max_threads()) : 1;
-  if (static_cast<int>(thread_blocks_.size()) < threads)
-    thread_blocks_.resize(static_cast<std::size_t>(threads));
+  if (static_cast<int>(thread_lists_.size()) < threads)
+    thread_lists_.resize(static_cast<std::size_t>(threads));
+  thread_used_.assign(thread_lists_.size(), 0);
   const std::size_t start = blocks_.size();
 #pragma omp parallel num_threads(threads)
   {
     const int t = omp_get_thread_num(), nt = omp_get_num_threads();
     const std::int64_t g0 = groups * t / nt, g1 = groups * (t + 1) / nt;
-    std::vector<I32>& blocks = thread_blocks_[static_cast<std::size_t>(t)];
-    blocks.clear();
+    // The thread's lists at the front of `blocks`, `used` entries: its size only grows (a
+    // resize per link zero-filled what the filter writes next).
+    std::vector<I32>& blocks = thread_lists_[static_cast<std::size_t>(t)];
+    std::size_t used = 0;
     std::vector<I32> candidates, group_block;
     AlignedDoubles group_pos;  // 24 per block: x, y, z of its 8 lanes
     // lanes_ is 4 or 8: slot / lanes as a shift (a 64-bit division was a tenth of the filter).
@@ -241,22 +256,28 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
       const std::int64_t k1 = group_begin_[static_cast<std::size_t>(g + 1)];
       const Eigen::Vector3d r =
           grid_.position(links[static_cast<std::size_t>(which[static_cast<std::size_t>(k0)])].node);
-      query_candidates(r.x(), r.y(), r.z(), radius + kHalfDiagonal, candidates);
-      // The group's candidates gathered once into their blocks (build positions; a lane that
-      // holds no candidate stays at +inf, beyond any radius): the blocks ascend with the
-      // candidates, since slots ascend with the internal index.
-      group_block.clear();
-      group_pos.clear();
-      for (const I32 jj : candidates) {
-        const auto j = static_cast<std::size_t>(jj);
-        const auto slot = static_cast<std::size_t>(slot_[j]);
-        const auto block = static_cast<I32>(slot >> lane_bits);
-        if (group_block.empty() || group_block.back() != block) {
-          group_block.push_back(block);
-          group_pos.resize(group_pos.size() + 24, kInf);
+      // The group's candidates (within radius + √2/2 of the node) in their blocks (build
+      // positions; a lane that holds no candidate at +inf, beyond any radius), the blocks
+      // ascending: by blocks (shell_coupling_bricks.cpp), or node by node and gathered (the
+      // same blocks and lanes; blocks ascend with the candidates, since slots ascend with the
+      // internal index).
+      if (use_bricks_) {
+        query_blocks(r.x(), r.y(), r.z(), radius + kHalfDiagonal, group_block, group_pos);
+      } else {
+        query_candidates(r.x(), r.y(), r.z(), radius + kHalfDiagonal, candidates);
+        group_block.clear();
+        group_pos.clear();
+        for (const I32 jj : candidates) {
+          const auto j = static_cast<std::size_t>(jj);
+          const auto slot = static_cast<std::size_t>(slot_[j]);
+          const auto block = static_cast<I32>(slot >> lane_bits);
+          if (group_block.empty() || group_block.back() != block) {
+            group_block.push_back(block);
+            group_pos.resize(group_pos.size() + 24, kInf);
+          }
+          double* p = group_pos.data() + group_pos.size() - 24 + (slot & lane_mask);
+          p[0] = bx_[j], p[8] = by_[j], p[16] = bz_[j];
         }
-        double* p = group_pos.data() + group_pos.size() - 24 + (slot & lane_mask);
-        p[0] = bx_[j], p[8] = by_[j], p[16] = bz_[j];
       }
       const std::size_t m = group_block.size();
       for (std::int64_t k = k0; k < k1; ++k) {
@@ -268,8 +289,8 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
         // (no FMA: -ffp-contract=off), so the list is the one a filter per candidate makes.
         // The other nodes of a listed block are more than D + skin/2 from the midpoint at the
         // build, hence more than D now: they contribute +0, like the candidates beyond D.
-        const std::size_t base = blocks.size();
-        blocks.resize(base + m);
+        const std::size_t base = used;
+        if (blocks.size() < base + m) blocks.resize(2 * (base + m));
         I32* out = blocks.data() + base;
         I32 count = 0, kept = 0;
         for (std::size_t c = 0; c < m; ++c) {
@@ -280,22 +301,24 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
           count += in != 0 ? 1 : 0;
           kept += __builtin_popcount(in);
         }
-        blocks.resize(base + static_cast<std::size_t>(count));
+        used = base + static_cast<std::size_t>(count);
         block_offset_[u] = static_cast<std::int64_t>(base);
         block_count_[u] = count;
         candidate_count_[u] = kept;
       }
     }
+    thread_used_[static_cast<std::size_t>(t)] = used;
 #pragma omp barrier
 #pragma omp single
     {
       std::size_t total = start;
-      for (int k = 0; k < nt; ++k) total += thread_blocks_[static_cast<std::size_t>(k)].size();
+      for (int k = 0; k < nt; ++k) total += thread_used_[static_cast<std::size_t>(k)];
       blocks_.resize(total);
     }
     std::size_t base = start;
-    for (int k = 0; k < t; ++k) base += thread_blocks_[static_cast<std::size_t>(k)].size();
-    std::copy(blocks.begin(), blocks.end(), blocks_.begin() + static_cast<std::ptrdiff_t>(base));
+    for (int k = 0; k < t; ++k) base += thread_used_[static_cast<std::size_t>(k)];
+    std::copy(blocks.begin(), blocks.begin() + static_cast<std::ptrdiff_t>(used),
+              blocks_.begin() + static_cast<std::ptrdiff_t>(base));
     const std::int64_t k0 = group_begin_[static_cast<std::size_t>(g0)];
     const std::int64_t k1 = group_begin_[static_cast<std::size_t>(g1)];
     for (std::int64_t k = k0; k < k1; ++k)

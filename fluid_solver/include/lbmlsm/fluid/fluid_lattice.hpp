@@ -209,6 +209,7 @@ class FluidLattice {
   std::vector<BoundaryLink> scratch_links_;  ///< the previous list during an update
   std::vector<Index> link_origins_;
   std::vector<Index> affected_;  ///< scratch: changed nodes and their neighbours
+  std::vector<std::uint8_t> node_marks_;  ///< scratch of sort_unique_nodes(): all zero
 };
 
 }  // namespace lbmlsm::fluid

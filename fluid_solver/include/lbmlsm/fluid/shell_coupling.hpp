@@ -249,6 +249,15 @@ class ShellCoupling {
   /// Candidate LSM nodes (internal indices) within `radius` of (x, y, z) at the build
   /// positions, ascending.
   void query_candidates(double x, double y, double z, double radius, std::vector<I32>& out) const;
+  /// Block-level search (shell_coupling_bricks.cpp): the blocked build positions and the cell
+  /// list of the blocks' centres, after build_cell_list(); use_bricks_ unless a block is wide.
+  void build_brick_list();
+  /// The blocks with a node within `radius` of (x, y, z) at the build positions, ascending, and
+  /// their 24 build coordinates each with the lanes beyond at +inf, at the front of `pos`
+  /// (which may be longer); returns their number (requires use_bricks_).
+  using AlignedDoubles = std::vector<double, detail::CacheLineAllocator<double>>;
+  std::size_t query_blocks(double x, double y, double z, double radius, std::vector<I32>& blocks,
+                    AlignedDoubles& pos) const;
   /// Sorts distinct indices ascending (a bitmap over their range when it is dense).
   static void sort_candidates(std::vector<I32>& v);
   /// Candidate lists of the links `which` (ascending indices), appended to blocks_.
@@ -315,7 +324,6 @@ class ShellCoupling {
   // (Eqs. 13, 16): block k holds x, y, z (then vx, vy, vz) of nodes Bk..Bk+B-1, so one
   // candidate block is 3B contiguous doubles (for B = 8 three aligned cache lines) instead of
   // six scattered pieces.
-  using AlignedDoubles = std::vector<double, detail::CacheLineAllocator<double>>;
   AlignedDoubles pos4_, vel4_;
 
   // Coverage (√3/2 test): per LSM node (caller's order) a key of its covered lattice nodes:
@@ -331,6 +339,7 @@ class ShellCoupling {
   std::vector<std::vector<CoverChange>> cover_changes_;  // per thread
   std::vector<std::uint16_t> cover_count_;
   std::vector<Index> touched_;
+  std::vector<std::uint8_t> node_marks_;  // scratch of sort_unique_nodes(): all zero
   std::vector<Index> freed_, layer_;
   std::vector<double> layer_density_;
   std::vector<Eigen::Vector3d> layer_velocity_;
@@ -342,6 +351,14 @@ class ShellCoupling {
   std::array<int, 3> cell_dims_{1, 1, 1};
   std::vector<I32> cell_start_, cell_nodes_;
   std::vector<double> cell_x_, cell_y_, cell_z_;  // build positions of cell_nodes_, same order
+  // The blocks at the build positions: 24 coordinates per block (lanes_ of them used, padding
+  // +inf), and the cells (those of the node cell list) of their centres, ascending block index
+  // within a cell; brick_radius_ = the largest distance of a node from its block's centre.
+  AlignedDoubles brick_pos_;
+  std::vector<I32> brick_cell_start_, brick_cell_ids_;
+  std::vector<double> brick_cx_, brick_cy_, brick_cz_;
+  double brick_radius_ = 0.0;
+  bool use_bricks_ = false;
 
   // Link candidate lists: per current link, the aligned blocks of B internal LSM indices that
   // hold a node within D + skin/2 of its midpoint at the build, ascending, in blocks_.
@@ -389,6 +406,9 @@ class ShellCoupling {
 
   // Scratch.
   std::vector<std::vector<I32>> thread_blocks_;
+  // append_lists(): each thread's lists (sizes are high-water marks) and their entries.
+  std::vector<std::vector<I32>> thread_lists_;
+  std::vector<std::size_t> thread_used_;
   std::vector<std::int64_t> which_, group_begin_;
 };
 
