@@ -115,7 +115,7 @@ std::size_t ShellCoupling::query_blocks(double x, double y, double z, double rad
   // their number; `pos` only grows (its size is a high-water mark: a resize per query
   // zero-filled what is written next, ≈ 10 % of a list build).
   LBMLSM_ASSERT(use_bricks_);
-  blocks.clear();
+  std::size_t found = 0;  // entries of `blocks` in use (its size only grows, as pos's)
   const double p[3] = {x, y, z};
   const double reach = radius + brick_radius_ + kMargin, reach2 = reach * reach;
   const double cs = cell_size_;
@@ -152,24 +152,24 @@ std::size_t ShellCoupling::query_blocks(double x, double y, double z, double rad
       const auto k0 = static_cast<std::size_t>(brick_cell_start_[row + static_cast<std::size_t>(a)]);
       const auto k1 =
           static_cast<std::size_t>(brick_cell_start_[row + static_cast<std::size_t>(b) + 1]);
-      std::size_t w_out = blocks.size();
-      blocks.resize(w_out + (k1 - k0));  // (within capacity after the first queries)
+      std::size_t w_out = found;
+      if (blocks.size() < w_out + (k1 - k0)) blocks.resize(2 * (w_out + (k1 - k0)));
       I32* o = blocks.data();
       for (std::size_t k = k0; k < k1; ++k) {
         const double dx = brick_cx_[k] - x, dy = brick_cy_[k] - y, dz = brick_cz_[k] - z;
         o[w_out] = brick_cell_ids_[k];  // kept only if within (no branch)
         w_out += dx * dx + dy * dy + dz * dz <= reach2 ? 1 : 0;
       }
-      blocks.resize(w_out);
+      found = w_out;
     }
   }
-  sort_candidates(blocks);
+  sort_candidates(blocks.data(), found);
   // The lanes within radius, tested as query_candidates() tests a node.
   const double r2 = radius * radius;
   const V8 xv = splat8(x), yv = splat8(y), zv = splat8(z), r2v = splat8(r2), inf = splat8(kInf);
-  if (pos.size() < 24 * blocks.size()) pos.resize(2 * 24 * blocks.size());
+  if (pos.size() < 24 * found) pos.resize(2 * 24 * found);
   std::size_t kept = 0;
-  for (std::size_t k = 0; k < blocks.size(); ++k) {
+  for (std::size_t k = 0; k < found; ++k) {
     const I32 block = blocks[k];
     const double* b = brick_pos_.data() + 24 * static_cast<std::size_t>(block);
     const V8 bx = load8(b), by = load8(b + 8), bz = load8(b + 16);
@@ -186,7 +186,6 @@ std::size_t ShellCoupling::query_blocks(double x, double y, double z, double rad
     blocks[kept] = block;  // kept only if a lane is within (no branch)
     kept += within8(d2, r2v) != 0 ? 1 : 0;
   }
-  blocks.resize(kept);
   return kept;
 }
 

@@ -144,24 +144,28 @@ void ShellCoupling::query_candidates(double x, double y, double z, double radius
 }
 
 void ShellCoupling::sort_candidates(std::vector<I32>& v) {
+  sort_candidates(v.data(), v.size());
+}
+
+void ShellCoupling::sort_candidates(I32* v, std::size_t n) {
   // The candidates of one ball are distinct indices in a range a few times their number (the
   // internal order is spatial): a bitmap of that range gives the ascending order in O(range/64 +
   // count), where a comparison sort of ~800 indices took most of a list build.
-  if (v.size() < 32) {
-    std::sort(v.begin(), v.end());
+  if (n < 32) {
+    std::sort(v, v + n);
     return;
   }
-  const auto [lo_it, hi_it] = std::minmax_element(v.begin(), v.end());
+  const auto [lo_it, hi_it] = std::minmax_element(v, v + n);
   const I32 lo = *lo_it;
   const auto range = static_cast<std::size_t>(*hi_it - lo) + 1;
-  if (range > 64 * v.size()) {
-    std::sort(v.begin(), v.end());
+  if (range > 64 * n) {
+    std::sort(v, v + n);
     return;
   }
   thread_local std::vector<std::uint64_t> bits;
   bits.assign((range + 63) / 64, 0);
-  for (const I32 j : v) {
-    const auto k = static_cast<std::size_t>(j - lo);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(v[i] - lo);
     bits[k / 64] |= std::uint64_t{1} << (k % 64);
   }
   std::size_t w = 0;
@@ -169,7 +173,7 @@ void ShellCoupling::sort_candidates(std::vector<I32>& v) {
     for (std::uint64_t b = bits[word]; b != 0; b &= b - 1)
       v[w++] = lo + static_cast<I32>(64 * word + static_cast<std::size_t>(__builtin_ctzll(b)));
   }
-  LBMLSM_ASSERT(w == v.size());  // distinct indices
+  LBMLSM_ASSERT(w == n);  // distinct indices
 }
 
 Eigen::Vector3d ShellCoupling::eq13_at(double x, double y, double z, bool* found) const {
@@ -192,8 +196,8 @@ Eigen::Vector3d ShellCoupling::eq13_at(double x, double y, double z, bool* found
   if (use_bricks_) {
     // The same candidates by blocks, in the same (ascending slot) order: the same sums.
     thread_local AlignedDoubles lanes_pos;
-    query_blocks(x, y, z, cutoff_ + 0.5 * skin_, candidates, lanes_pos);
-    for (std::size_t k = 0; k < candidates.size(); ++k) {
+    const std::size_t m = query_blocks(x, y, z, cutoff_ + 0.5 * skin_, candidates, lanes_pos);
+    for (std::size_t k = 0; k < m; ++k) {
       const double* p = lanes_pos.data() + 24 * k;
       const std::size_t base = 3 * lanes * static_cast<std::size_t>(candidates[k]);
       for (std::size_t l = 0; l < lanes; ++l)
@@ -261,8 +265,9 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
       // ascending: by blocks (shell_coupling_bricks.cpp), or node by node and gathered (the
       // same blocks and lanes; blocks ascend with the candidates, since slots ascend with the
       // internal index).
+      std::size_t m = 0;
       if (use_bricks_) {
-        query_blocks(r.x(), r.y(), r.z(), radius + kHalfDiagonal, group_block, group_pos);
+        m = query_blocks(r.x(), r.y(), r.z(), radius + kHalfDiagonal, group_block, group_pos);
       } else {
         query_candidates(r.x(), r.y(), r.z(), radius + kHalfDiagonal, candidates);
         group_block.clear();
@@ -278,8 +283,8 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
           double* p = group_pos.data() + group_pos.size() - 24 + (slot & lane_mask);
           p[0] = bx_[j], p[8] = by_[j], p[16] = bz_[j];
         }
+        m = group_block.size();
       }
-      const std::size_t m = group_block.size();
       for (std::int64_t k = k0; k < k1; ++k) {
         const auto u = static_cast<std::size_t>(which[static_cast<std::size_t>(k)]);
         const Eigen::Vector3d& mid = links[u].midpoint;
@@ -311,14 +316,17 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
 #pragma omp barrier
 #pragma omp single
     {
-      std::size_t total = start;
-      for (int k = 0; k < nt; ++k) total += thread_used_[static_cast<std::size_t>(k)];
-      blocks_.resize(total);
+      // Appended in thread order by one thread: a resize first zero-filled the whole range
+      // (44 MB at a rebuild of the paper's shell) before the threads' copies.
+      for (int k = 0; k < nt; ++k) {
+        const std::vector<I32>& from = thread_lists_[static_cast<std::size_t>(k)];
+        blocks_.insert(blocks_.end(), from.begin(),
+                       from.begin() +
+                           static_cast<std::ptrdiff_t>(thread_used_[static_cast<std::size_t>(k)]));
+      }
     }
     std::size_t base = start;
     for (int k = 0; k < t; ++k) base += thread_used_[static_cast<std::size_t>(k)];
-    std::copy(blocks.begin(), blocks.begin() + static_cast<std::ptrdiff_t>(used),
-              blocks_.begin() + static_cast<std::ptrdiff_t>(base));
     const std::int64_t k0 = group_begin_[static_cast<std::size_t>(g0)];
     const std::int64_t k1 = group_begin_[static_cast<std::size_t>(g1)];
     for (std::int64_t k = k0; k < k1; ++k)

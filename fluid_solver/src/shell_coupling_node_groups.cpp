@@ -330,13 +330,14 @@ void ShellCoupling::build_groups(bool rebuilt) {
 #pragma omp barrier
 #pragma omp single
     {
-      std::size_t total = start;
-      for (int q = 0; q < nt; ++q) total += thread_blocks_[static_cast<std::size_t>(q)].size();
-      group_blocks_.resize(total);
+      // Appended in thread order by one thread (a resize first zero-filled the range).
+      for (int q = 0; q < nt; ++q) {
+        const std::vector<I32>& from = thread_blocks_[static_cast<std::size_t>(q)];
+        group_blocks_.insert(group_blocks_.end(), from.begin(), from.end());
+      }
     }
     std::size_t base = start;
     for (int q = 0; q < t; ++q) base += thread_blocks_[static_cast<std::size_t>(q)].size();
-    std::copy(out.begin(), out.end(), group_blocks_.begin() + static_cast<std::ptrdiff_t>(base));
     for (std::int64_t k = k0; k < k1; ++k)
       group_offset_[static_cast<std::size_t>(todo[static_cast<std::size_t>(k)])] +=
           static_cast<std::int64_t>(base);

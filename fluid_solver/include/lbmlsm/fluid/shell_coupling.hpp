@@ -253,13 +253,14 @@ class ShellCoupling {
   /// list of the blocks' centres, after build_cell_list(); use_bricks_ unless a block is wide.
   void build_brick_list();
   /// The blocks with a node within `radius` of (x, y, z) at the build positions, ascending, and
-  /// their 24 build coordinates each with the lanes beyond at +inf, at the front of `pos`
-  /// (which may be longer); returns their number (requires use_bricks_).
+  /// their 24 build coordinates each with the lanes beyond at +inf, at the fronts of `blocks`
+  /// and `pos` (which may be longer); returns their number (requires use_bricks_).
   using AlignedDoubles = std::vector<double, detail::CacheLineAllocator<double>>;
   std::size_t query_blocks(double x, double y, double z, double radius, std::vector<I32>& blocks,
                     AlignedDoubles& pos) const;
   /// Sorts distinct indices ascending (a bitmap over their range when it is dense).
   static void sort_candidates(std::vector<I32>& v);
+  static void sort_candidates(I32* v, std::size_t n);
   /// Candidate lists of the links `which` (ascending indices), appended to blocks_.
   void append_lists(const std::vector<std::int64_t>& which);
   /// Full rebuild of the link candidate lists (build positions = current).
