@@ -219,7 +219,7 @@ Eigen::Vector3d ShellCoupling::wall_velocity_at(const Eigen::Vector3d& point, bo
 
 // ---- Verlet lists ------------------------------------------------------------------------------
 
-void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
+void ShellCoupling::append_lists(const std::vector<std::int64_t>& which, bool unions) {
   // Lists for the links `which` (ascending), appended to blocks_. Consecutive links of one fluid
   // node form a group: one cell-list query per group (radius + √2/2 around the node), then a
   // filter per link. Groups are split into contiguous blocks, one per thread, and the threads'
@@ -239,6 +239,12 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
   if (static_cast<int>(thread_lists_.size()) < threads)
     thread_lists_.resize(static_cast<std::size_t>(threads));
   thread_used_.assign(thread_lists_.size(), 0);
+  if (unions) {
+    LBMLSM_ASSERT(static_cast<std::size_t>(lattice_.boundary_links().size()) == which.size());
+    if (thread_unions_.size() < thread_lists_.size()) thread_unions_.resize(thread_lists_.size());
+    for (ThreadUnions& tu : thread_unions_) tu.counts.clear(), tu.used = 0;  // also unused ones
+  }
+  unions_made_ = unions;
   const std::size_t start = blocks_.size();
 #pragma omp parallel num_threads(threads)
   {
@@ -249,6 +255,11 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
     std::vector<I32>& blocks = thread_lists_[static_cast<std::size_t>(t)];
     std::size_t used = 0;
     std::vector<I32> candidates, group_block;
+    // With `unions`: the PerNode groups' unions (build_groups()), in group order, and their
+    // sizes; `any` marks the blocks of the node's query that one of a group's links kept.
+    ThreadUnions* tu = unions ? &thread_unions_[static_cast<std::size_t>(t)] : nullptr;
+    std::size_t union_used = 0;
+    std::vector<std::uint8_t> any;
     AlignedDoubles group_pos;  // 24 per block: x, y, z of its 8 lanes
     // lanes_ is 4 or 8: slot / lanes as a shift (a 64-bit division was a tenth of the filter).
     const int lane_bits = lanes_ == 8 ? 3 : 2;
@@ -285,6 +296,12 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
         }
         m = group_block.size();
       }
+      // PerNode groups of this node's links: ⌈n/4⌉ runs of nearly equal size, as
+      // build_groups() splits them (the links of one node are consecutive).
+      const std::int64_t n = k1 - k0, runs = (n + kGroupLinks - 1) / kGroupLinks;
+      std::int64_t run = 0, run_end = k0 + n / runs;
+      if (tu != nullptr && any.size() < m) any.resize(2 * m);
+      if (tu != nullptr) std::fill(any.begin(), any.begin() + static_cast<std::ptrdiff_t>(m), 0);
       for (std::int64_t k = k0; k < k1; ++k) {
         const auto u = static_cast<std::size_t>(which[static_cast<std::size_t>(k)]);
         const Eigen::Vector3d& mid = links[u].midpoint;
@@ -305,19 +322,43 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
           out[count] = group_block[c];  // kept only if a lane is within (no branch)
           count += in != 0 ? 1 : 0;
           kept += __builtin_popcount(in);
+          if (tu != nullptr) any[c] |= in != 0 ? 1 : 0;
         }
         used = base + static_cast<std::size_t>(count);
         block_offset_[u] = static_cast<std::int64_t>(base);
         block_count_[u] = count;
         candidate_count_[u] = kept;
+        if (tu != nullptr && k + 1 == run_end) {
+          // The group's union: the blocks one of its links kept, ascending (group_block is),
+          // i.e. what std::set_union of their lists makes.
+          std::vector<I32>& ul = tu->blocks;
+          if (ul.size() < union_used + m) ul.resize(2 * (union_used + m));
+          std::size_t w = union_used;
+          for (std::size_t c = 0; c < m; ++c) {
+            ul[w] = group_block[c];  // kept only if marked (no branch)
+            w += any[c];
+            any[c] = 0;
+          }
+          tu->counts.push_back(static_cast<I32>(w - union_used));
+          union_used = w;
+          ++run;
+          run_end = k0 + n * (run + 1) / runs;
+        }
       }
     }
     thread_used_[static_cast<std::size_t>(t)] = used;
+    if (tu != nullptr) tu->used = union_used;
 #pragma omp barrier
 #pragma omp single
     {
       // Appended in thread order by one thread: a resize first zero-filled the whole range
-      // (44 MB at a rebuild of the paper's shell) before the threads' copies.
+      // (44 MB at a rebuild of the paper's shell) before the threads' copies. Room first for
+      // the appends until the next compaction (one reallocation, not a doubling per growth
+      // and then another for that room, each a copy into fresh pages).
+      std::size_t total = start;
+      for (int k = 0; k < nt; ++k) total += thread_used_[static_cast<std::size_t>(k)];
+      if (blocks_.capacity() < total)
+        reserve_for_appends(blocks_, static_cast<std::int64_t>(total - start));
       for (int k = 0; k < nt; ++k) {
         const std::vector<I32>& from = thread_lists_[static_cast<std::size_t>(k)];
         blocks_.insert(blocks_.end(), from.begin(),
@@ -344,7 +385,7 @@ void ShellCoupling::rebuild_lists() {
   which_.resize(static_cast<std::size_t>(L));
   std::iota(which_.begin(), which_.end(), std::int64_t{0});
   blocks_.clear();
-  append_lists(which_);
+  append_lists(which_, path_ == MappingPath::PerNode);  // with the groups' unions
   live_blocks_ = static_cast<std::int64_t>(blocks_.size());
   reserve_for_appends(blocks_, live_blocks_);
   if (path_ == MappingPath::PerNode) build_groups(true);
@@ -374,7 +415,7 @@ std::int64_t ShellCoupling::update_lists_for_new_links() {
       which_.push_back(b);
     }
   }
-  append_lists(which_);
+  append_lists(which_, false);
   live_blocks_ = std::accumulate(block_count_.begin(), block_count_.end(), std::int64_t{0});
   // Lists of removed links are garbage in blocks_: compact when they are the majority.
   if (static_cast<std::int64_t>(blocks_.size()) > 2 * live_blocks_ + 4096) compact_lists();

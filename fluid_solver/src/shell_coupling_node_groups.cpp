@@ -56,7 +56,7 @@ constexpr std::int64_t kParallelLinks = 1024;
 constexpr std::int64_t kParallelNodes = 4096;
 // Links per group: 4 links × 4 accumulators (Σ w, Σ w v) fill half of the 32 AVX-512 registers
 // in Eq. (13). A fluid node with more links is split into ⌈n/4⌉ groups of nearly equal size.
-constexpr std::int64_t kGroupLinks = 4;
+// (ShellCoupling::kGroupLinks = 4.)
 // Near lists (above), in lattice units: blocks within D + kNearMargin; valid while no LSM node
 // moved more than kNearCheck since they were made (the gap covers the rounding of d² and of
 // the displacement, both ~1e-15 relative). At the paper's breathing speeds (≤ 0.015 Δx per
@@ -236,7 +236,29 @@ void ShellCoupling::build_groups(bool rebuilt) {
   // formed one group before, keeps its union (the links kept their lists).
   std::vector<std::int64_t>& todo = which_;  // scratch (append_lists() is done with it)
   todo.clear();
-  if (rebuilt || old_group_count_.empty()) {
+  if (rebuilt && unions_made_) {
+    // The full rebuild's append_lists() made every union on the way (the same sets, from the
+    // same lists): concatenated in group order, as the threads' unions below would be.
+    group_blocks_.clear();
+    std::size_t g = 0;
+    for (const ThreadUnions& tu : thread_unions_) {
+      group_blocks_.insert(group_blocks_.end(), tu.blocks.begin(),
+                           tu.blocks.begin() + static_cast<std::ptrdiff_t>(tu.used));
+      for (const I32 c : tu.counts) {
+        LBMLSM_ASSERT(g < static_cast<std::size_t>(G));
+        group_count_[g] = c;
+        ++g;
+      }
+    }
+    LBMLSM_CHECK(g == static_cast<std::size_t>(G),
+                 "ShellCoupling: the rebuild made " << g << " group unions for " << G << " groups");
+    std::int64_t offset = 0;
+    for (std::size_t q = 0; q < g; ++q) {
+      group_offset_[q] = offset;
+      offset += group_count_[q];
+    }
+    unions_made_ = false;
+  } else if (rebuilt || old_group_count_.empty()) {
     group_blocks_.clear();
     todo.resize(static_cast<std::size_t>(G));
     std::iota(todo.begin(), todo.end(), std::int64_t{0});

@@ -228,6 +228,8 @@ class ShellCoupling {
 
  private:
   using I32 = std::int32_t;
+  // MappingPath::PerNode: links per group (shell_coupling_node_groups.cpp).
+  static constexpr std::int64_t kGroupLinks = 4;
 
   /// The positions and velocities into the blocked arrays of the link passes (pos4_, vel4_),
   /// in internal order; refuses non-finite velocities (positions: scan_positions()).
@@ -262,7 +264,9 @@ class ShellCoupling {
   static void sort_candidates(std::vector<I32>& v);
   static void sort_candidates(I32* v, std::size_t n);
   /// Candidate lists of the links `which` (ascending indices), appended to blocks_.
-  void append_lists(const std::vector<std::int64_t>& which);
+  /// With `unions` (a full rebuild, `which` all links, MappingPath::PerNode), also the unions
+  /// of the groups build_groups() makes, in thread_unions_ (unions_made_).
+  void append_lists(const std::vector<std::int64_t>& which, bool unions);
   /// Full rebuild of the link candidate lists (build positions = current).
   void rebuild_lists();
   /// Link set changed without a rebuild: carry the surviving links' lists over, give new links
@@ -410,6 +414,14 @@ class ShellCoupling {
   // append_lists(): each thread's lists (sizes are high-water marks) and their entries.
   std::vector<std::vector<I32>> thread_lists_;
   std::vector<std::size_t> thread_used_;
+  // append_lists() with unions: per thread, its groups' unions (the first `used` entries of
+  // `blocks`, a high-water array) and their sizes, groups in order.
+  struct ThreadUnions {
+    std::vector<I32> blocks, counts;
+    std::size_t used = 0;
+  };
+  std::vector<ThreadUnions> thread_unions_;
+  bool unions_made_ = false;
   std::vector<std::int64_t> which_, group_begin_;
 };
 
