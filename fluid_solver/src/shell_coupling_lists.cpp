@@ -240,11 +240,12 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which, bool un
     thread_lists_.resize(static_cast<std::size_t>(threads));
   thread_used_.assign(thread_lists_.size(), 0);
   if (unions) {
-    LBMLSM_ASSERT(static_cast<std::size_t>(lattice_.boundary_links().size()) == which.size());
     if (thread_unions_.size() < thread_lists_.size()) thread_unions_.resize(thread_lists_.size());
-    for (ThreadUnions& tu : thread_unions_) tu.counts.clear(), tu.used = 0;  // also unused ones
+    for (ThreadUnions& tu : thread_unions_)  // also those of threads not in this team
+      tu.counts.clear(), tu.firsts.clear(), tu.used = 0;
   }
   unions_made_ = unions;
+  const auto L = static_cast<std::int64_t>(links.size());
   const std::size_t start = blocks_.size();
 #pragma omp parallel num_threads(threads)
   {
@@ -255,9 +256,11 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which, bool un
     std::vector<I32>& blocks = thread_lists_[static_cast<std::size_t>(t)];
     std::size_t used = 0;
     std::vector<I32> candidates, group_block;
-    // With `unions`: the PerNode groups' unions (build_groups()), in group order, and their
-    // sizes; `any` marks the blocks of the node's query that one of a group's links kept.
-    ThreadUnions* tu = unions ? &thread_unions_[static_cast<std::size_t>(t)] : nullptr;
+    // With `unions`: the unions of the PerNode groups (build_groups()) of the nodes whose
+    // links are all in `which` (a node's new links are all its links, or a full rebuild), in
+    // group order, their sizes and first links; `any` marks the blocks of the node's query
+    // that one of a group's links kept.
+    ThreadUnions* const tu_thread = unions ? &thread_unions_[static_cast<std::size_t>(t)] : nullptr;
     std::size_t union_used = 0;
     std::vector<std::uint8_t> any;
     AlignedDoubles group_pos;  // 24 per block: x, y, z of its 8 lanes
@@ -300,6 +303,15 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which, bool un
       // build_groups() splits them (the links of one node are consecutive).
       const std::int64_t n = k1 - k0, runs = (n + kGroupLinks - 1) / kGroupLinks;
       std::int64_t run = 0, run_end = k0 + n / runs;
+      const std::int64_t first = which[static_cast<std::size_t>(k0)];
+      const std::int64_t last = which[static_cast<std::size_t>(k1 - 1)];
+      const Index node = links[static_cast<std::size_t>(first)].node;
+      ThreadUnions* const tu =
+          tu_thread != nullptr && last - first == n - 1 &&
+                  (first == 0 || links[static_cast<std::size_t>(first - 1)].node != node) &&
+                  (last + 1 == L || links[static_cast<std::size_t>(last + 1)].node != node)
+              ? tu_thread
+              : nullptr;
       if (tu != nullptr && any.size() < m) any.resize(2 * m);
       if (tu != nullptr) std::fill(any.begin(), any.begin() + static_cast<std::ptrdiff_t>(m), 0);
       for (std::int64_t k = k0; k < k1; ++k) {
@@ -340,6 +352,7 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which, bool un
             any[c] = 0;
           }
           tu->counts.push_back(static_cast<I32>(w - union_used));
+          tu->firsts.push_back(which[static_cast<std::size_t>(k0 + n * run / runs)]);
           union_used = w;
           ++run;
           run_end = k0 + n * (run + 1) / runs;
@@ -347,7 +360,7 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which, bool un
       }
     }
     thread_used_[static_cast<std::size_t>(t)] = used;
-    if (tu != nullptr) tu->used = union_used;
+    if (tu_thread != nullptr) tu_thread->used = union_used;
 #pragma omp barrier
 #pragma omp single
     {
@@ -415,7 +428,7 @@ std::int64_t ShellCoupling::update_lists_for_new_links() {
       which_.push_back(b);
     }
   }
-  append_lists(which_, false);
+  append_lists(which_, path_ == MappingPath::PerNode);  // with the all-new groups' unions
   live_blocks_ = std::accumulate(block_count_.begin(), block_count_.end(), std::int64_t{0});
   // Lists of removed links are garbage in blocks_: compact when they are the majority.
   if (static_cast<std::int64_t>(blocks_.size()) > 2 * live_blocks_ + 4096) compact_lists();

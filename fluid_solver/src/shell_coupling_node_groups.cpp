@@ -289,6 +289,21 @@ void ShellCoupling::build_groups(bool rebuilt) {
     }
   }
 
+  // The unions append_lists() made (groups of nodes whose links are all new): by first link,
+  // ascending (threads took ascending runs of links).
+  pre_first_.clear(), pre_at_.clear();
+  if (unions_made_) {
+    for (std::size_t q = 0; q < thread_unions_.size(); ++q) {
+      const ThreadUnions& tu = thread_unions_[q];
+      std::size_t offset = 0;
+      for (std::size_t r = 0; r < tu.counts.size(); ++r) {
+        pre_first_.push_back(tu.firsts[r]);
+        pre_at_.push_back({static_cast<I32>(q), tu.counts[r], offset});
+        offset += static_cast<std::size_t>(tu.counts[r]);
+      }
+    }
+    unions_made_ = false;
+  }
   // The unions of the other groups, appended to group_blocks_; threads take contiguous runs of
   // `todo` and their results are appended in thread order.
   const auto T = static_cast<std::int64_t>(todo.size());
@@ -308,6 +323,16 @@ void ShellCoupling::build_groups(bool rebuilt) {
       const auto g = static_cast<std::size_t>(todo[static_cast<std::size_t>(k)]);
       const std::size_t before = out.size();
       group_offset_[g] = static_cast<std::int64_t>(before);
+      // Made by append_lists() (the same set, from the same lists)?
+      const auto it = std::lower_bound(pre_first_.begin(), pre_first_.end(), group_first_[g]);
+      if (it != pre_first_.end() && *it == group_first_[g]) {
+        const PreUnion& pre = pre_at_[static_cast<std::size_t>(it - pre_first_.begin())];
+        const I32* from = thread_unions_[static_cast<std::size_t>(pre.thread)].blocks.data() +
+                          pre.offset;
+        out.insert(out.end(), from, from + pre.count);
+        group_count_[g] = pre.count;
+        continue;
+      }
       // The ascending union of the links' ascending lists (what std::set_union of them makes):
       // a bitmap over their common range when it is dense (the lists of one fluid node's links
       // overlap mostly), else pairwise set_union.

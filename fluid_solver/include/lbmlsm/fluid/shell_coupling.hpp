@@ -264,8 +264,8 @@ class ShellCoupling {
   static void sort_candidates(std::vector<I32>& v);
   static void sort_candidates(I32* v, std::size_t n);
   /// Candidate lists of the links `which` (ascending indices), appended to blocks_.
-  /// With `unions` (a full rebuild, `which` all links, MappingPath::PerNode), also the unions
-  /// of the groups build_groups() makes, in thread_unions_ (unions_made_).
+  /// With `unions` (MappingPath::PerNode), also the unions of the groups build_groups() makes
+  /// of the nodes whose links are all in `which`, in thread_unions_ (unions_made_).
   void append_lists(const std::vector<std::int64_t>& which, bool unions);
   /// Full rebuild of the link candidate lists (build positions = current).
   void rebuild_lists();
@@ -415,13 +415,21 @@ class ShellCoupling {
   std::vector<std::vector<I32>> thread_lists_;
   std::vector<std::size_t> thread_used_;
   // append_lists() with unions: per thread, its groups' unions (the first `used` entries of
-  // `blocks`, a high-water array) and their sizes, groups in order.
+  // `blocks`, a high-water array), their sizes and first links, groups in order.
   struct ThreadUnions {
     std::vector<I32> blocks, counts;
+    std::vector<std::int64_t> firsts;
     std::size_t used = 0;
   };
   std::vector<ThreadUnions> thread_unions_;
   bool unions_made_ = false;
+  // build_groups(): those unions by first link (ascending), and where each is.
+  struct PreUnion {
+    I32 thread, count;
+    std::size_t offset;
+  };
+  std::vector<std::int64_t> pre_first_;
+  std::vector<PreUnion> pre_at_;
   std::vector<std::int64_t> which_, group_begin_;
 };
 
