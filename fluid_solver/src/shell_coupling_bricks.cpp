@@ -20,6 +20,8 @@
 // be wide; above kMaxBrickRadius the node-level search is used (same results, its old speed).
 //
 // Compiled with -ffp-contract=off (fluid_solver/CMakeLists.txt), as shell_coupling_lists.cpp.
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -41,6 +43,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kMaxBrickRadius = 2.0;
 // As query_candidates(): far above the rounding of centres, radii and distances.
 constexpr double kMargin = 1e-6;
+// Below this many LSM nodes the set-up loops run on one thread.
+constexpr std::int64_t kParallelNodes = 4096;
 
 }  // namespace
 
@@ -51,15 +55,25 @@ void ShellCoupling::build_brick_list() {
   const std::size_t lane_mask = lanes_ - 1;
   const auto nblocks = static_cast<std::size_t>(slots_) / lanes_;
   brick_pos_.assign(24 * nblocks, kInf);
-  const auto n = static_cast<std::size_t>(n_);
-  for (std::size_t u = 0; u < n; ++u) {
+  // Each node writes its own slot and each block its own centre (the maximum is exact): the
+  // same arrays for any thread count.
+  const std::int64_t n = n_;
+#pragma omp parallel for schedule(static) if (n > kParallelNodes)
+  for (std::int64_t j = 0; j < n; ++j) {
+    const auto u = static_cast<std::size_t>(j);
     const auto slot = static_cast<std::size_t>(slot_[u]);
     double* p = brick_pos_.data() + 24 * (slot >> lane_bits) + (slot & lane_mask);
     p[0] = bx_[u], p[8] = by_[u], p[16] = bz_[u];
   }
-  std::vector<double> cx(nblocks, kInf), cy(nblocks, kInf), cz(nblocks, kInf);
+  std::vector<double>& cx = brick_centre_[0];
+  std::vector<double>& cy = brick_centre_[1];
+  std::vector<double>& cz = brick_centre_[2];
+  for (auto* c : {&cx, &cy, &cz}) c->assign(nblocks, kInf);
   double rho = 0.0;
-  for (std::size_t b = 0; b < nblocks; ++b) {
+  const auto blocks = static_cast<std::int64_t>(nblocks);
+#pragma omp parallel for schedule(static) reduction(max : rho) if (n > kParallelNodes)
+  for (std::int64_t k = 0; k < blocks; ++k) {
+    const auto b = static_cast<std::size_t>(k);
     const double* p = brick_pos_.data() + 24 * b;
     double sx = 0.0, sy = 0.0, sz = 0.0;
     int count = 0;

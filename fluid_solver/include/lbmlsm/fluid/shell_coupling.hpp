@@ -362,6 +362,7 @@ class ShellCoupling {
   AlignedDoubles brick_pos_;
   std::vector<I32> brick_cell_start_, brick_cell_ids_;
   std::vector<double> brick_cx_, brick_cy_, brick_cz_;
+  std::array<std::vector<double>, 3> brick_centre_;  // scratch of build_brick_list(), by block
   double brick_radius_ = 0.0;
   bool use_bricks_ = false;
 
