@@ -197,11 +197,37 @@ Eigen::Vector3d ShellCoupling::eq13_at(double x, double y, double z, bool* found
     // The same candidates by blocks, in the same (ascending slot) order: the same sums.
     thread_local AlignedDoubles lanes_pos;
     const std::size_t m = query_blocks(x, y, z, cutoff_ + 0.5 * skin_, candidates, lanes_pos);
-    for (std::size_t k = 0; k < m; ++k) {
-      const double* p = lanes_pos.data() + 24 * k;
-      const std::size_t base = 3 * lanes * static_cast<std::size_t>(candidates[k]);
-      for (std::size_t l = 0; l < lanes; ++l)
-        if (p[l] != kInf) add(base + l);
+    if (lanes == 8) {
+      // A block's d², 1/d² and w v lane-wise (the scalar expressions: no FMA), then summed
+      // lane by lane in ascending order over the candidates within D: the sums of add().
+      const V8 xv = splat8(x), yv = splat8(y), zv = splat8(z), c2 = splat8(cutoff2_);
+      const V8 finite = splat8(std::numeric_limits<double>::max());
+      for (std::size_t k = 0; k < m; ++k) {
+        const std::size_t base = 24 * static_cast<std::size_t>(candidates[k]);
+        const double* q = pos4_.data() + base;
+        const double* v = vel4_.data() + base;
+        const V8 dx = load8(q) - xv, dy = load8(q + 8) - yv, dz = load8(q + 16) - zv;
+        const V8 d2 = dx * dx + dy * dy + dz * dz;
+        // Candidates: the lanes query_blocks() left finite.
+        unsigned within = within8(d2, c2) & within8(load8(lanes_pos.data() + 24 * k), finite);
+        if (within == 0) continue;
+        const V8 w = 1.0 / d2;  // Eq. (13)
+        const V8 wx = w * load8(v), wy = w * load8(v + 8), wz = w * load8(v + 16);
+        for (; within != 0; within &= within - 1) {
+          const int l = __builtin_ctz(within);
+          s += w[l];
+          vx += wx[l];
+          vy += wy[l];
+          vz += wz[l];
+        }
+      }
+    } else {
+      for (std::size_t k = 0; k < m; ++k) {
+        const double* p = lanes_pos.data() + 24 * k;
+        const std::size_t base = 3 * lanes * static_cast<std::size_t>(candidates[k]);
+        for (std::size_t l = 0; l < lanes; ++l)
+          if (p[l] != kInf) add(base + l);
+      }
     }
   } else {
     query_candidates(x, y, z, cutoff_ + 0.5 * skin_, candidates);
