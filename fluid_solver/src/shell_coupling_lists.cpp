@@ -1,6 +1,8 @@
 // ShellCoupling's neighbour searches (paper Sec. II C, Eqs. 13 and 16): the cell list of the
 // interface LSM nodes at the build positions, point queries (Eq. 13 at created fluid nodes), and
-// the Verlet lists of the boundary links: full rebuilds, lists for new links, compaction.
+// the Verlet lists of the boundary links: full rebuilds, lists for new links, compaction. The
+// candidates come by blocks where the blocks are compact (shell_coupling_bricks.cpp), else node
+// by node from the cell list here; both give the same candidates.
 //
 // Compiled with -ffp-contract=off (fluid_solver/CMakeLists.txt), as shell_coupling.cpp: the
 // squared distances of the list filters are the expressions of the scalar code, bit for bit.
