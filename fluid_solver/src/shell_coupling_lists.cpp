@@ -1,6 +1,8 @@
 // ShellCoupling's neighbour searches (paper Sec. II C, Eqs. 13 and 16): the cell list of the
 // interface LSM nodes at the build positions, point queries (Eq. 13 at created fluid nodes), and
-// the Verlet lists of the boundary links: full rebuilds, lists for new links, compaction.
+// the Verlet lists of the boundary links: full rebuilds, lists for new links, compaction. The
+// candidates come by blocks where the blocks are compact (shell_coupling_bricks.cpp), else node
+// by node from the cell list here; both give the same candidates.
 //
 // Compiled with -ffp-contract=off (fluid_solver/CMakeLists.txt), as shell_coupling.cpp: the
 // squared distances of the list filters are the expressions of the scalar code, bit for bit.
@@ -144,24 +146,28 @@ void ShellCoupling::query_candidates(double x, double y, double z, double radius
 }
 
 void ShellCoupling::sort_candidates(std::vector<I32>& v) {
+  sort_candidates(v.data(), v.size());
+}
+
+void ShellCoupling::sort_candidates(I32* v, std::size_t n) {
   // The candidates of one ball are distinct indices in a range a few times their number (the
   // internal order is spatial): a bitmap of that range gives the ascending order in O(range/64 +
   // count), where a comparison sort of ~800 indices took most of a list build.
-  if (v.size() < 32) {
-    std::sort(v.begin(), v.end());
+  if (n < 32) {
+    std::sort(v, v + n);
     return;
   }
-  const auto [lo_it, hi_it] = std::minmax_element(v.begin(), v.end());
+  const auto [lo_it, hi_it] = std::minmax_element(v, v + n);
   const I32 lo = *lo_it;
   const auto range = static_cast<std::size_t>(*hi_it - lo) + 1;
-  if (range > 64 * v.size()) {
-    std::sort(v.begin(), v.end());
+  if (range > 64 * n) {
+    std::sort(v, v + n);
     return;
   }
   thread_local std::vector<std::uint64_t> bits;
   bits.assign((range + 63) / 64, 0);
-  for (const I32 j : v) {
-    const auto k = static_cast<std::size_t>(j - lo);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(v[i] - lo);
     bits[k / 64] |= std::uint64_t{1} << (k % 64);
   }
   std::size_t w = 0;
@@ -169,18 +175,16 @@ void ShellCoupling::sort_candidates(std::vector<I32>& v) {
     for (std::uint64_t b = bits[word]; b != 0; b &= b - 1)
       v[w++] = lo + static_cast<I32>(64 * word + static_cast<std::size_t>(__builtin_ctzll(b)));
   }
-  LBMLSM_ASSERT(w == v.size());  // distinct indices
+  LBMLSM_ASSERT(w == n);  // distinct indices
 }
 
 Eigen::Vector3d ShellCoupling::eq13_at(double x, double y, double z, bool* found) const {
   // Candidates from the build positions within D + skin/2: every node within D now is among
   // them while no node moved more than skin/2 since the build (prepare_step() guarantees it).
   thread_local std::vector<I32> candidates;
-  query_candidates(x, y, z, cutoff_ + 0.5 * skin_, candidates);
   double s = 0.0, vx = 0.0, vy = 0.0, vz = 0.0;
   const std::size_t lanes = lanes_;
-  for (const I32 jj : candidates) {
-    const std::size_t q = blocked_[static_cast<std::size_t>(jj)];  // as load() stores it
+  const auto add = [&](std::size_t q) {  // q: where load() stored the node's x
     const double dx = pos4_[q] - x, dy = pos4_[q + lanes] - y, dz = pos4_[q + 2 * lanes] - z;
     const double d2 = dx * dx + dy * dy + dz * dz;
     if (d2 <= cutoff2_) {
@@ -190,6 +194,46 @@ Eigen::Vector3d ShellCoupling::eq13_at(double x, double y, double z, bool* found
       vy += w * vel4_[q + lanes];
       vz += w * vel4_[q + 2 * lanes];
     }
+  };
+  if (use_bricks_) {
+    // The same candidates by blocks, in the same (ascending slot) order: the same sums.
+    thread_local AlignedDoubles lanes_pos;
+    const std::size_t m = query_blocks(x, y, z, cutoff_ + 0.5 * skin_, candidates, lanes_pos);
+    if (lanes == 8) {
+      // A block's d², 1/d² and w v lane-wise (the scalar expressions: no FMA), then summed
+      // lane by lane in ascending order over the candidates within D: the sums of add().
+      const V8 xv = splat8(x), yv = splat8(y), zv = splat8(z), c2 = splat8(cutoff2_);
+      const V8 finite = splat8(std::numeric_limits<double>::max());
+      for (std::size_t k = 0; k < m; ++k) {
+        const std::size_t base = 24 * static_cast<std::size_t>(candidates[k]);
+        const double* q = pos4_.data() + base;
+        const double* v = vel4_.data() + base;
+        const V8 dx = load8(q) - xv, dy = load8(q + 8) - yv, dz = load8(q + 16) - zv;
+        const V8 d2 = dx * dx + dy * dy + dz * dz;
+        // Candidates: the lanes query_blocks() left finite.
+        unsigned within = within8(d2, c2) & within8(load8(lanes_pos.data() + 24 * k), finite);
+        if (within == 0) continue;
+        const V8 w = 1.0 / d2;  // Eq. (13)
+        const V8 wx = w * load8(v), wy = w * load8(v + 8), wz = w * load8(v + 16);
+        for (; within != 0; within &= within - 1) {
+          const int l = __builtin_ctz(within);
+          s += w[l];
+          vx += wx[l];
+          vy += wy[l];
+          vz += wz[l];
+        }
+      }
+    } else {
+      for (std::size_t k = 0; k < m; ++k) {
+        const double* p = lanes_pos.data() + 24 * k;
+        const std::size_t base = 3 * lanes * static_cast<std::size_t>(candidates[k]);
+        for (std::size_t l = 0; l < lanes; ++l)
+          if (p[l] != kInf) add(base + l);
+      }
+    }
+  } else {
+    query_candidates(x, y, z, cutoff_ + 0.5 * skin_, candidates);
+    for (const I32 jj : candidates) add(blocked_[static_cast<std::size_t>(jj)]);
   }
   if (found != nullptr) *found = s > 0.0;
   if (!(s > 0.0)) return Eigen::Vector3d::Zero();
@@ -203,7 +247,7 @@ Eigen::Vector3d ShellCoupling::wall_velocity_at(const Eigen::Vector3d& point, bo
 
 // ---- Verlet lists ------------------------------------------------------------------------------
 
-void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
+void ShellCoupling::append_lists(const std::vector<std::int64_t>& which, bool unions) {
   // Lists for the links `which` (ascending), appended to blocks_. Consecutive links of one fluid
   // node form a group: one cell-list query per group (radius + √2/2 around the node), then a
   // filter per link. Groups are split into contiguous blocks, one per thread, and the threads'
@@ -220,16 +264,33 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
   const double radius = cutoff_ + 0.5 * skin_;
   const double r2 = radius * radius;
   const int threads = groups > 64 ? std::max(1, omp_get_max_threads()) : 1;
-  if (static_cast<int>(thread_blocks_.size()) < threads)
-    thread_blocks_.resize(static_cast<std::size_t>(threads));
+  if (static_cast<int>(thread_lists_.size()) < threads)
+    thread_lists_.resize(static_cast<std::size_t>(threads));
+  thread_used_.assign(thread_lists_.size(), 0);
+  if (unions) {
+    if (thread_unions_.size() < thread_lists_.size()) thread_unions_.resize(thread_lists_.size());
+    for (ThreadUnions& tu : thread_unions_)  // also those of threads not in this team
+      tu.counts.clear(), tu.firsts.clear(), tu.used = 0;
+  }
+  unions_made_ = unions;
+  const auto L = static_cast<std::int64_t>(links.size());
   const std::size_t start = blocks_.size();
 #pragma omp parallel num_threads(threads)
   {
     const int t = omp_get_thread_num(), nt = omp_get_num_threads();
     const std::int64_t g0 = groups * t / nt, g1 = groups * (t + 1) / nt;
-    std::vector<I32>& blocks = thread_blocks_[static_cast<std::size_t>(t)];
-    blocks.clear();
+    // The thread's lists at the front of `blocks`, `used` entries: its size only grows (a
+    // resize per link zero-filled what the filter writes next).
+    std::vector<I32>& blocks = thread_lists_[static_cast<std::size_t>(t)];
+    std::size_t used = 0;
     std::vector<I32> candidates, group_block;
+    // With `unions`: the unions of the PerNode groups (build_groups()) of the nodes whose
+    // links are all in `which` (a node's new links are all its links, or a full rebuild), in
+    // group order, their sizes and first links; `any` marks the blocks of the node's query
+    // that one of a group's links kept.
+    ThreadUnions* const tu_thread = unions ? &thread_unions_[static_cast<std::size_t>(t)] : nullptr;
+    std::size_t union_used = 0;
+    std::vector<std::uint8_t> any;
     AlignedDoubles group_pos;  // 24 per block: x, y, z of its 8 lanes
     // lanes_ is 4 or 8: slot / lanes as a shift (a 64-bit division was a tenth of the filter).
     const int lane_bits = lanes_ == 8 ? 3 : 2;
@@ -241,24 +302,46 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
       const std::int64_t k1 = group_begin_[static_cast<std::size_t>(g + 1)];
       const Eigen::Vector3d r =
           grid_.position(links[static_cast<std::size_t>(which[static_cast<std::size_t>(k0)])].node);
-      query_candidates(r.x(), r.y(), r.z(), radius + kHalfDiagonal, candidates);
-      // The group's candidates gathered once into their blocks (build positions; a lane that
-      // holds no candidate stays at +inf, beyond any radius): the blocks ascend with the
-      // candidates, since slots ascend with the internal index.
-      group_block.clear();
-      group_pos.clear();
-      for (const I32 jj : candidates) {
-        const auto j = static_cast<std::size_t>(jj);
-        const auto slot = static_cast<std::size_t>(slot_[j]);
-        const auto block = static_cast<I32>(slot >> lane_bits);
-        if (group_block.empty() || group_block.back() != block) {
-          group_block.push_back(block);
-          group_pos.resize(group_pos.size() + 24, kInf);
+      // The group's candidates (within radius + √2/2 of the node) in their blocks (build
+      // positions; a lane that holds no candidate at +inf, beyond any radius), the blocks
+      // ascending: by blocks (shell_coupling_bricks.cpp), or node by node and gathered (the
+      // same blocks and lanes; blocks ascend with the candidates, since slots ascend with the
+      // internal index).
+      std::size_t m = 0;
+      if (use_bricks_) {
+        m = query_blocks(r.x(), r.y(), r.z(), radius + kHalfDiagonal, group_block, group_pos);
+      } else {
+        query_candidates(r.x(), r.y(), r.z(), radius + kHalfDiagonal, candidates);
+        group_block.clear();
+        group_pos.clear();
+        for (const I32 jj : candidates) {
+          const auto j = static_cast<std::size_t>(jj);
+          const auto slot = static_cast<std::size_t>(slot_[j]);
+          const auto block = static_cast<I32>(slot >> lane_bits);
+          if (group_block.empty() || group_block.back() != block) {
+            group_block.push_back(block);
+            group_pos.resize(group_pos.size() + 24, kInf);
+          }
+          double* p = group_pos.data() + group_pos.size() - 24 + (slot & lane_mask);
+          p[0] = bx_[j], p[8] = by_[j], p[16] = bz_[j];
         }
-        double* p = group_pos.data() + group_pos.size() - 24 + (slot & lane_mask);
-        p[0] = bx_[j], p[8] = by_[j], p[16] = bz_[j];
+        m = group_block.size();
       }
-      const std::size_t m = group_block.size();
+      // PerNode groups of this node's links: ⌈n/4⌉ runs of nearly equal size, as
+      // build_groups() splits them (the links of one node are consecutive).
+      const std::int64_t n = k1 - k0, runs = (n + kGroupLinks - 1) / kGroupLinks;
+      std::int64_t run = 0, run_end = k0 + n / runs;
+      const std::int64_t first = which[static_cast<std::size_t>(k0)];
+      const std::int64_t last = which[static_cast<std::size_t>(k1 - 1)];
+      const Index node = links[static_cast<std::size_t>(first)].node;
+      ThreadUnions* const tu =
+          tu_thread != nullptr && last - first == n - 1 &&
+                  (first == 0 || links[static_cast<std::size_t>(first - 1)].node != node) &&
+                  (last + 1 == L || links[static_cast<std::size_t>(last + 1)].node != node)
+              ? tu_thread
+              : nullptr;
+      if (tu != nullptr && any.size() < m) any.resize(2 * m);
+      if (tu != nullptr) std::fill(any.begin(), any.begin() + static_cast<std::ptrdiff_t>(m), 0);
       for (std::int64_t k = k0; k < k1; ++k) {
         const auto u = static_cast<std::size_t>(which[static_cast<std::size_t>(k)]);
         const Eigen::Vector3d& mid = links[u].midpoint;
@@ -268,8 +351,8 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
         // (no FMA: -ffp-contract=off), so the list is the one a filter per candidate makes.
         // The other nodes of a listed block are more than D + skin/2 from the midpoint at the
         // build, hence more than D now: they contribute +0, like the candidates beyond D.
-        const std::size_t base = blocks.size();
-        blocks.resize(base + m);
+        const std::size_t base = used;
+        if (blocks.size() < base + m) blocks.resize(2 * (base + m));
         I32* out = blocks.data() + base;
         I32 count = 0, kept = 0;
         for (std::size_t c = 0; c < m; ++c) {
@@ -279,23 +362,53 @@ void ShellCoupling::append_lists(const std::vector<std::int64_t>& which) {
           out[count] = group_block[c];  // kept only if a lane is within (no branch)
           count += in != 0 ? 1 : 0;
           kept += __builtin_popcount(in);
+          if (tu != nullptr) any[c] |= in != 0 ? 1 : 0;
         }
-        blocks.resize(base + static_cast<std::size_t>(count));
+        used = base + static_cast<std::size_t>(count);
         block_offset_[u] = static_cast<std::int64_t>(base);
         block_count_[u] = count;
         candidate_count_[u] = kept;
+        if (tu != nullptr && k + 1 == run_end) {
+          // The group's union: the blocks one of its links kept, ascending (group_block is),
+          // i.e. what std::set_union of their lists makes.
+          std::vector<I32>& ul = tu->blocks;
+          if (ul.size() < union_used + m) ul.resize(2 * (union_used + m));
+          std::size_t w = union_used;
+          for (std::size_t c = 0; c < m; ++c) {
+            ul[w] = group_block[c];  // kept only if marked (no branch)
+            w += any[c];
+            any[c] = 0;
+          }
+          tu->counts.push_back(static_cast<I32>(w - union_used));
+          tu->firsts.push_back(which[static_cast<std::size_t>(k0 + n * run / runs)]);
+          union_used = w;
+          ++run;
+          run_end = k0 + n * (run + 1) / runs;
+        }
       }
     }
+    thread_used_[static_cast<std::size_t>(t)] = used;
+    if (tu_thread != nullptr) tu_thread->used = union_used;
 #pragma omp barrier
 #pragma omp single
     {
+      // Appended in thread order by one thread: a resize first zero-filled the whole range
+      // (44 MB at a rebuild of the paper's shell) before the threads' copies. Room first for
+      // the appends until the next compaction (one reallocation, not a doubling per growth
+      // and then another for that room, each a copy into fresh pages).
       std::size_t total = start;
-      for (int k = 0; k < nt; ++k) total += thread_blocks_[static_cast<std::size_t>(k)].size();
-      blocks_.resize(total);
+      for (int k = 0; k < nt; ++k) total += thread_used_[static_cast<std::size_t>(k)];
+      if (blocks_.capacity() < total)
+        reserve_for_appends(blocks_, static_cast<std::int64_t>(total - start));
+      for (int k = 0; k < nt; ++k) {
+        const std::vector<I32>& from = thread_lists_[static_cast<std::size_t>(k)];
+        blocks_.insert(blocks_.end(), from.begin(),
+                       from.begin() +
+                           static_cast<std::ptrdiff_t>(thread_used_[static_cast<std::size_t>(k)]));
+      }
     }
     std::size_t base = start;
-    for (int k = 0; k < t; ++k) base += thread_blocks_[static_cast<std::size_t>(k)].size();
-    std::copy(blocks.begin(), blocks.end(), blocks_.begin() + static_cast<std::ptrdiff_t>(base));
+    for (int k = 0; k < t; ++k) base += thread_used_[static_cast<std::size_t>(k)];
     const std::int64_t k0 = group_begin_[static_cast<std::size_t>(g0)];
     const std::int64_t k1 = group_begin_[static_cast<std::size_t>(g1)];
     for (std::int64_t k = k0; k < k1; ++k)
@@ -313,7 +426,7 @@ void ShellCoupling::rebuild_lists() {
   which_.resize(static_cast<std::size_t>(L));
   std::iota(which_.begin(), which_.end(), std::int64_t{0});
   blocks_.clear();
-  append_lists(which_);
+  append_lists(which_, path_ == MappingPath::PerNode);  // with the groups' unions
   live_blocks_ = static_cast<std::int64_t>(blocks_.size());
   reserve_for_appends(blocks_, live_blocks_);
   if (path_ == MappingPath::PerNode) build_groups(true);
@@ -343,7 +456,7 @@ std::int64_t ShellCoupling::update_lists_for_new_links() {
       which_.push_back(b);
     }
   }
-  append_lists(which_);
+  append_lists(which_, path_ == MappingPath::PerNode);  // with the all-new groups' unions
   live_blocks_ = std::accumulate(block_count_.begin(), block_count_.end(), std::int64_t{0});
   // Lists of removed links are garbage in blocks_: compact when they are the majority.
   if (static_cast<std::int64_t>(blocks_.size()) > 2 * live_blocks_ + 4096) compact_lists();

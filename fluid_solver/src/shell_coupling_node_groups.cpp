@@ -56,7 +56,7 @@ constexpr std::int64_t kParallelLinks = 1024;
 constexpr std::int64_t kParallelNodes = 4096;
 // Links per group: 4 links × 4 accumulators (Σ w, Σ w v) fill half of the 32 AVX-512 registers
 // in Eq. (13). A fluid node with more links is split into ⌈n/4⌉ groups of nearly equal size.
-constexpr std::int64_t kGroupLinks = 4;
+// (ShellCoupling::kGroupLinks = 4.)
 // Near lists (above), in lattice units: blocks within D + kNearMargin; valid while no LSM node
 // moved more than kNearCheck since they were made (the gap covers the rounding of d² and of
 // the displacement, both ~1e-15 relative). At the paper's breathing speeds (≤ 0.015 Δx per
@@ -236,7 +236,29 @@ void ShellCoupling::build_groups(bool rebuilt) {
   // formed one group before, keeps its union (the links kept their lists).
   std::vector<std::int64_t>& todo = which_;  // scratch (append_lists() is done with it)
   todo.clear();
-  if (rebuilt || old_group_count_.empty()) {
+  if (rebuilt && unions_made_) {
+    // The full rebuild's append_lists() made every union on the way (the same sets, from the
+    // same lists): concatenated in group order, as the threads' unions below would be.
+    group_blocks_.clear();
+    std::size_t g = 0;
+    for (const ThreadUnions& tu : thread_unions_) {
+      group_blocks_.insert(group_blocks_.end(), tu.blocks.begin(),
+                           tu.blocks.begin() + static_cast<std::ptrdiff_t>(tu.used));
+      for (const I32 c : tu.counts) {
+        LBMLSM_ASSERT(g < static_cast<std::size_t>(G));
+        group_count_[g] = c;
+        ++g;
+      }
+    }
+    LBMLSM_CHECK(g == static_cast<std::size_t>(G),
+                 "ShellCoupling: the rebuild made " << g << " group unions for " << G << " groups");
+    std::int64_t offset = 0;
+    for (std::size_t q = 0; q < g; ++q) {
+      group_offset_[q] = offset;
+      offset += group_count_[q];
+    }
+    unions_made_ = false;
+  } else if (rebuilt || old_group_count_.empty()) {
     group_blocks_.clear();
     todo.resize(static_cast<std::size_t>(G));
     std::iota(todo.begin(), todo.end(), std::int64_t{0});
@@ -267,6 +289,21 @@ void ShellCoupling::build_groups(bool rebuilt) {
     }
   }
 
+  // The unions append_lists() made (groups of nodes whose links are all new): by first link,
+  // ascending (threads took ascending runs of links).
+  pre_first_.clear(), pre_at_.clear();
+  if (unions_made_) {
+    for (std::size_t q = 0; q < thread_unions_.size(); ++q) {
+      const ThreadUnions& tu = thread_unions_[q];
+      std::size_t offset = 0;
+      for (std::size_t r = 0; r < tu.counts.size(); ++r) {
+        pre_first_.push_back(tu.firsts[r]);
+        pre_at_.push_back({static_cast<I32>(q), tu.counts[r], offset});
+        offset += static_cast<std::size_t>(tu.counts[r]);
+      }
+    }
+    unions_made_ = false;
+  }
   // The unions of the other groups, appended to group_blocks_; threads take contiguous runs of
   // `todo` and their results are appended in thread order.
   const auto T = static_cast<std::int64_t>(todo.size());
@@ -286,6 +323,16 @@ void ShellCoupling::build_groups(bool rebuilt) {
       const auto g = static_cast<std::size_t>(todo[static_cast<std::size_t>(k)]);
       const std::size_t before = out.size();
       group_offset_[g] = static_cast<std::int64_t>(before);
+      // Made by append_lists() (the same set, from the same lists)?
+      const auto it = std::lower_bound(pre_first_.begin(), pre_first_.end(), group_first_[g]);
+      if (it != pre_first_.end() && *it == group_first_[g]) {
+        const PreUnion& pre = pre_at_[static_cast<std::size_t>(it - pre_first_.begin())];
+        const I32* from = thread_unions_[static_cast<std::size_t>(pre.thread)].blocks.data() +
+                          pre.offset;
+        out.insert(out.end(), from, from + pre.count);
+        group_count_[g] = pre.count;
+        continue;
+      }
       // The ascending union of the links' ascending lists (what std::set_union of them makes):
       // a bitmap over their common range when it is dense (the lists of one fluid node's links
       // overlap mostly), else pairwise set_union.
@@ -330,13 +377,14 @@ void ShellCoupling::build_groups(bool rebuilt) {
 #pragma omp barrier
 #pragma omp single
     {
-      std::size_t total = start;
-      for (int q = 0; q < nt; ++q) total += thread_blocks_[static_cast<std::size_t>(q)].size();
-      group_blocks_.resize(total);
+      // Appended in thread order by one thread (a resize first zero-filled the range).
+      for (int q = 0; q < nt; ++q) {
+        const std::vector<I32>& from = thread_blocks_[static_cast<std::size_t>(q)];
+        group_blocks_.insert(group_blocks_.end(), from.begin(), from.end());
+      }
     }
     std::size_t base = start;
     for (int q = 0; q < t; ++q) base += thread_blocks_[static_cast<std::size_t>(q)].size();
-    std::copy(out.begin(), out.end(), group_blocks_.begin() + static_cast<std::ptrdiff_t>(base));
     for (std::int64_t k = k0; k < k1; ++k)
       group_offset_[static_cast<std::size_t>(todo[static_cast<std::size_t>(k)])] +=
           static_cast<std::int64_t>(base);
