@@ -335,12 +335,39 @@ void FluidModel::write_checkpoint(std::int64_t step, const std::string& path, co
   file.set_attribute("step", step);
   file.set_attribute("lattice_time", lattice_->time());
   file.set_attribute("kernel", lattice_->kernel_name());
+  // The box, so that a restart into another box is refused with the reason (check_box()).
+  const Grid& grid = lattice_->grid();
+  file.write("fluid/box", std::vector<double>{grid.origin().x(), grid.origin().y(), grid.origin().z(),
+                                              static_cast<double>(grid.nx()), static_cast<double>(grid.ny()),
+                                              static_cast<double>(grid.nz())});
   file.write("fluid/node_types", type_bytes);
   file.write("fluid/distributions", distributions, 19);
   file.write("fluid/interface_positions", std::vector<double>(positions, positions + n3), 3);
   file.write("fluid/interface_velocities", std::vector<double>(velocities, velocities + n3), 3);
   file.write("fluid/forces", std::vector<double>(forces, forces + n3), 3);
   file.close();
+}
+
+void FluidModel::check_box(const CheckpointFile& file, const std::string& path) const {
+  if (!file.has("fluid/box")) return;  // an older checkpoint: the node count check refuses another box
+  const std::vector<double> box = file.read_doubles("fluid/box", 6);
+  const Grid& grid = lattice_->grid();
+  const bool same = box[0] == grid.origin().x() && box[1] == grid.origin().y() && box[2] == grid.origin().z() &&
+                    box[3] == grid.nx() && box[4] == grid.ny() && box[5] == grid.nz();
+  if (same) return;
+  // The default box of a moving shell covers its path, v × steps (scene_box.cpp), so another
+  // `steps` gives another box; the state of one box does not fit another, and the scene (hence
+  // fluid.box) must not change on a restart.
+  LBMLSM_CHECK(false, "the fluid checkpoint '"
+                          << path << "' was written in a fluid box of " << box[3] << " x " << box[4] << " x "
+                          << box[5] << " nodes from (" << box[0] << ", " << box[1] << ", " << box[2]
+                          << "), but this scene's box is " << grid.nx() << " x " << grid.ny() << " x " << grid.nz()
+                          << " from (" << grid.origin().x() << ", " << grid.origin().y() << ", "
+                          << grid.origin().z()
+                          << "): without fluid.box, the box of a moving shell is sized from its path (its speed "
+                             "times `steps`, docs/scenarios.md), so a restart of it must keep the `steps` of the "
+                             "run that wrote the checkpoint; to continue further, run from the start with more "
+                             "steps or with a fluid.box that holds the longer path");
 }
 
 std::vector<double> FluidModel::restore_checkpoint(const std::string& path, std::int64_t step) {
@@ -351,6 +378,7 @@ std::vector<double> FluidModel::restore_checkpoint(const std::string& path, std:
   LBMLSM_CHECK(file.int_attribute("step") == step, "the fluid checkpoint '"
                                                        << path << "' holds step " << file.int_attribute("step")
                                                        << ", the coupler restarts from step " << step);
+  check_box(file, path);
   const auto n3 = static_cast<std::int64_t>(3 * coupling_->interface_node_count());
   const auto size = static_cast<std::int64_t>(lattice_->grid().size());
   const std::vector<double> positions = file.read_doubles("fluid/interface_positions", n3);

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "lbmlsm/common/checkpoint_file.hpp"
 #include "lbmlsm/common/participant.hpp"
 #include "lbmlsm/fluid/fluid_lattice.hpp"
 #include "lbmlsm/fluid/relaxation.hpp"
@@ -96,6 +97,9 @@ class FluidModel {
   /// midpoints_version_ (observables(): 24 B per link to read instead of the 96 B link).
   mutable std::vector<Eigen::Vector3d> link_midpoints_;
   mutable std::uint64_t midpoints_version_ = ~std::uint64_t{0};
+  /// Refuses a checkpoint written in another fluid box (its "fluid/box": origin, nx, ny, nz),
+  /// naming both boxes and the --set fragment that keeps the checkpoint's.
+  void check_box(const CheckpointFile& file, const std::string& path) const;
   /// Mean interface position (index order).
   Eigen::Vector3d centroid(const double* positions) const;
   /// Whether every position lies inside the box with check_inside_box()'s margin (vectorised).

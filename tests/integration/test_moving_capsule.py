@@ -148,6 +148,25 @@ class TranslatingFilledCapsule(unittest.TestCase):
                     "center_of_mass", "force_on_solid"):
             np.testing.assert_array_equal(o[key][301:], self.o[key][301:], err_msg=key)
 
+    def test_restart_with_other_steps_is_refused_naming_both_boxes(self):
+        # The default box covers the path v0 x steps: 600 steps need a box longer along +x than
+        # the checkpoint's (500 steps). Reading the 500-step state into it would misplace every
+        # node; before the box was recorded this failed on a node count "written for another
+        # scene", which did not say why.
+        out = scratch("translating-restart-steps")
+        longer = SMALL.replace(f"steps: {STEPS}", "steps: 600")
+        r = lbmlsm("run", f"{SCENARIOS}/translating_filled.textproto", "--out", out, "--quiet",
+                   "--set", longer, "--restart", os.path.join(self.out, "checkpoint_300.h5"))
+        self.assertNotEqual(r.returncode, 0)
+        error = summary(out)["error"]
+        m = re.search(r"was written in a fluid box of (\d+) x 32 x 32 nodes from \(-15, -15, -15\), "
+                      r"but this scene's box is (\d+) x 32 x 32 from \(-15, -15, -15\): without "
+                      r"fluid.box, the box of a moving shell is sized from its path", error)
+        self.assertIsNotNone(m, error)
+        # 2 (ceil(a) + padding) + 2 = 32 nodes, plus the travel 0.02 x steps along +x.
+        self.assertEqual(int(m.group(2)) - int(m.group(1)), 2)
+        self.assertIn("must keep the `steps` of the run that wrote the checkpoint", error)
+
 
 class BoxGuard(unittest.TestCase):
     def test_run_stops_before_the_fluid_leaves_the_box(self):
