@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 
 #include "lbmlsm/common/channel.hpp"
 #include "lbmlsm/common/curve_auth.hpp"
@@ -42,6 +43,20 @@ std::string loopback_endpoint() {
   ::getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length);
   ::close(fd);
   return "tcp://127.0.0.1:" + std::to_string(ntohs(address.sin_port));
+}
+
+/// The coupler end, bound to a free loopback port (`endpoint` is set to it). The port is the
+/// kernel's choice, but another process (a test running beside this one in `ctest -j`) may
+/// bind it between the probe and the bind: then a new port, up to 10 times.
+std::unique_ptr<Channel> bound_coupler(const CurveSecurity& security, std::string& endpoint) {
+  for (int attempt = 1;; ++attempt) {
+    endpoint = loopback_endpoint();
+    try {
+      return std::make_unique<Channel>(Channel::Side::kCoupler, endpoint, "solid_solver", 5000ms, security);
+    } catch (const Error& e) {
+      if (attempt == 10 || std::string(e.what()).find("cannot bind") == std::string::npos) throw;
+    }
+  }
 }
 
 /// The coupler end's refusals once at least one is recorded (its events are taken in while it
@@ -89,8 +104,9 @@ TEST(Curve, AvailableInThisLibzmq) { EXPECT_TRUE(curve_available()); }
 
 TEST(Curve, RightKeysCarryAMessageAndNothingIsRefused) {
   const Keys keys;
-  const std::string endpoint = loopback_endpoint();
-  Channel coupler(Channel::Side::kCoupler, endpoint, "solid_solver", 5000ms, keys.coupler());
+  std::string endpoint;
+  const std::unique_ptr<Channel> bound = bound_coupler(keys.coupler(), endpoint);
+  Channel& coupler = *bound;
   Channel participant(Channel::Side::kParticipant, endpoint, "coupler", 5000ms, keys.participant(keys.solid));
   participant.send(hello());
   EXPECT_EQ(coupler.receive(5s).body_case(), proto::Envelope::kHello);
@@ -103,8 +119,9 @@ TEST(Curve, RightKeysCarryAMessageAndNothingIsRefused) {
 
 TEST(Curve, WrongKeyIsRefusedOnBothEndsAndIsNotThePeer) {
   const Keys keys;
-  const std::string endpoint = loopback_endpoint();
-  Channel coupler(Channel::Side::kCoupler, endpoint, "solid_solver", 5000ms, keys.coupler());
+  std::string endpoint;
+  const std::unique_ptr<Channel> bound = bound_coupler(keys.coupler(), endpoint);
+  Channel& coupler = *bound;
   {
     Channel intruder(Channel::Side::kParticipant, endpoint, "coupler", 5000ms, keys.participant(key_pair()));
     intruder.send(hello());
@@ -134,8 +151,9 @@ TEST(Curve, WrongKeyIsRefusedOnBothEndsAndIsNotThePeer) {
 
 TEST(Curve, PlainClientIsRefusedWithoutDeliveringAnything) {
   const Keys keys;
-  const std::string endpoint = loopback_endpoint();
-  Channel coupler(Channel::Side::kCoupler, endpoint, "solid_solver", 5000ms, keys.coupler());
+  std::string endpoint;
+  const std::unique_ptr<Channel> bound = bound_coupler(keys.coupler(), endpoint);
+  Channel& coupler = *bound;
   Channel plain(Channel::Side::kParticipant, endpoint, "coupler");
   plain.send(hello());
   try {
