@@ -28,6 +28,7 @@
 
 #include "lbmlsm/common/check.hpp"
 #include "lbmlsm/fluid/shell_coupling.hpp"
+#include "cell_rows.hpp"
 #include "mapping_vectors.hpp"
 
 namespace lbmlsm::fluid {
@@ -132,51 +133,19 @@ std::size_t ShellCoupling::query_blocks(double x, double y, double z, double rad
   std::size_t found = 0;  // entries of `blocks` in use (its size only grows, as pos's)
   const double p[3] = {x, y, z};
   const double reach = radius + brick_radius_ + kMargin, reach2 = reach * reach;
-  const double cs = cell_size_;
-  int lo[3], hi[3];
-  for (int a = 0; a < 3; ++a) {
-    const int d = cell_dims_[static_cast<std::size_t>(a)];
-    const double l = std::floor((p[a] - reach - cell_origin_[a]) / cs);
-    const double h = std::floor((p[a] + reach - cell_origin_[a]) / cs);
-    if (h < 0.0 || l > d - 1) return 0;
-    lo[a] = l < 0.0 ? 0 : static_cast<int>(l);
-    hi[a] = h > d - 1 ? d - 1 : static_cast<int>(h);
-  }
-  const auto gap = [&](int a, int c) {
-    const double c0 = cell_origin_[a] + cs * c, c1 = c0 + cs;
-    return p[a] < c0 ? c0 - p[a] : (p[a] > c1 ? p[a] - c1 : 0.0);
-  };
-  const int d0 = cell_dims_[0], d1 = cell_dims_[1];
-  for (int cz = lo[2]; cz <= hi[2]; ++cz) {
-    const double gz = gap(2, cz), gz2 = gz * gz;
-    if (gz2 > reach2) continue;
-    for (int cy = lo[1]; cy <= hi[1]; ++cy) {
-      const double gy = gap(1, cy), gyz2 = gy * gy + gz2;
-      if (gyz2 > reach2) continue;
-      const double w = std::sqrt(reach2 - gyz2);
-      const double l = std::floor((x - w - cell_origin_[0]) / cs);
-      const double h = std::floor((x + w - cell_origin_[0]) / cs);
-      const int a =
-          l < 0.0 ? lo[0] : (l > hi[0] ? hi[0] + 1 : std::max(lo[0], static_cast<int>(l)));
-      const int b = h > hi[0] ? hi[0] : (h < 0.0 ? -1 : static_cast<int>(h));
-      if (a > b) continue;
-      const std::size_t row = static_cast<std::size_t>(d0) *
-                              (static_cast<std::size_t>(cy) +
-                               static_cast<std::size_t>(d1) * static_cast<std::size_t>(cz));
-      const auto k0 = static_cast<std::size_t>(brick_cell_start_[row + static_cast<std::size_t>(a)]);
-      const auto k1 =
-          static_cast<std::size_t>(brick_cell_start_[row + static_cast<std::size_t>(b) + 1]);
-      std::size_t w_out = found;
-      if (blocks.size() < w_out + (k1 - k0)) blocks.resize(2 * (w_out + (k1 - k0)));
-      I32* o = blocks.data();
-      for (std::size_t k = k0; k < k1; ++k) {
-        const double dx = brick_cx_[k] - x, dy = brick_cy_[k] - y, dz = brick_cz_[k] - z;
-        o[w_out] = brick_cell_ids_[k];  // kept only if within (no branch)
-        w_out += dx * dx + dy * dy + dz * dz <= reach2 ? 1 : 0;
-      }
-      found = w_out;
+  for_each_cell_run_in_ball(p, reach, cell_origin_, cell_size_, cell_dims_, [&](std::size_t first, std::size_t end) {
+    const auto k0 = static_cast<std::size_t>(brick_cell_start_[first]);
+    const auto k1 = static_cast<std::size_t>(brick_cell_start_[end]);
+    std::size_t w_out = found;
+    if (blocks.size() < w_out + (k1 - k0)) blocks.resize(2 * (w_out + (k1 - k0)));
+    I32* o = blocks.data();
+    for (std::size_t k = k0; k < k1; ++k) {
+      const double dx = brick_cx_[k] - x, dy = brick_cy_[k] - y, dz = brick_cz_[k] - z;
+      o[w_out] = brick_cell_ids_[k];  // kept only if within (no branch)
+      w_out += dx * dx + dy * dy + dz * dz <= reach2 ? 1 : 0;
     }
-  }
+    found = w_out;
+  });
   sort_candidates(blocks.data(), found);
   // The lanes within radius, tested as query_candidates() tests a node.
   const double r2 = radius * radius;
