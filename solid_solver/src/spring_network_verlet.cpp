@@ -128,16 +128,21 @@ void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& vel
     // Unfused textbook velocity Verlet with the reference kernel (node order not sorted by x).
     const Index nn = static_cast<Index>(n);
     const double half_dt2 = 0.5 * dt * dt;
+    // a_i = (F_i + F_ext,i [+ F_wall,i]) / M at the current positions, before the drift and
+    // after the new forces.
+    const auto acceleration = [&](Index i) {
+      if constexpr (kWall) {
+        ax[i] = (fx[i] + ex[i] + wx[i]) * inv_m;
+      } else {
+        ax[i] = (fx[i] + ex[i]) * inv_m;
+      }
+      ay[i] = (fy[i] + ey[i]) * inv_m;
+      az[i] = (fz[i] + ez[i]) * inv_m;
+    };
     for (int step = 0; step < substeps; ++step) {
 #pragma omp parallel for schedule(static) if (parallel)
       for (Index i = 0; i < nn; ++i) {
-        if constexpr (kWall) {
-          ax[i] = (fx[i] + ex[i] + wx[i]) * inv_m;
-        } else {
-          ax[i] = (fx[i] + ex[i]) * inv_m;
-        }
-        ay[i] = (fy[i] + ey[i]) * inv_m;
-        az[i] = (fz[i] + ez[i]) * inv_m;
+        acceleration(i);
         x[i] += vx[i] * dt + ax[i] * half_dt2;
         y[i] += vy[i] * dt + ay[i] * half_dt2;
         z[i] += vz[i] * dt + az[i] * half_dt2;
@@ -151,13 +156,7 @@ void SpringNetwork::velocity_verlet_steps(NodeArrays& positions, NodeArrays& vel
       }
 #pragma omp parallel for schedule(static) if (parallel)
       for (Index i = 0; i < nn; ++i) {
-        if constexpr (kWall) {
-          ax[i] = (fx[i] + ex[i] + wx[i]) * inv_m;
-        } else {
-          ax[i] = (fx[i] + ex[i]) * inv_m;
-        }
-        ay[i] = (fy[i] + ey[i]) * inv_m;
-        az[i] = (fz[i] + ez[i]) * inv_m;
+        acceleration(i);
         vx[i] += ax[i] * half_dt;
         vy[i] += ay[i] * half_dt;
         vz[i] += az[i] * half_dt;
