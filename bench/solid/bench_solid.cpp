@@ -238,16 +238,24 @@ struct Overhead {
   std::size_t interface_nodes = 0;
 };
 
-Overhead measure_overhead(lbmlsm::solid::LatticeSpringSolver& solver, const Options& o,
-                          const Eigen::Vector3d& center) {
-  using namespace lbmlsm::solid;
-  const NodeArrays& X = solver.network().reference_positions();
+/// The interface nodes of solid_process.cpp: reference positions within R - h/2 + cutoff + 2 of
+/// the centre, cutoff 5 as the filled scene.
+std::vector<std::int64_t> interface_ids(const lbmlsm::solid::LatticeSpringSolver& solver, const Options& o,
+                                        const Eigen::Vector3d& center) {
+  const lbmlsm::solid::NodeArrays& X = solver.network().reference_positions();
   const double reach = o.radius - 0.5 * o.thickness + 5.0 + 2.0;
   std::vector<std::int64_t> ids;
   for (std::size_t i = 0; i < X.size(); ++i) {
     const Eigen::Vector3d d = Eigen::Vector3d(X.x[i], X.y[i], X.z[i]) - center;
     if (d.norm() <= reach) ids.push_back(static_cast<std::int64_t>(i));
   }
+  return ids;
+}
+
+Overhead measure_overhead(lbmlsm::solid::LatticeSpringSolver& solver, const Options& o,
+                          const Eigen::Vector3d& center) {
+  using namespace lbmlsm::solid;
+  const std::vector<std::int64_t> ids = interface_ids(solver, o, center);
   Overhead h;
   h.interface_nodes = ids.size();
   std::vector<double> forces(3 * ids.size(), 1e-9), reply(6 * ids.size());
@@ -402,13 +410,7 @@ struct MappedFile {
 int coupled_step(lbmlsm::solid::LatticeSpringSolver& solver, const Options& o,
                  const Eigen::Vector3d& center) {
   using namespace lbmlsm::solid;
-  const NodeArrays& X = solver.network().reference_positions();
-  const double reach = o.radius - 0.5 * o.thickness + 5.0 + 2.0;
-  std::vector<std::int64_t> ids;
-  for (std::size_t i = 0; i < X.size(); ++i) {
-    const Eigen::Vector3d d = Eigen::Vector3d(X.x[i], X.y[i], X.z[i]) - center;
-    if (d.norm() <= reach) ids.push_back(static_cast<std::int64_t>(i));
-  }
+  const std::vector<std::int64_t> ids = interface_ids(solver, o, center);
   const std::size_t m = ids.size();
   solver.set_gathered_nodes(ids);
   MappedFile forces_file(((3 * m * 8) / 4096 + 1) * 4096);
