@@ -25,6 +25,7 @@
 #include "lbmlsm/common/check.hpp"
 #include "lbmlsm/fluid/fast_fluid_lattice.hpp"
 #include "lbmlsm/fluid/shell_coupling.hpp"
+#include "mapping_limits.hpp"
 
 namespace {
 
@@ -53,7 +54,7 @@ struct Setup {
 
 void usage() {
   std::printf(
-      "usage: bench_mapping [--steps N] [--radius R] [--skin S] [--setups LIST]\n"
+      "usage: bench_mapping [--steps N] [--radius R] [--skin S] [--setups LIST] [--limits]\n"
       "  Times Eq. (13) (prepare_step) and Eq. (16) (spread_forces) of ShellCoupling for each\n"
       "  set-up in alternating order on the paper-scale breathing shell, and prints the largest\n"
       "  differences of the wall velocities and node forces from the reference path.\n"
@@ -62,6 +63,10 @@ void usage() {
       "  --skin S     Verlet skin of the candidate lists (default 1, as the fluid process)\n"
       "  --setups S   comma-separated of reference, fast, pernode (default all three; the first\n"
       "               is the one the others are compared with)\n"
+      "  --limits     then time the PerNode kernels on one thread over bricks in L1 and\n"
+      "               streamed, and one 8-lane IEEE division (the floor of every evaluation),\n"
+      "               and end with `mapping: <ms> ms per step; limit <ms> ms; ratio <x>`\n"
+      "               (the pernode set-up's Eqs. 13 + 16 against evaluations x division / threads)\n"
       "  Run with OMP_WAIT_POLICY=passive OMP_NUM_THREADS=2.\n");
 }
 
@@ -72,6 +77,7 @@ int main(int argc, char** argv) try {
   double radius = 45.0;
   double skin = 1.0;
   std::string setups = "reference,fast,pernode";
+  bool limits = false;
   for (int a = 1; a < argc; ++a) {
     const std::string arg = argv[a];
     if (arg == "--help" || arg == "-h") {
@@ -85,6 +91,8 @@ int main(int argc, char** argv) try {
       skin = std::atof(argv[++a]);
     } else if (arg == "--setups" && a + 1 < argc) {
       setups = argv[++a];
+    } else if (arg == "--limits") {
+      limits = true;
     } else {
       std::fprintf(stderr, "bench_mapping: unknown argument '%s' (see --help)\n", arg.c_str());
       return 2;
@@ -244,6 +252,18 @@ int main(int argc, char** argv) try {
     }
     std::printf("%s / %s, median of per-step CPU ratios: Eq13 %.3f, Eq16 %.3f\n",
                 all[k].name.c_str(), all[0].name.c_str(), median(r13), median(r16));
+  }
+  if (limits) {
+    const auto it = std::find_if(all.begin(), all.end(),
+                                 [](const Setup& s) { return s.path == MappingPath::PerNode; });
+    LBMLSM_CHECK(it != all.end(), "bench_mapping: --limits needs the pernode set-up");
+    const std::size_t k = static_cast<std::size_t>(it - all.begin());
+    const bench::MappingLimits m = bench::measure_mapping_limits(it->lattice->boundary_links(), D);
+    bench::print_mapping_limits(m, evaluated[k] / it->coupling->block_lanes(),
+                                scattered[k] / it->coupling->block_lanes(),
+                                1e3 * median(it->cpu13), 1e3 * median(it->cpu16),
+                                1e3 * median(it->wall13), 1e3 * median(it->wall16),
+                                omp_get_max_threads());
   }
   return 0;
 } catch (const std::exception& e) {
