@@ -124,9 +124,11 @@ TEST(Curve, WrongKeyIsRefusedOnBothEndsAndIsNotThePeer) {
   Channel& coupler = *bound;
   {
     Channel intruder(Channel::Side::kParticipant, endpoint, "coupler", 5000ms, keys.participant(key_pair()));
-    intruder.send(hello());
-    // The participant end is told why (an Error, not "the coupler went away").
+    // The participant end is told why (an Error, not "the coupler went away"), by the send or
+    // by the receive: the refusal event may arrive before the send (Channel::send polls the
+    // monitor first).
     try {
+      intruder.send(hello());
       intruder.receive(5s);
       FAIL() << "the intruder received a message";
     } catch (const PeerGone& e) {
@@ -155,8 +157,10 @@ TEST(Curve, PlainClientIsRefusedWithoutDeliveringAnything) {
   const std::unique_ptr<Channel> bound = bound_coupler(keys.coupler(), endpoint);
   Channel& coupler = *bound;
   Channel plain(Channel::Side::kParticipant, endpoint, "coupler");
-  plain.send(hello());
   try {
+    // The send too may report the refusal: the mechanism-mismatch event can arrive before it
+    // (Channel::send polls the monitor first; seen in a full ctest -j2, thrown by the send).
+    plain.send(hello());
     plain.receive(5s);
     FAIL() << "the plain client received a message";
   } catch (const PeerGone& e) {
