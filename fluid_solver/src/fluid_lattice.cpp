@@ -1,5 +1,7 @@
 #include "lbmlsm/fluid/fluid_lattice.hpp"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -12,6 +14,9 @@
 namespace lbmlsm::fluid {
 
 namespace {
+// Below this many links the incremental update's copy runs on one thread.
+constexpr std::int64_t kParallelLinks = 16384;
+
 Eigen::Vector3d velocity_vector(int i) {
   const auto& e = D3Q19::e[static_cast<std::size_t>(i)];
   return Eigen::Vector3d(e[0], e[1], e[2]);
@@ -171,52 +176,145 @@ void FluidLattice::rebuild_links_incremental() {
   }
   detail::sort_unique_nodes(affected_, grid_.size(), node_marks_);
 
-  // Kept links are copied with wall velocity and force reset (update_geometry()'s contract) in
-  // the same pass: the list is the largest array touched here (96 B per link), so one pass
-  // instead of a copy and a reset halves the traffic.
+  // First, O(affected nodes): the affected nodes' links (fresh_parts_) and the plan of the
+  // merged list as runs, each a copy of old links or of fresh ones, made by the threads over
+  // contiguous pieces of affected_ (each piece's first kept run starts after the old links of
+  // the node before it). Then the runs are written in parallel over equal ranges of the
+  // output. The list is the largest array touched here (96 B per link, 14 MB at paper scale):
+  // a serial walk and copy of it was ≈ 1.3 ms of every change step after the impact's contact,
+  // and the plan alone, on one thread, ≈ 0.5 ms of cache misses (docs/performance.md,
+  // postcontact round). Any thread count gives the same list and origins.
   const std::vector<BoundaryLink>& old = scratch_links_;
-  const auto keep = [this, &old](std::size_t from, std::size_t to) {
-    for (std::size_t k = from; k < to; ++k) {
-      BoundaryLink link = old[k];
-      link.wall_velocity.setZero();
-      link.force.setZero();
-      links_.push_back(link);
-      link_origins_.push_back(static_cast<Index>(k));
+  const auto affected = static_cast<std::int64_t>(affected_.size());
+  const int plan_threads = affected > 256 ? std::max(1, omp_get_max_threads()) : 1;
+  if (static_cast<int>(fresh_parts_.size()) < plan_threads)
+    fresh_parts_.resize(static_cast<std::size_t>(plan_threads));
+  if (static_cast<int>(run_parts_.size()) < plan_threads)
+    run_parts_.resize(static_cast<std::size_t>(plan_threads));
+  const auto node_below = [](const BoundaryLink& link, Index node) { return link.node < node; };
+  int plan_parts = 1;
+#pragma omp parallel num_threads(plan_threads)
+  {
+    const int t = omp_get_thread_num(), nt = omp_get_num_threads();
+#pragma omp single
+    plan_parts = nt;
+    const std::int64_t k0 = affected * t / nt, k1 = affected * (t + 1) / nt;
+    FreshLinks& fresh = fresh_parts_[static_cast<std::size_t>(t)];
+    std::vector<LinkRun>& runs = run_parts_[static_cast<std::size_t>(t)];
+    fresh.links.clear();
+    fresh.origins.clear();
+    runs.clear();
+    const auto add_run = [&runs, t](std::size_t from, std::size_t count, bool is_fresh) {
+      if (count > 0) runs.push_back(LinkRun{0, from, count, is_fresh ? t : -1});
+    };
+    std::array<Index, D3Q19::Q> nbs{};
+    std::size_t o = 0;
+    if (k0 > 0)  // after the old links of the node before this piece
+      o = static_cast<std::size_t>(
+          std::lower_bound(old.begin(), old.end(), affected_[static_cast<std::size_t>(k0 - 1)] + 1,
+                           node_below) -
+          old.begin());
+    for (std::int64_t k = k0; k < k1; ++k) {
+      const Index node = affected_[static_cast<std::size_t>(k)];
+      // The node's old links by a galloping search from the previous node's: a walk through
+      // the old list read its 96 B per link, and a bisection over the rest of the list missed
+      // the cache at each probe (the affected nodes come in clusters around each changed node).
+      const std::size_t kept_begin = o;
+      std::size_t step = 1, hi = o;
+      while (hi < old.size() && old[hi].node < node) {
+        o = hi + 1;
+        hi = o + step;
+        step *= 2;
+      }
+      hi = std::min(hi, old.size());
+      o = static_cast<std::size_t>(
+          std::lower_bound(old.begin() + static_cast<std::ptrdiff_t>(o),
+                           old.begin() + static_cast<std::ptrdiff_t>(hi), node, node_below) -
+          old.begin());
+      add_run(kept_begin, o - kept_begin, false);
+      const std::size_t old_begin = o;
+      while (o < old.size() && old[o].node == node) ++o;
+      if (node_type(node) != NodeType::FLUID) continue;
+      const auto c = grid_.coordinates(node);
+      neighbours(c[0], c[1], c[2], nbs.data());
+      const Eigen::Vector3d r = grid_.origin() + Eigen::Vector3d(c[0], c[1], c[2]);
+      const std::size_t fresh_begin = fresh.links.size();
+      std::size_t match = old_begin;
+      for (int i = 1; i < D3Q19::Q; ++i) {
+        const Index wall = nbs[static_cast<std::size_t>(i)];
+        if (node_type(wall) == NodeType::FLUID) continue;
+        BoundaryLink link;
+        link.node = node;
+        link.direction = i;
+        link.wall_node = wall;
+        link.midpoint = r + 0.5 * velocity_vector(i);  // r_b = r + e_i/2 (Eq. 12)
+        fresh.links.push_back(link);
+        while (match < o && old[match].direction < i) ++match;
+        fresh.origins.push_back(match < o && old[match].direction == i ? static_cast<Index>(match)
+                                                                       : Index{-1});
+      }
+      add_run(fresh_begin, fresh.links.size() - fresh_begin, true);
     }
-  };
-  // A new link (r, i) has r or r + e_i among the changed nodes: at most 2 × 18 per changed node.
-  // (18 per affected node, the earlier bound, asked for up to ≈ 8× the list at 3 000 changed
-  // nodes: beyond glibc's mmap threshold, so each growth faulted in fresh pages, 100 ms wall at
-  // one step of bench_classify.)
-  links_.reserve(old.size() + 36 * pending_changes_.size());
-  link_origins_.reserve(links_.capacity());
-  std::size_t o = 0;
-  for (const Index node : affected_) {
-    const std::size_t kept_begin = o;
-    while (o < old.size() && old[o].node < node) ++o;
-    keep(kept_begin, o);
-    const std::size_t old_begin = o;
-    while (o < old.size() && old[o].node == node) ++o;
-    if (node_type(node) != NodeType::FLUID) continue;
-    const auto c = grid_.coordinates(node);
-    neighbours(c[0], c[1], c[2], nb.data());
-    const Eigen::Vector3d r = grid_.origin() + Eigen::Vector3d(c[0], c[1], c[2]);
-    std::size_t match = old_begin;
-    for (int i = 1; i < D3Q19::Q; ++i) {
-      const Index wall = nb[static_cast<std::size_t>(i)];
-      if (node_type(wall) == NodeType::FLUID) continue;
-      BoundaryLink link;
-      link.node = node;
-      link.direction = i;
-      link.wall_node = wall;
-      link.midpoint = r + 0.5 * velocity_vector(i);  // r_b = r + e_i/2 (Eq. 12)
-      links_.push_back(link);
-      while (match < o && old[match].direction < i) ++match;
-      link_origins_.push_back(match < o && old[match].direction == i ? static_cast<Index>(match)
-                                                                     : Index{-1});
+    if (t == nt - 1) add_run(o, old.size() - o, false);
+  }
+  // The pieces' runs in order, with their output positions.
+  link_runs_.clear();
+  std::size_t out = 0;
+  for (int t = 0; t < plan_parts; ++t) {
+    for (LinkRun run : run_parts_[static_cast<std::size_t>(t)]) {
+      run.out = out;
+      out += run.count;
+      link_runs_.push_back(run);
     }
   }
-  keep(o, old.size());
+
+  // links_ holds the list of two updates ago (update_geometry() swaps the two arrays), about as
+  // long: resizing it constructs only the difference, where clear() and a resize (or push_back)
+  // wrote every element once more before the copy.
+  // Growth beyond the capacity: a fresh array with room (a resize would copy the stale links).
+  if (links_.capacity() < out) {
+    links_.clear();
+    links_.reserve(out + out / 8);
+  }
+  if (link_origins_.capacity() < out) {
+    link_origins_.clear();
+    link_origins_.reserve(out + out / 8);
+  }
+  links_.resize(out);
+  link_origins_.resize(out);
+  const auto total = static_cast<std::int64_t>(out);
+  const int threads = total > kParallelLinks ? std::max(1, omp_get_max_threads()) : 1;
+#pragma omp parallel num_threads(threads)
+  {
+    const int t = omp_get_thread_num(), nt = omp_get_num_threads();
+    const auto lo = static_cast<std::size_t>(total * t / nt);
+    const auto hi = static_cast<std::size_t>(total * (t + 1) / nt);
+    // The first run that ends after lo (runs are ordered by output position).
+    auto run = std::upper_bound(link_runs_.begin(), link_runs_.end(), lo,
+                                [](std::size_t v, const LinkRun& r) { return v < r.out + r.count; });
+    for (; run != link_runs_.end() && run->out < hi; ++run) {
+      const std::size_t a = std::max(lo, run->out), b = std::min(hi, run->out + run->count);
+      if (run->part >= 0) {
+        const FreshLinks& fresh = fresh_parts_[static_cast<std::size_t>(run->part)];
+        for (std::size_t k = a; k < b; ++k) {
+          const std::size_t f = run->from + (k - run->out);
+          links_[k] = fresh.links[f];
+          link_origins_[k] = fresh.origins[f];
+        }
+      } else {
+        // Kept links with wall velocity and force reset (update_geometry()'s contract) in the
+        // same pass.
+        for (std::size_t k = a; k < b; ++k) {
+          const std::size_t f = run->from + (k - run->out);
+          BoundaryLink link = old[f];
+          link.wall_velocity.setZero();
+          link.force.setZero();
+          links_[k] = link;
+          link_origins_[k] = static_cast<Index>(f);
+        }
+      }
+    }
+  }
 }
 
 void FluidLattice::update_geometry(GeometryUpdate mode) {
@@ -239,13 +337,13 @@ void FluidLattice::update_geometry(GeometryUpdate mode) {
     return;
   }
   std::swap(links_, scratch_links_);  // scratch_links_ = the previous list
-  links_.clear();
-  link_origins_.clear();
   if (incremental) {
     rebuild_links_incremental();  // resets wall velocities and forces
     detail::sort_unique_nodes(pending_changes_, grid_.size(), node_marks_);
     on_geometry_changed_incremental(pending_changes_);
   } else {
+    links_.clear();
+    link_origins_.clear();
     rebuild_links_full();
     // Origins by a merge of the two lists, both sorted by (node, direction).
     const std::vector<BoundaryLink>& old = scratch_links_;

@@ -2,6 +2,7 @@
 // the boundary links change only next to converted nodes): equal to a full rebuild, with link
 // origins that name the same (node, direction).
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <random>
 #include <vector>
@@ -151,6 +152,60 @@ TEST(IncrementalGeometry, NonFluidChangesKeepTheLinks) {
     ASSERT_EQ(inc.boundary_links()[l].direction, full.boundary_links()[l].direction);
     ASSERT_EQ(inc.link_origins()[l], full.link_origins()[l]);
   }
+}
+
+
+TEST(IncrementalGeometry, ParallelMergeEqualsFullRebuildOnAnyThreadCount) {
+  // A box large enough for the threaded plan and copy of the incremental update (> 256 affected
+  // nodes, > 16 384 links): on 1, 2 and 3 threads, the same links and origins as a full pass,
+  // with the wall velocities and forces of every link reset to zero.
+  const Grid grid(48, 40, 36);
+  const int saved = omp_get_max_threads();
+  for (const int threads : {1, 2, 3}) {
+    omp_set_num_threads(threads);
+    FastFluidLattice inc(grid, 1.0, RelaxationParameters{-1.0, -1.0});
+    FastFluidLattice full(grid, 1.0, RelaxationParameters{-1.0, -1.0});
+    std::mt19937_64 rng(11);
+    std::uniform_int_distribution<Index> pick(0, grid.size() - 1);
+    for (int k = 0; k < 6000; ++k) {
+      const Index n = pick(rng);
+      inc.set_node_type(n, NodeType::SOLID);
+      full.set_node_type(n, NodeType::SOLID);
+    }
+    inc.update_geometry();
+    full.update_geometry(FluidLattice::GeometryUpdate::Full);
+    ASSERT_GT(inc.boundary_links().size(), 16384u);
+    for (int s = 0; s < 5; ++s) {
+      for (BoundaryLink& l : inc.boundary_links()) l.wall_velocity = Eigen::Vector3d(1.0, 2.0, 3.0);
+      for (BoundaryLink& l : inc.boundary_links()) l.force = Eigen::Vector3d(-1.0, 0.5, 4.0);
+      for (int k = 0; k < 100 + 200 * s; ++k) {
+        const Index n = pick(rng);
+        for (FluidLattice* l : {static_cast<FluidLattice*>(&inc), static_cast<FluidLattice*>(&full)}) {
+          if (l->node_type(n) == NodeType::FLUID) {
+            l->convert_to_solid(n);
+          } else {
+            l->convert_to_fluid(n, 1.0, Eigen::Vector3d::Zero());
+          }
+        }
+      }
+      inc.update_geometry();
+      full.update_geometry(FluidLattice::GeometryUpdate::Full);
+      ASSERT_TRUE(inc.last_geometry_update_incremental()) << threads << " threads, step " << s;
+      const auto& a = inc.boundary_links();
+      const auto& b = full.boundary_links();
+      ASSERT_EQ(a.size(), b.size()) << threads << " threads, step " << s;
+      for (std::size_t l = 0; l < a.size(); ++l) {
+        ASSERT_EQ(a[l].node, b[l].node);
+        ASSERT_EQ(a[l].direction, b[l].direction);
+        ASSERT_EQ(a[l].wall_node, b[l].wall_node);
+        ASSERT_EQ(a[l].midpoint, b[l].midpoint);
+        ASSERT_EQ(a[l].wall_velocity, Eigen::Vector3d::Zero());
+        ASSERT_EQ(a[l].force, Eigen::Vector3d::Zero());
+        ASSERT_EQ(inc.link_origins()[l], full.link_origins()[l]) << threads << " threads, link " << l;
+      }
+    }
+  }
+  omp_set_num_threads(saved);
 }
 
 }  // namespace

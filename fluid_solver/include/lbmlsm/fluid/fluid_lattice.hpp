@@ -209,6 +209,20 @@ class FluidLattice {
   std::vector<BoundaryLink> scratch_links_;  ///< the previous list during an update
   std::vector<Index> link_origins_;
   std::vector<Index> affected_;  ///< scratch: changed nodes and their neighbours
+  /// Scratch of rebuild_links_incremental(): per thread, the links and origins of its affected
+  /// nodes and its runs of the merged list (`part` ≥ 0: from that thread's fresh links, −1: old
+  /// links), and all runs with their output positions.
+  struct LinkRun {
+    std::size_t out, from, count;
+    int part;
+  };
+  struct FreshLinks {
+    std::vector<BoundaryLink> links;
+    std::vector<Index> origins;
+  };
+  std::vector<FreshLinks> fresh_parts_;
+  std::vector<std::vector<LinkRun>> run_parts_;
+  std::vector<LinkRun> link_runs_;
   std::vector<std::uint8_t> node_marks_;  ///< scratch of sort_unique_nodes(): all zero
 };
 
