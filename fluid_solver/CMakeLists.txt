@@ -14,6 +14,7 @@ add_library(lbmlsm_fluid
   src/shell_coupling.cpp
   src/shell_coupling_bricks.cpp
   src/shell_coupling_lists.cpp
+  src/shell_coupling_refresh.cpp
   src/shell_coupling_mapping.cpp
   src/shell_coupling_node_groups.cpp
   src/shell_coupling_scan.cpp

@@ -163,7 +163,7 @@ void ShellCoupling::apply_coverage_changes() {
 
 void ShellCoupling::set_build_positions(const double* positions) {
   const std::int64_t n = n_;
-  std::copy(positions, positions + 3 * n, built_.begin());
+  if (positions != built_.data()) std::copy(positions, positions + 3 * n, built_.begin());
 #pragma omp parallel for schedule(static) if (n > kParallelNodes)
   for (std::int64_t j = 0; j < n; ++j) {
     const auto u = static_cast<std::size_t>(j);
@@ -264,9 +264,15 @@ CouplingStepReport ShellCoupling::prepare_step(const double* positions, const do
   // Verlet criterion, one pass), then velocities.
   const double max_d2 = scan_positions(positions);
   load(positions, velocities);
-  const bool rebuild = rebuild_every_step_ || max_d2 > 0.25 * skin_ * skin_;
+  // The Verlet criterion: some node moved more than skin/2 since its build position. If few
+  // nodes moved far, only they get new build positions and only the lists near them are made
+  // again (shell_coupling_refresh.cpp); else all lists are rebuilt.
+  const bool stale = max_d2 > 0.25 * skin_ * skin_;
+  const bool refresh = stale && !rebuild_every_step_ && select_moved_nodes(positions);
+  const bool rebuild = rebuild_every_step_ || (stale && !refresh);
   // The creation velocities below query the cell list: rebuild it first.
   if (rebuild) set_build_positions(positions);
+  if (refresh) rebase_moved_nodes(positions);
 
   lap(report.seconds_input);
 
@@ -360,12 +366,19 @@ CouplingStepReport ShellCoupling::prepare_step(const double* positions, const do
     report.geometry_changed = true;
   }
   lap(report.seconds_geometry);
+  // Only with created or destroyed nodes can the link set change (a link joins a FLUID node to
+  // a non-FLUID one); with SOLID <-> INACTIVE changes alone every link keeps its list, and its
+  // group its union.
+  const bool links_changed = report.created > 0 || report.destroyed > 0;
   if (rebuild) {
     rebuild_lists();
     report.neighbour_lists_rebuilt = true;
-  } else if (report.created > 0 || report.destroyed > 0) {
-    // Only then can the link set change (a link joins a FLUID node to a non-FLUID one); with
-    // SOLID <-> INACTIVE changes alone every link keeps its list, and its group its union.
+  } else if (refresh) {
+    report.new_links = update_lists_for_new_links(links_changed, true);
+    report.neighbour_lists_refreshed = true;
+    report.rebased_nodes = static_cast<Index>(moved_.size());
+    ++list_refreshes_;
+  } else if (links_changed) {
     report.new_links = update_lists_for_new_links();
   }
   lap(report.seconds_lists);

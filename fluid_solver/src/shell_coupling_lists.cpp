@@ -392,6 +392,7 @@ void ShellCoupling::rebuild_lists() {
   candidate_count_.resize(static_cast<std::size_t>(L));
   which_.resize(static_cast<std::size_t>(L));
   std::iota(which_.begin(), which_.end(), std::int64_t{0});
+  set_link_nodes();
   blocks_.clear();
   append_lists(which_, path_ == MappingPath::PerNode);  // with the groups' unions
   live_blocks_ = static_cast<std::int64_t>(blocks_.size());
@@ -401,19 +402,36 @@ void ShellCoupling::rebuild_lists() {
   ++list_rebuilds_;
 }
 
-std::int64_t ShellCoupling::update_lists_for_new_links() {
-  const std::vector<Index>& origins = lattice_.link_origins();
+std::int64_t ShellCoupling::update_lists_for_new_links(bool links_changed, bool refresh) {
+  // links_changed: the lattice's link origins map the current links to those of the lists;
+  // otherwise the links are those of the lists (no fluid node was created or destroyed).
+  const std::vector<Index>* origins = links_changed ? &lattice_.link_origins() : nullptr;
   std::swap(old_block_offset_, block_offset_);
   std::swap(old_block_count_, block_count_);
   std::swap(old_candidate_count_, candidate_count_);
-  const auto L = static_cast<std::int64_t>(origins.size());
+  std::swap(old_link_node_, link_node_);
+  const auto L = static_cast<std::int64_t>(lattice_.boundary_links().size());
+  LBMLSM_ASSERT(origins == nullptr || static_cast<std::int64_t>(origins->size()) == L);
   block_offset_.resize(static_cast<std::size_t>(L));
   block_count_.resize(static_cast<std::size_t>(L));
   candidate_count_.resize(static_cast<std::size_t>(L));
+  link_node_.resize(static_cast<std::size_t>(L));
+  list_origin_.resize(static_cast<std::size_t>(L));
+  const std::vector<BoundaryLink>& links = lattice_.boundary_links();
   which_.clear();
+  I32 last_node = -1;
+  bool last_near = false;
   for (std::int64_t b = 0; b < L; ++b) {
     const auto u = static_cast<std::size_t>(b);
-    const Index origin = origins[u];
+    Index origin = origins != nullptr ? (*origins)[u] : b;
+    const I32 node = origin >= 0 ? old_link_node_[static_cast<std::size_t>(origin)]
+                                 : static_cast<I32>(links[u].node);
+    link_node_[u] = node;
+    if (refresh) {  // a link near a re-based LSM node gets a new list (one test per fluid node)
+      if (node != last_node) last_near = near_refreshed_region(node), last_node = node;
+      if (last_near) origin = -1;
+    }
+    list_origin_[u] = origin;
     if (origin >= 0) {  // same (node, direction), same midpoint: the list stays valid
       const auto o = static_cast<std::size_t>(origin);
       block_offset_[u] = old_block_offset_[o];
@@ -430,6 +448,16 @@ std::int64_t ShellCoupling::update_lists_for_new_links() {
   const auto added = static_cast<std::int64_t>(which_.size());
   if (path_ == MappingPath::PerNode) build_groups(false);  // uses which_ as scratch
   return added;
+}
+
+void ShellCoupling::set_link_nodes() {
+  const std::vector<BoundaryLink>& links = lattice_.boundary_links();
+  const auto L = static_cast<std::int64_t>(links.size());
+  link_node_.resize(static_cast<std::size_t>(L));
+#pragma omp parallel for schedule(static) if (L > 16384)
+  for (std::int64_t b = 0; b < L; ++b)
+    link_node_[static_cast<std::size_t>(b)] =
+        static_cast<I32>(links[static_cast<std::size_t>(b)].node);
 }
 
 void ShellCoupling::reserve_for_appends(std::vector<I32>& v, std::int64_t live) {

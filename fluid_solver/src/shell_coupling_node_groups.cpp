@@ -120,12 +120,14 @@ void ShellCoupling::build_groups(bool rebuilt) {
   std::swap(old_group_near_count_, group_near_count_);
   // Groups: each fluid node's links (consecutive: the links are ordered by node) in ⌈n/4⌉ runs
   // of nearly equal size.
+  // (link_node_: the links' nodes in 4 B each, where reading BoundaryLink::node streamed the
+  // whole 96 B-per-link list, ≈ 1 ms per change step after the impact's contact.)
+  LBMLSM_ASSERT(static_cast<std::int64_t>(link_node_.size()) == L);
+  const I32* node_of = link_node_.data();
   group_first_.clear();
   for (std::int64_t a = 0, b = 0; a < L; a = b) {
     b = a + 1;
-    while (b < L &&
-           links[static_cast<std::size_t>(b)].node == links[static_cast<std::size_t>(a)].node)
-      ++b;
+    while (b < L && node_of[b] == node_of[a]) ++b;
     const std::int64_t n = b - a, c = (n + kGroupLinks - 1) / kGroupLinks;
     for (std::int64_t k = 0; k < c; ++k) group_first_.push_back(a + n * k / c);
   }
@@ -170,17 +172,24 @@ void ShellCoupling::build_groups(bool rebuilt) {
     todo.resize(static_cast<std::size_t>(G));
     std::iota(todo.begin(), todo.end(), std::int64_t{0});
   } else {
-    const std::vector<Index>& origins = lattice_.link_origins();
+    // Per link, the old link whose list it kept, or −1 (a new link, or a refreshed list):
+    // update_lists_for_new_links().
+    const std::vector<Index>& origins = list_origin_;
     LBMLSM_ASSERT(static_cast<std::int64_t>(origins.size()) == L);
-    const std::int64_t old_links = old_group_first_.back();
-    group_at_link_.assign(static_cast<std::size_t>(old_links), -1);
-    for (std::size_t h = 0; h + 1 < old_group_first_.size(); ++h)
-      group_at_link_[static_cast<std::size_t>(old_group_first_[h])] = static_cast<std::int64_t>(h);
+    // The old group that starts at link o, by a cursor over the old groups: the origins that
+    // are not −1 ascend with the link (both lists are sorted by node and direction), where a
+    // per-old-link table cost a pass over 8 B per link at every change step.
+    const std::size_t old_groups = old_group_first_.size() - 1;
+    std::size_t cursor = 0;
     for (std::int64_t g = 0; g < G; ++g) {
       const std::int64_t a = group_first_[static_cast<std::size_t>(g)];
       const std::int64_t size = group_first_[static_cast<std::size_t>(g) + 1] - a;
       const Index o = origins[static_cast<std::size_t>(a)];
-      std::int64_t h = o >= 0 ? group_at_link_[static_cast<std::size_t>(o)] : -1;
+      std::int64_t h = -1;
+      if (o >= 0) {
+        while (cursor < old_groups && old_group_first_[cursor] < o) ++cursor;
+        if (cursor < old_groups && old_group_first_[cursor] == o) h = static_cast<std::int64_t>(cursor);
+      }
       if (h >= 0 && old_group_first_[static_cast<std::size_t>(h) + 1] - o != size) h = -1;
       for (std::int64_t k = 1; k < size && h >= 0; ++k)
         if (origins[static_cast<std::size_t>(a + k)] != o + k) h = -1;

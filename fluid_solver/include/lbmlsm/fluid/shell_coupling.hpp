@@ -34,6 +34,10 @@ struct CouplingStepReport {
   MassMomentum destroyed_total;      ///< mass and momentum leaving the fluid with destroyed nodes
   Index boundary_links = 0;          ///< links after the update
   bool neighbour_lists_rebuilt = false;  ///< the Verlet lists were rebuilt from scratch
+  /// The Verlet lists were refreshed in part: `rebased_nodes` LSM nodes got new build positions
+  /// and the links near them new lists (counted in new_links).
+  bool neighbour_lists_refreshed = false;
+  Index rebased_nodes = 0;
 
   // ---- additions -----------------------------------------------------------------------------
   Index solidified = 0;   ///< INACTIVE nodes that became SOLID (no fluid involved)
@@ -119,8 +123,11 @@ struct CacheLineAllocator {
 /// (MappingPath::Reference: 4 consecutive nodes along x; Fast and PerNode: one 2×2×2 brick of
 /// the reference lattice in 8 slots) and evaluated with contiguous vector loads (the other nodes
 /// of a block are beyond D and contribute +0). The lists are reused until some LSM node moved
-/// more than skin/2 since the build; when the link set changes, surviving links keep their lists
-/// and only new links are searched. The weights 1/d² are computed from the current positions
+/// more than skin/2 since its build position; then, if few nodes moved far, only the nodes that
+/// moved more than skin/4 get new build positions and only the links within reach of them new
+/// lists (build positions need not share one time: shell_coupling_refresh.cpp), else all lists
+/// are rebuilt. When the link set changes, surviving links keep their lists and only new links
+/// are searched. The weights 1/d² are computed from the current positions
 /// every step.
 ///
 /// Eq. (13) is a link-parallel pass. Eq. (16) is a scatter in ascending link order, parallel
@@ -198,10 +205,18 @@ class ShellCoupling {
   void set_mapping(MappingPath path);
   MappingPath mapping() const { return path_; }
 
+  /// A partial refresh of the Verlet lists only while at most this share of the links would
+  /// get new lists (default 0.3; 0 never refreshes, 1 whenever at most half the nodes are to be
+  /// re-based): the work, never the results (for tests and measurements).
+  void set_refresh_limit(double links_share) { refresh_limit_ = links_share; }
   /// Rebuild the Verlet lists from scratch at every prepare_step() (for tests and checks).
   void set_rebuild_every_step(bool on) { rebuild_every_step_ = on; }
   /// Number of Verlet-list rebuilds so far (initialize() counts one).
   std::int64_t list_rebuilds() const { return list_rebuilds_; }
+  /// Number of partial refreshes so far: when some LSM node moved more than skin/2 since its
+  /// build position but few did, only the nodes that moved more than skin/4 get new build
+  /// positions and only the links within reach of them new lists (shell_coupling_refresh.cpp).
+  std::int64_t list_refreshes() const { return list_refreshes_; }
   /// Total number of candidate (link, LSM node) pairs in the link lists (memory, cost).
   std::int64_t candidate_pairs() const;
   /// Number of (link, block of LSM nodes) entries the candidate lists are stored as: the
@@ -269,9 +284,23 @@ class ShellCoupling {
   void append_lists(const std::vector<std::int64_t>& which, bool unions);
   /// Full rebuild of the link candidate lists (build positions = current).
   void rebuild_lists();
-  /// Link set changed without a rebuild: carry the surviving links' lists over, give new links
-  /// new lists. Returns the number of new links.
-  std::int64_t update_lists_for_new_links();
+  /// Link set changed without a rebuild (links_changed: the lattice's link origins are this
+  /// step's), or a partial refresh: carry the surviving links' lists over, give new links, and
+  /// with `refresh` the links near a re-based LSM node, new lists. Returns their number.
+  std::int64_t update_lists_for_new_links(bool links_changed = true, bool refresh = false);
+  // Partial refresh of the Verlet lists (shell_coupling_refresh.cpp).
+  /// The LSM nodes (caller's order) that moved more than skin/4 since the last build of their
+  /// position, into moved_, and their reach into refresh_cells_; true if few enough nodes and
+  /// links are concerned for a partial refresh (else the caller rebuilds all lists).
+  bool select_moved_nodes(const double* positions);
+  /// Build positions of moved_ = `positions` (the others kept), then the cell list.
+  void rebase_moved_nodes(const double* positions);
+  /// Marks the coarse cells near the new build position `positions` of a node of moved_.
+  void mark_refreshed_region(const double* positions);
+  /// Whether a link of fluid node `node` may have a re-based LSM node within D + skin/2.
+  bool near_refreshed_region(Index node) const;
+  /// link_node_ from the lattice's links (after a full rebuild of the lists).
+  void set_link_nodes();
   /// Drops the lists of removed links from blocks_ (no change to any list).
   void compact_lists();
   /// Capacity for the appends until the next compaction of a list array with `live` entries.
@@ -305,6 +334,13 @@ class ShellCoupling {
   bool prepared_ = false;
   bool rebuild_every_step_ = false;
   std::int64_t list_rebuilds_ = 0;
+  std::int64_t list_refreshes_ = 0;
+  double refresh_limit_ = 0.3;
+  // Partial refresh: the re-based LSM nodes (caller's order) and the coarse cells (edge
+  // kRefreshCell lattice units, over the box) within reach of one of them, dilated.
+  std::vector<I32> moved_;
+  std::vector<std::uint8_t> refresh_cells_, refresh_scratch_;
+  std::array<int, 3> refresh_dims_{0, 0, 0};
   MappingPath path_ = MappingPath::PerNode;
   std::size_t lanes_ = 8;  // LSM nodes per block of the link lists: 4 (Reference) or 8 (Fast)
 
@@ -371,6 +407,11 @@ class ShellCoupling {
   std::vector<std::int64_t> block_offset_;  // per current link, into blocks_
   std::vector<I32> block_count_;            // per current link
   std::vector<I32> candidate_count_;        // per current link: candidates (statistics)
+  // Per current link, its fluid node (BoundaryLink::node, carried over by the link origins):
+  // what build_groups() reads to split the links into groups.
+  std::vector<I32> link_node_, old_link_node_;
+  // Per current link, the old link whose list it kept, or −1 (new link, or refreshed list).
+  std::vector<Index> list_origin_;
   std::vector<I32> blocks_;
   std::vector<I32> blocks_spare_;  // blocks_ before the last compaction (its pages are kept)
   std::int64_t live_blocks_ = 0;
@@ -400,7 +441,6 @@ class ShellCoupling {
   std::int64_t live_group_blocks_ = 0;
   std::vector<std::int64_t> old_group_first_, old_group_offset_;
   std::vector<I32> old_group_count_;
-  std::vector<std::int64_t> group_at_link_;  // scratch: old group starting at an old link, or −1
   std::vector<double> weight_sum_;  // Σ 1/d² per current link
   std::vector<Index> unmapped_;
   Index prepared_links_ = -1;
