@@ -21,6 +21,18 @@ Eigen::Vector3d velocity_vector(int i) {
   const auto& e = D3Q19::e[static_cast<std::size_t>(i)];
   return Eigen::Vector3d(e[0], e[1], e[2]);
 }
+
+/// The link from the fluid node `node` at r in direction i to the non-fluid node `wall`, its
+/// boundary node half-way: r_b = r + e_i/2 (Eq. 12). The one construction of the full and the
+/// incremental rebuilds, so that both give the same links.
+BoundaryLink wall_link(Index node, const Eigen::Vector3d& r, int i, Index wall) {
+  BoundaryLink link;
+  link.node = node;
+  link.direction = i;
+  link.wall_node = wall;
+  link.midpoint = r + 0.5 * velocity_vector(i);
+  return link;
+}
 }  // namespace
 
 FluidLattice::FluidLattice(const Grid& grid, double reference_density,
@@ -150,12 +162,7 @@ void FluidLattice::rebuild_links_full() {
         for (int i = 1; i < D3Q19::Q; ++i) {
           const Index wall = nb[static_cast<std::size_t>(i)];
           if (node_type(wall) == NodeType::FLUID) continue;
-          BoundaryLink link;
-          link.node = node;
-          link.direction = i;
-          link.wall_node = wall;
-          link.midpoint = r + 0.5 * velocity_vector(i);  // r_b = r + e_i/2 (Eq. 12)
-          links_.push_back(link);
+          links_.push_back(wall_link(node, r, i, wall));
         }
       }
     }
@@ -243,12 +250,7 @@ void FluidLattice::rebuild_links_incremental() {
       for (int i = 1; i < D3Q19::Q; ++i) {
         const Index wall = nbs[static_cast<std::size_t>(i)];
         if (node_type(wall) == NodeType::FLUID) continue;
-        BoundaryLink link;
-        link.node = node;
-        link.direction = i;
-        link.wall_node = wall;
-        link.midpoint = r + 0.5 * velocity_vector(i);  // r_b = r + e_i/2 (Eq. 12)
-        fresh.links.push_back(link);
+        fresh.links.push_back(wall_link(node, r, i, wall));
         while (match < o && old[match].direction < i) ++match;
         fresh.origins.push_back(match < o && old[match].direction == i ? static_cast<Index>(match)
                                                                        : Index{-1});
